@@ -1,0 +1,557 @@
+"""Position Based Fluids kernels (Macklin & Mueller 2013), compiled with numba.
+
+This is the one place in pour_gym where speed tricks are allowed. They are:
+
+* helpers are compiled with ``_nrt=False``: they never allocate, and without numba's reference
+  counting a call with array arguments costs ~3 ns instead of ~50 ns (measured);
+* all substeps of one control step run inside a single compiled call (the container poses of
+  every substep are passed in), so Python is entered once per control step;
+* neighbours are found once per substep with a hashed cell list (bounded memory however far a
+  droplet flies) and kept in a fixed-width table for the solver iterations;
+* containers are analytic: a particle is tested against the wall cross-section of a surface of
+  revolution in the container's own frame, never against a mesh;
+* walls take part in the density constraint and in viscosity through the closed-form integral
+  of the poly6 kernel over a half-space, so no boundary particles are needed.
+
+Units are SI (m, s, m/s). Particles carry unit mass; densities are number densities (1/m^3).
+
+Containers are indexed 0 (bottle, moving) and 1 (cup, static). Their packed description:
+
+* ``prof_z[c, k], prof_r[c, k]`` for ``k < nprof[c]``: inner profile nodes in the container frame;
+* ``segs[c, s, :]`` ``(rho0, z0, rho1, z1)``, ``segn[c, s, :]`` outward normal, ``segk[c, s]`` kind
+  (0 inner, 1 rim, 2 outer) for ``s < nseg[c]``;
+* ``scal[c, :] = (wall_thickness, floor_z, rim_z, max_outer_radius, min_cos_slope)``.
+
+Poses ``Rs[k, c]`` (3x3, container to world) and ``ts[k, c]`` (origin) for k = 0..K: k = 0 is the
+pose at the start of the control step, k the pose at the end of substep k.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+REGION_BOTTLE, REGION_FLIGHT, REGION_CUP, REGION_SPILLED = 0, 1, 2, 3
+MAX_NEIGHBOURS = 64
+_NO_WALL = -1
+_TABLE = 2
+
+
+@njit(cache=True, _nrt=False)
+def _interp(z, zs, rs, c, n):
+    # Row c of the profile tables; indexed in place (slicing rows costs reference counting).
+    if z <= zs[c, 0]:
+        return rs[c, 0]
+    if z >= zs[c, n - 1]:
+        return rs[c, n - 1]
+    for k in range(n - 1):
+        if z <= zs[c, k + 1]:
+            t = (z - zs[c, k]) / (zs[c, k + 1] - zs[c, k])
+            return rs[c, k] + t * (rs[c, k + 1] - rs[c, k])
+    return rs[c, n - 1]
+
+
+@njit(cache=True, _nrt=False)
+def _in_cavity(rho, z, c, prof_z, prof_r, nprof, scal):
+    if z < scal[c, 1] or z > scal[c, 2]:
+        return False
+    return rho <= _interp(z, prof_z, prof_r, c, nprof[c])
+
+
+@njit(cache=True, _nrt=False)
+def _in_body(rho, z, c, prof_z, prof_r, nprof, scal):
+    # Inside the outer skin (cavity included), below the rim.
+    if z < 0.0 or z > scal[c, 2]:
+        return False
+    zc = max(z, scal[c, 1])
+    return rho <= _interp(zc, prof_z, prof_r, c, nprof[c]) + scal[c, 0]
+
+
+@njit(cache=True, _nrt=False)
+def _closest(rho, z, c, segs, segn, segk, nseg, mode):
+    """Closest wall point in (rho, z). mode 0: inner skin, 1: rim and outer skin, 2: all."""
+    best = 1e30
+    qr = 0.0
+    qz = 0.0
+    nr = 1.0
+    nz = 0.0
+    for s in range(nseg[c]):
+        k = segk[c, s]
+        if mode == 0 and k != 0:
+            continue
+        if mode == 1 and k == 0:
+            continue
+        ar = segs[c, s, 0]
+        az = segs[c, s, 1]
+        dr = segs[c, s, 2] - ar
+        dz = segs[c, s, 3] - az
+        t = ((rho - ar) * dr + (z - az) * dz) / (dr * dr + dz * dz)
+        t = min(1.0, max(0.0, t))
+        cr = ar + t * dr
+        cz = az + t * dz
+        d2 = (rho - cr) ** 2 + (z - cz) ** 2
+        if d2 < best:
+            best = d2
+            qr = cr
+            qz = cz
+            nr = segn[c, s, 0]
+            nz = segn[c, s, 1]
+    return math.sqrt(best), qr, qz, nr, nz
+
+
+@njit(cache=True, _nrt=False)
+def _side(px, py, pz, c, R, t, prof_z, prof_r, nprof, scal):
+    """Which side of container c a point is on: 0 cavity, 1 beside (below rim, outside), 2 other."""
+    dx = px - t[c, 0]
+    dy = py - t[c, 1]
+    dz = pz - t[c, 2]
+    lx = R[c, 0, 0] * dx + R[c, 1, 0] * dy + R[c, 2, 0] * dz
+    ly = R[c, 0, 1] * dx + R[c, 1, 1] * dy + R[c, 2, 1] * dz
+    lz = R[c, 0, 2] * dx + R[c, 1, 2] * dy + R[c, 2, 2] * dz
+    rho = math.sqrt(lx * lx + ly * ly)
+    if _in_cavity(rho, lz, c, prof_z, prof_r, nprof, scal):
+        return 0
+    if lz < scal[c, 2] and not _in_body(rho, lz, c, prof_z, prof_r, nprof, scal):
+        return 1
+    return 2
+
+
+@njit(cache=True, _nrt=False)
+def _collide(p, i, c, mode, R, t, rp, prof_z, prof_r, nprof, scal, segs, segn, segk, nseg, out):
+    """Project particle i out of container c's wall; the particle keeps its side.
+
+    Writes into ``out``: (distance to the wall after projection, normal x, y, z) when the wall is
+    within reach, else distance 1e30. Returns True when the particle was moved.
+    """
+    out[0] = 1e30
+    dx = p[i, 0] - t[c, 0]
+    dy = p[i, 1] - t[c, 1]
+    dz = p[i, 2] - t[c, 2]
+    lx = R[c, 0, 0] * dx + R[c, 1, 0] * dy + R[c, 2, 0] * dz
+    ly = R[c, 0, 1] * dx + R[c, 1, 1] * dy + R[c, 2, 1] * dz
+    lz = R[c, 0, 2] * dx + R[c, 1, 2] * dy + R[c, 2, 2] * dz
+    rho = math.sqrt(lx * lx + ly * ly)
+    rim = scal[c, 2]
+    reach = 2.5 * rp
+    if mode == 0 and lz > rim:
+        mode = 2  # left through the opening: from now on the wall is seen from outside
+    if mode != 0 and (rho > scal[c, 3] + reach or lz < -reach or lz > rim + reach):
+        return False
+    if mode == 0:
+        inside_ok = _in_cavity(rho, lz, c, prof_z, prof_r, nprof, scal)
+        if inside_ok and lz - scal[c, 1] > reach:
+            # Deep inside: the radial clearance bounds the wall distance from above by at most
+            # 1/cos of the steepest profile slope (scal[c, 4]); far enough means untouched.
+            clear = _interp(lz, prof_z, prof_r, c, nprof[c]) - rho
+            if clear * scal[c, 4] > reach:
+                return False
+        d, qr, qz, nr, nz = _closest(rho, lz, c, segs, segn, segk, nseg, 0)
+    elif mode == 1:
+        inside_ok = not _in_body(rho, lz, c, prof_z, prof_r, nprof, scal)
+        d, qr, qz, nr, nz = _closest(rho, lz, c, segs, segn, segk, nseg, 1)
+    else:
+        in_wall = _in_body(rho, lz, c, prof_z, prof_r, nprof, scal) and not _in_cavity(
+            rho, lz, c, prof_z, prof_r, nprof, scal
+        )
+        inside_ok = not in_wall
+        d, qr, qz, nr, nz = _closest(rho, lz, c, segs, segn, segk, nseg, 2)
+    moved = False
+    if inside_ok and d > 1e-9:
+        # Normal from the closest point: exact for the side of the wall the particle is on.
+        nr = (rho - qr) / d
+        nz = (lz - qz) / d
+    if (not inside_ok) or d < rp:
+        rho_new = qr + nr * rp
+        z_new = qz + nz * rp
+        moved = True
+        d = rp
+    else:
+        rho_new = rho
+        z_new = lz
+    if rho > 1e-12:
+        ex = lx / rho
+        ey = ly / rho
+    else:
+        ex = 1.0
+        ey = 0.0
+    if moved:
+        nlx = rho_new * ex
+        nly = rho_new * ey
+        p[i, 0] = R[c, 0, 0] * nlx + R[c, 0, 1] * nly + R[c, 0, 2] * z_new + t[c, 0]
+        p[i, 1] = R[c, 1, 0] * nlx + R[c, 1, 1] * nly + R[c, 1, 2] * z_new + t[c, 1]
+        p[i, 2] = R[c, 2, 0] * nlx + R[c, 2, 1] * nly + R[c, 2, 2] * z_new + t[c, 2]
+    if d < reach:
+        out[0] = d
+        wx = nr * ex
+        wy = nr * ey
+        out[1] = R[c, 0, 0] * wx + R[c, 0, 1] * wy + R[c, 0, 2] * nz
+        out[2] = R[c, 1, 0] * wx + R[c, 1, 1] * wy + R[c, 1, 2] * nz
+        out[3] = R[c, 2, 0] * wx + R[c, 2, 1] * wy + R[c, 2, 2] * nz
+    return moved
+
+
+@njit(cache=True, _nrt=False)
+def _poly6_slab(u, h2):
+    # Antiderivative of (h^2 - u^2)^4, expanded.
+    u2 = u * u
+    return (
+        u * (h2**4 - 4.0 / 3.0 * h2**3 * u2 + 6.0 / 5.0 * h2**2 * u2**2 - 4.0 / 7.0 * h2 * u2**3)
+        + u**9 / 9.0
+    )
+
+
+@njit(cache=True, _nrt=False)
+def _wall_density(d, h):
+    """Poly6 kernel integrated over the half-space beyond a plane at distance d (fraction of 1)."""
+    if d >= h:
+        return 0.0, 0.0
+    dd = max(d, -h)
+    h2 = h * h
+    c = 315.0 / (256.0 * h**9)
+    val = c * (_poly6_slab(h, h2) - _poly6_slab(dd, h2))
+    dval = -c * (h2 - dd * dd) ** 4
+    return val, dval
+
+
+@njit(cache=True, _nrt=False)
+def _collide_all(
+    p, i, side, R, t, rp, prof_z, prof_r, nprof, scal, segs, segn, segk, nseg, wd, wn, wid, tmp
+):
+    wd[i] = 1e30
+    wid[i] = _NO_WALL
+    for c in range(2):
+        # A projection onto one face can land too close to the next one at a corner (floor and
+        # side wall); repeating it settles the particle in the corner.
+        for _ in range(3):
+            if not _collide(p, i, c, side[i, c], R, t, rp, prof_z, prof_r, nprof, scal,
+                            segs, segn, segk, nseg, tmp):
+                break
+        if tmp[0] < wd[i]:
+            wd[i] = tmp[0]
+            wn[i, 0] = tmp[1]
+            wn[i, 1] = tmp[2]
+            wn[i, 2] = tmp[3]
+            wid[i] = c
+    # Table top at z = 0.
+    if p[i, 2] < rp:
+        p[i, 2] = rp
+    dt_ = p[i, 2]
+    if dt_ < wd[i]:
+        wd[i] = dt_
+        wn[i, 0] = 0.0
+        wn[i, 1] = 0.0
+        wn[i, 2] = 1.0
+        wid[i] = _TABLE
+
+
+@njit(cache=True, _nrt=False)
+def _hash(ix, iy, iz, mask):
+    return ((ix * 73856093) ^ (iy * 19349663) ^ (iz * 83492791)) & mask
+
+
+@njit(cache=True, _nrt=False)
+def _cell_code(ix, iy, iz):
+    # Exact cell identity (21 bits per axis), so hash-bucket collisions are filtered out.
+    return ((ix + 1048576) << 42) | ((iy + 1048576) << 21) | (iz + 1048576)
+
+
+@njit(cache=True)
+def _build_neighbours(p, act_idx, n_act, h, table_size, nb, nbc, cell_start, cell_items, keys,
+                      codes):  # fmt: skip
+    mask = table_size - 1
+    inv = 1.0 / h
+    cell_start[:] = 0
+    for a in range(n_act):
+        i = act_idx[a]
+        ix = int(math.floor(p[i, 0] * inv))
+        iy = int(math.floor(p[i, 1] * inv))
+        iz = int(math.floor(p[i, 2] * inv))
+        k = _hash(ix, iy, iz, mask)
+        keys[a] = k
+        codes[i] = _cell_code(ix, iy, iz)
+        cell_start[k + 1] += 1
+    for k in range(table_size):
+        cell_start[k + 1] += cell_start[k]
+    fill = cell_start[:-1].copy()
+    for a in range(n_act):
+        k = keys[a]
+        cell_items[fill[k]] = act_idx[a]
+        fill[k] += 1
+    h2 = h * h
+    cap = nb.shape[1]
+    for a in range(n_act):
+        i = act_idx[a]
+        cx = int(math.floor(p[i, 0] * inv))
+        cy = int(math.floor(p[i, 1] * inv))
+        cz = int(math.floor(p[i, 2] * inv))
+        cnt = 0
+        pix = p[i, 0]
+        piy = p[i, 1]
+        piz = p[i, 2]
+        for ox in range(-1, 2):
+            for oy in range(-1, 2):
+                for oz in range(-1, 2):
+                    k = _hash(cx + ox, cy + oy, cz + oz, mask)
+                    want = _cell_code(cx + ox, cy + oy, cz + oz)
+                    for m in range(cell_start[k], cell_start[k + 1]):
+                        j = cell_items[m]
+                        if j == i or codes[j] != want:
+                            continue
+                        dx = pix - p[j, 0]
+                        dy = piy - p[j, 1]
+                        dz = piz - p[j, 2]
+                        if dx * dx + dy * dy + dz * dz < h2 and cnt < cap:
+                            nb[i, cnt] = j
+                            cnt += 1
+        nbc[i] = cnt
+
+
+@njit(cache=True, _nrt=False)
+def _classify(x, active, region, Rs, ts, prof_z, prof_r, nprof, scal, rp, domain):
+    for i in range(x.shape[0]):
+        if not active[i]:
+            region[i] = REGION_SPILLED
+            continue
+        px = x[i, 0]
+        py = x[i, 1]
+        pz = x[i, 2]
+        r = REGION_FLIGHT
+        for c in range(2):
+            dx = px - ts[c, 0]
+            dy = py - ts[c, 1]
+            dz = pz - ts[c, 2]
+            lx = Rs[c, 0, 0] * dx + Rs[c, 1, 0] * dy + Rs[c, 2, 0] * dz
+            ly = Rs[c, 0, 1] * dx + Rs[c, 1, 1] * dy + Rs[c, 2, 1] * dz
+            lz = Rs[c, 0, 2] * dx + Rs[c, 1, 2] * dy + Rs[c, 2, 2] * dz
+            if _in_cavity(math.sqrt(lx * lx + ly * ly), lz, c, prof_z, prof_r, nprof, scal):
+                r = REGION_BOTTLE if c == 0 else REGION_CUP
+                break
+        if r == REGION_FLIGHT:
+            # Resting on the table outside the cup, or gone from the scene: spilled for good.
+            far = abs(px) > domain or abs(py) > domain or pz > domain
+            if pz < 1.5 * rp or far:
+                r = REGION_SPILLED
+                active[i] = False
+        region[i] = r
+
+
+@njit(cache=True)
+def advance(
+    x, v, active, region, Rs, ts, dt, gravity, h, spacing, rho0, eps, iters, visc, vmax, domain,
+    cmin, scorr_k, omega, wall_w,
+    prof_z, prof_r, nprof, scal, segs, segn, segk, nseg,
+    p, nb, nbc, side, wd, wn, wid, lam, dp,
+):  # fmt: skip
+    """Advance the liquid through ``Rs.shape[0] - 1`` substeps of length ``dt``.
+
+    Args:
+        x, v: (N, 3) positions (m) and velocities (m/s), updated in place.
+        active: (N,) False for frozen (spilled) particles.
+        region: (N,) region code per particle, written after every substep.
+        Rs, ts: container poses per substep, see the module docstring.
+        dt: substep, s. gravity: (3,) m/s^2. h: kernel radius, m. spacing: rest spacing, m.
+        rho0: rest number density of the lattice, 1/m^3. eps: constraint relaxation.
+        iters: solver iterations per substep. visc: XSPH/wall viscosity fraction per substep.
+        vmax: speed limit, m/s. domain: half-size of the scene box, m.
+        The remaining arrays are scratch space sized by the caller.
+    """
+    n = x.shape[0]
+    rp = 0.5 * spacing
+    h2 = h * h
+    poly6 = 315.0 / (64.0 * math.pi * h**9)
+    spiky = -45.0 / (math.pi * h**6)
+    inv_wq = 1.0 / (h2 - (0.2 * h) ** 2) ** 3
+    act_idx = np.empty(n, np.int64)
+    tmp = np.empty(4)
+    table_size = 1
+    while table_size < 2 * n:
+        table_size *= 2
+    cell_start = np.zeros(table_size + 1, np.int64)
+    cell_items = np.empty(n, np.int64)
+    keys = np.empty(n, np.int64)
+    codes = np.empty(n, np.int64)
+    n_steps = Rs.shape[0] - 1
+    for k in range(n_steps):
+        R0 = Rs[k]
+        t0 = ts[k]
+        R1 = Rs[k + 1]
+        t1 = ts[k + 1]
+        n_act = 0
+        for i in range(n):
+            if active[i]:
+                act_idx[n_act] = i
+                n_act += 1
+        # Predict.
+        for a in range(n_act):
+            i = act_idx[a]
+            for d in range(3):
+                v[i, d] += gravity[d] * dt
+            sp = math.sqrt(v[i, 0] ** 2 + v[i, 1] ** 2 + v[i, 2] ** 2)
+            if sp > vmax:
+                s = vmax / sp
+                v[i, 0] *= s
+                v[i, 1] *= s
+                v[i, 2] *= s
+            for c in range(2):
+                side[i, c] = _side(x[i, 0], x[i, 1], x[i, 2], c, R0, t0, prof_z, prof_r,
+                                   nprof, scal)
+            for d in range(3):
+                p[i, d] = x[i, d] + v[i, d] * dt
+        for a in range(n_act):
+            _collide_all(p, act_idx[a], side, R1, t1, rp, prof_z, prof_r, nprof, scal, segs,
+                         segn, segk, nseg, wd, wn, wid, tmp)
+        _build_neighbours(p, act_idx, n_act, h, table_size, nb, nbc, cell_start, cell_items, keys,
+                          codes)
+        # Density constraint iterations.
+        for _it in range(iters):
+            for a in range(n_act):
+                i = act_idx[a]
+                rho = poly6 * h2**3
+                gx = 0.0
+                gy = 0.0
+                gz = 0.0
+                sum_g2 = 0.0
+                for m in range(nbc[i]):
+                    j = nb[i, m]
+                    dx = p[i, 0] - p[j, 0]
+                    dy = p[i, 1] - p[j, 1]
+                    dz = p[i, 2] - p[j, 2]
+                    r2 = dx * dx + dy * dy + dz * dz
+                    if r2 >= h2:
+                        continue
+                    rho += poly6 * (h2 - r2) ** 3
+                    r = math.sqrt(r2)
+                    if r > 1e-12:
+                        w = spiky * (h - r) ** 2 / r / rho0
+                        gx += w * dx
+                        gy += w * dy
+                        gz += w * dz
+                        sum_g2 += w * w * r2
+                if wd[i] < h:
+                    val, dval = _wall_density(wd[i], h)
+                    val *= wall_w
+                    dval *= wall_w
+                    rho += rho0 * val
+                    # d(rho_wall)/dp = dval * n; its constraint gradient joins the particle's own.
+                    gx += dval * wn[i, 0]
+                    gy += dval * wn[i, 1]
+                    gz += dval * wn[i, 2]
+                C = rho / rho0 - 1.0
+                if C < cmin:
+                    C = cmin  # bounded pull at the free surface (cohesion), none below cmin
+                lam[i] = -C / (sum_g2 + gx * gx + gy * gy + gz * gz + eps)
+            for a in range(n_act):
+                i = act_idx[a]
+                sx = 0.0
+                sy = 0.0
+                sz = 0.0
+                li = lam[i]
+                for m in range(nbc[i]):
+                    j = nb[i, m]
+                    dx = p[i, 0] - p[j, 0]
+                    dy = p[i, 1] - p[j, 1]
+                    dz = p[i, 2] - p[j, 2]
+                    r2 = dx * dx + dy * dy + dz * dz
+                    if r2 >= h2 or r2 < 1e-24:
+                        continue
+                    r = math.sqrt(r2)
+                    # Artificial pressure (Macklin & Mueller's s_corr) keeps neighbours from
+                    # clumping where the constraint pulls.
+                    wr = (h2 - r2) ** 3 * inv_wq
+                    scorr = -scorr_k * wr * wr * wr * wr
+                    w = (li + lam[j] + scorr) * spiky * (h - r) ** 2 / r / rho0
+                    sx += w * dx
+                    sy += w * dy
+                    sz += w * dz
+                if wd[i] < h:
+                    _, dval = _wall_density(wd[i], h)
+                    dval *= wall_w
+                    sx += li * dval * wn[i, 0]
+                    sy += li * dval * wn[i, 1]
+                    sz += li * dval * wn[i, 2]
+                dp[i, 0] = sx
+                dp[i, 1] = sy
+                dp[i, 2] = sz
+            for a in range(n_act):
+                i = act_idx[a]
+                p[i, 0] += omega * dp[i, 0]
+                p[i, 1] += omega * dp[i, 1]
+                p[i, 2] += omega * dp[i, 2]
+                _collide_all(p, i, side, R1, t1, rp, prof_z, prof_r, nprof, scal, segs, segn,
+                             segk, nseg, wd, wn, wid, tmp)
+        # Velocity from positions.
+        inv_dt = 1.0 / dt
+        for a in range(n_act):
+            i = act_idx[a]
+            for d in range(3):
+                dp[i, d] = (p[i, d] - x[i, d]) * inv_dt
+        # Viscosity: XSPH smoothing among neighbours, and the same coupling to the wall's velocity.
+        for a in range(n_act):
+            i = act_idx[a]
+            ax = 0.0
+            ay = 0.0
+            az = 0.0
+            for m in range(nbc[i]):
+                j = nb[i, m]
+                dx = p[i, 0] - p[j, 0]
+                dy = p[i, 1] - p[j, 1]
+                dz = p[i, 2] - p[j, 2]
+                r2 = dx * dx + dy * dy + dz * dz
+                if r2 >= h2:
+                    continue
+                w = poly6 * (h2 - r2) ** 3 / rho0
+                ax += w * (dp[j, 0] - dp[i, 0])
+                ay += w * (dp[j, 1] - dp[i, 1])
+                az += w * (dp[j, 2] - dp[i, 2])
+            vw0 = 0.0
+            vw1 = 0.0
+            vw2 = 0.0
+            if wid[i] != _NO_WALL and wd[i] < h:
+                val, _ = _wall_density(wd[i], h)
+                if wid[i] == 0:
+                    # Velocity of the bottle's material point under the particle.
+                    qx = p[i, 0] - t1[0, 0]
+                    qy = p[i, 1] - t1[0, 1]
+                    qz = p[i, 2] - t1[0, 2]
+                    lx = R1[0, 0, 0] * qx + R1[0, 1, 0] * qy + R1[0, 2, 0] * qz
+                    ly = R1[0, 0, 1] * qx + R1[0, 1, 1] * qy + R1[0, 2, 1] * qz
+                    lz = R1[0, 0, 2] * qx + R1[0, 1, 2] * qy + R1[0, 2, 2] * qz
+                    vw0 = (p[i, 0] - (R0[0, 0, 0] * lx + R0[0, 0, 1] * ly + R0[0, 0, 2] * lz + t0[0, 0])) * inv_dt
+                    vw1 = (p[i, 1] - (R0[0, 1, 0] * lx + R0[0, 1, 1] * ly + R0[0, 1, 2] * lz + t0[0, 1])) * inv_dt
+                    vw2 = (p[i, 2] - (R0[0, 2, 0] * lx + R0[0, 2, 1] * ly + R0[0, 2, 2] * lz + t0[0, 2])) * inv_dt
+                ax += val * (vw0 - dp[i, 0])
+                ay += val * (vw1 - dp[i, 1])
+                az += val * (vw2 - dp[i, 2])
+            v[i, 0] = dp[i, 0] + visc * ax
+            v[i, 1] = dp[i, 1] + visc * ay
+            v[i, 2] = dp[i, 2] + visc * az
+        for a in range(n_act):
+            i = act_idx[a]
+            for d in range(3):
+                if not math.isfinite(p[i, d]):
+                    raise FloatingPointError("non-finite particle position")
+                x[i, d] = p[i, d]
+        _classify(x, active, region, R1, t1, prof_z, prof_r, nprof, scal, rp, domain)
+        for i in range(n):
+            if not active[i]:
+                v[i, 0] = 0.0
+                v[i, 1] = 0.0
+                v[i, 2] = 0.0
+
+
+@njit(cache=True)
+def lattice_density(spacing, h):
+    """Number density that the poly6 kernel gives on a cubic lattice, 1/m^3."""
+    poly6 = 315.0 / (64.0 * math.pi * h**9)
+    m = int(math.ceil(h / spacing)) + 1
+    rho = 0.0
+    h2 = h * h
+    for a in range(-m, m + 1):
+        for b in range(-m, m + 1):
+            for c in range(-m, m + 1):
+                r2 = (a * a + b * b + c * c) * spacing * spacing
+                if r2 < h2:
+                    rho += poly6 * (h2 - r2) ** 3
+    return rho
