@@ -79,6 +79,12 @@ class PBFConfig:
         artificial_pressure: Macklin & Mueller's s_corr strength k (0 disables).
         wall_weight: Weight of the walls' density and viscosity contribution (1 = a wall acts
             as a half-space of liquid at rest density).
+        wall_shear_scale: Factor k on the resolved wall shear tau = k mu u / (spacing / 2). At
+            k = 1 olive oil pours only ~1.2x slower than water (measured); the under-resolved
+            layer (4 particles across the neck) misses the viscous head loss that a
+            Bernoulli + Poiseuille estimate for the 2.5 cm neck puts at ~1.3x and more, so k is
+            calibrated to 3, which gives olive oil 1.4-1.6x the water pour time (water's wall
+            shear stays negligible).
         settle_time: Simulated time the initial lattice settles at reset, s.
     """
 
@@ -93,6 +99,7 @@ class PBFConfig:
     cohesion: float = 0.0
     artificial_pressure: float = 0.0
     wall_weight: float = 1.0
+    wall_shear_scale: float = 3.0
     settle_time: float = 0.4
 
     def __post_init__(self) -> None:
@@ -243,10 +250,21 @@ class ParticleLiquid:
         self._g0 = float(np.sum(grad**2))
         self._eps = cfg.relaxation * self._g0
         # Physical viscosity through the kernel Laplacian: dv = nu lap(v) dt, with
-        # sum_j V_j W_ij (v_j - v_i) ~ (sigma^2 / 2) lap(v) and sigma^2 = h^2 / 11 for poly6.
+        # sum_j W_ij / rho0 (v_j - v_i) ~ (sigma^2 / 2) lap(v), sigma^2 the kernel's per-axis
+        # second moment over the lattice neighbours.
+        w = 315.0 / (64.0 * np.pi * self.h**9) * (self.h**2 - r[sel] ** 2) ** 3 / self._rho0
+        sigma2 = float(np.sum(w * d[sel, 0] ** 2))
         nu = self.liquid.viscosity / self.liquid.density
-        c_phys = 2.0 * nu * cfg.substep / (self.h**2 / 11.0)
-        self._visc = float(min(0.5, cfg.artificial_viscosity + c_phys))
+        self._visc = float(min(0.5, cfg.artificial_viscosity + 2.0 * nu * cfg.substep / sigma2))
+        # Wall shear on the first layer, half a spacing from the wall: tau = k mu u / rp acting
+        # on a spacing^2 face of a spacing^3 particle, so du = k nu dt u / (rp spacing).
+        self._wall_visc = float(
+            min(
+                0.5,
+                cfg.artificial_viscosity
+                + cfg.wall_shear_scale * nu * cfg.substep / (0.5 * spacing * spacing),
+            )
+        )
 
     def reset(
         self, bottle_pose: Pose, initial_volume_ml: float, initial_cup_height_mm: float = 0.0
@@ -358,7 +376,7 @@ class ParticleLiquid:
                 self._x, self._v, self._active, self._region, Rs, ts, float(dt), self._gravity,
                 self.h, self._spacing, self._rho0, self._eps, cfg.iterations, self._visc,
                 cfg.max_speed, self._domain, cfg.cohesion, cfg.artificial_pressure / self._g0,
-                cfg.omega, cfg.wall_weight, *self._pack, *self._scratch,
+                cfg.omega, cfg.wall_weight, self._wall_visc, *self._pack, *self._scratch,
             )  # fmt: skip
         self._bottle_pose = bottle_poses[-1]
         self.sim_time += dt * len(bottle_poses)

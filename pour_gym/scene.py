@@ -37,7 +37,7 @@ class WristConfig:
         upper_limit: Joint upper limit, rad (beyond horizontal).
     """
 
-    pivot: tuple[float, float, float] = (0.0, 0.125, 0.175)
+    pivot: tuple[float, float, float] = (0.0, 0.14, 0.17)
     grasp_height: float = 0.090
     max_speed: float = 1.0
     max_accel: float = 5.0

@@ -340,7 +340,7 @@ def _classify(x, active, region, Rs, ts, prof_z, prof_r, nprof, scal, rp, domain
 @njit(cache=True)
 def advance(
     x, v, active, region, Rs, ts, dt, gravity, h, spacing, rho0, eps, iters, visc, vmax, domain,
-    cmin, scorr_k, omega, wall_w,
+    cmin, scorr_k, omega, wall_w, wall_visc,
     prof_z, prof_r, nprof, scal, segs, segn, segk, nseg,
     p, nb, nbc, side, wd, wn, wid, lam, dp,
 ):  # fmt: skip
@@ -363,6 +363,7 @@ def advance(
     poly6 = 315.0 / (64.0 * math.pi * h**9)
     spiky = -45.0 / (math.pi * h**6)
     inv_wq = 1.0 / (h2 - (0.2 * h) ** 2) ** 3
+    val_rp, _ = _wall_density(rp, h)
     act_idx = np.empty(n, np.int64)
     tmp = np.empty(4)
     table_size = 1
@@ -521,12 +522,14 @@ def advance(
                     vw0 = (p[i, 0] - (R0[0, 0, 0] * lx + R0[0, 0, 1] * ly + R0[0, 0, 2] * lz + t0[0, 0])) * inv_dt
                     vw1 = (p[i, 1] - (R0[0, 1, 0] * lx + R0[0, 1, 1] * ly + R0[0, 1, 2] * lz + t0[0, 1])) * inv_dt
                     vw2 = (p[i, 2] - (R0[0, 2, 0] * lx + R0[0, 2, 1] * ly + R0[0, 2, 2] * lz + t0[0, 2])) * inv_dt
-                ax += val * (vw0 - dp[i, 0])
-                ay += val * (vw1 - dp[i, 1])
-                az += val * (vw2 - dp[i, 2])
-            v[i, 0] = dp[i, 0] + visc * ax
-            v[i, 1] = dp[i, 1] + visc * ay
-            v[i, 2] = dp[i, 2] + visc * az
+                # Wall shear, full at the first layer (d = rp) and fading with the kernel.
+                fw = wall_visc * wall_w * val / val_rp
+                vw0 = fw * (vw0 - dp[i, 0])
+                vw1 = fw * (vw1 - dp[i, 1])
+                vw2 = fw * (vw2 - dp[i, 2])
+            v[i, 0] = dp[i, 0] + visc * ax + vw0
+            v[i, 1] = dp[i, 1] + visc * ay + vw1
+            v[i, 2] = dp[i, 2] + visc * az + vw2
         for a in range(n_act):
             i = act_idx[a]
             for d in range(3):
