@@ -364,7 +364,7 @@ class ParticleLiquid:
 
     # ------------------------------------------------------------------ stepping
     def advance(self, bottle_poses: Sequence[Pose], dt: float) -> None:
-        """Advance one substep of ``dt`` s per pose, each the bottle's pose at that substep's end."""
+        """Advance one substep of ``dt`` s per pose, each the bottle pose at its substep's end."""
         if not bottle_poses:
             return
         if self._bottle_pose is None:

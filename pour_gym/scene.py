@@ -179,7 +179,7 @@ class Scene:
 
     # ------------------------------------------------------------------ state
     def reset(self, angle: float = 0.0) -> Pose:
-        """Put the wrist at ``angle`` rad, at rest, with an empty bottle. Returns the bottle pose."""
+        """Put the wrist at ``angle`` rad, at rest, bottle empty. Returns the bottle pose."""
         p.resetJointState(self.wrist_id, 0, float(angle), 0.0, physicsClientId=self._cid)
         self._v_cmd = 0.0
         self.set_payload(0.0)

@@ -6,7 +6,7 @@ command per control step in, bottle pose, region volumes and ground-truth cup he
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from pour_gym.containers import get_bottle, get_cup
 from pour_gym.geometry import Container
@@ -27,8 +27,8 @@ class WorldConfig:
     """
 
     control_hz: float = 10.0
-    pbf: PBFConfig = PBFConfig()
-    wrist: WristConfig = WristConfig()
+    pbf: PBFConfig = field(default_factory=PBFConfig)
+    wrist: WristConfig = field(default_factory=WristConfig)
 
     @property
     def substeps(self) -> int:

@@ -225,8 +225,24 @@ def _collide_all(
         # A projection onto one face can land too close to the next one at a corner (floor and
         # side wall); repeating it settles the particle in the corner.
         for _ in range(3):
-            if not _collide(p, i, c, side[i, c], R, t, rp, prof_z, prof_r, nprof, scal,
-                            segs, segn, segk, nseg, tmp):
+            if not _collide(
+                p,
+                i,
+                c,
+                side[i, c],
+                R,
+                t,
+                rp,
+                prof_z,
+                prof_r,
+                nprof,
+                scal,
+                segs,
+                segn,
+                segk,
+                nseg,
+                tmp,
+            ):
                 break
         if tmp[0] < wd[i]:
             wd[i] = tmp[0]
@@ -396,15 +412,35 @@ def advance(
                 v[i, 1] *= s
                 v[i, 2] *= s
             for c in range(2):
-                side[i, c] = _side(x[i, 0], x[i, 1], x[i, 2], c, R0, t0, prof_z, prof_r,
-                                   nprof, scal)
+                side[i, c] = _side(
+                    x[i, 0], x[i, 1], x[i, 2], c, R0, t0, prof_z, prof_r, nprof, scal
+                )
             for d in range(3):
                 p[i, d] = x[i, d] + v[i, d] * dt
         for a in range(n_act):
-            _collide_all(p, act_idx[a], side, R1, t1, rp, prof_z, prof_r, nprof, scal, segs,
-                         segn, segk, nseg, wd, wn, wid, tmp)
-        _build_neighbours(p, act_idx, n_act, h, table_size, nb, nbc, cell_start, cell_items, keys,
-                          codes)
+            _collide_all(
+                p,
+                act_idx[a],
+                side,
+                R1,
+                t1,
+                rp,
+                prof_z,
+                prof_r,
+                nprof,
+                scal,
+                segs,
+                segn,
+                segk,
+                nseg,
+                wd,
+                wn,
+                wid,
+                tmp,
+            )
+        _build_neighbours(
+            p, act_idx, n_act, h, table_size, nb, nbc, cell_start, cell_items, keys, codes
+        )
         # Density constraint iterations.
         for _it in range(iters):
             for a in range(n_act):
@@ -480,8 +516,26 @@ def advance(
                 p[i, 0] += omega * dp[i, 0]
                 p[i, 1] += omega * dp[i, 1]
                 p[i, 2] += omega * dp[i, 2]
-                _collide_all(p, i, side, R1, t1, rp, prof_z, prof_r, nprof, scal, segs, segn,
-                             segk, nseg, wd, wn, wid, tmp)
+                _collide_all(
+                    p,
+                    i,
+                    side,
+                    R1,
+                    t1,
+                    rp,
+                    prof_z,
+                    prof_r,
+                    nprof,
+                    scal,
+                    segs,
+                    segn,
+                    segk,
+                    nseg,
+                    wd,
+                    wn,
+                    wid,
+                    tmp,
+                )
         # Velocity from positions.
         inv_dt = 1.0 / dt
         for a in range(n_act):
@@ -519,9 +573,18 @@ def advance(
                     lx = R1[0, 0, 0] * qx + R1[0, 1, 0] * qy + R1[0, 2, 0] * qz
                     ly = R1[0, 0, 1] * qx + R1[0, 1, 1] * qy + R1[0, 2, 1] * qz
                     lz = R1[0, 0, 2] * qx + R1[0, 1, 2] * qy + R1[0, 2, 2] * qz
-                    vw0 = (p[i, 0] - (R0[0, 0, 0] * lx + R0[0, 0, 1] * ly + R0[0, 0, 2] * lz + t0[0, 0])) * inv_dt
-                    vw1 = (p[i, 1] - (R0[0, 1, 0] * lx + R0[0, 1, 1] * ly + R0[0, 1, 2] * lz + t0[0, 1])) * inv_dt
-                    vw2 = (p[i, 2] - (R0[0, 2, 0] * lx + R0[0, 2, 1] * ly + R0[0, 2, 2] * lz + t0[0, 2])) * inv_dt
+                    vw0 = (
+                        p[i, 0]
+                        - (R0[0, 0, 0] * lx + R0[0, 0, 1] * ly + R0[0, 0, 2] * lz + t0[0, 0])
+                    ) * inv_dt
+                    vw1 = (
+                        p[i, 1]
+                        - (R0[0, 1, 0] * lx + R0[0, 1, 1] * ly + R0[0, 1, 2] * lz + t0[0, 1])
+                    ) * inv_dt
+                    vw2 = (
+                        p[i, 2]
+                        - (R0[0, 2, 0] * lx + R0[0, 2, 1] * ly + R0[0, 2, 2] * lz + t0[0, 2])
+                    ) * inv_dt
                 # Wall shear, full at the first layer (d = rp) and fading with the kernel.
                 fw = wall_visc * wall_w * val / val_rp
                 vw0 = fw * (vw0 - dp[i, 0])

@@ -1,0 +1,137 @@
+"""The particle liquid: mass bookkeeping, no leaks, ground truth, bad input."""
+
+import numpy as np
+import pytest
+from conftest import scripted_pour
+
+from pour_gym import LIQUIDS, Liquid, get_bottle, get_cup, get_liquid
+from pour_gym.liquid import ParticleLiquid, PBFConfig
+from pour_gym.transforms import Pose
+from pour_gym.world import PourWorld
+
+BOTTLE_ASIDE = Pose(np.array([0.0, 0.3, 0.08]), np.eye(3))
+
+
+def _check_mass(v, total):
+    s = v.bottle_ml + v.flight_ml + v.cup_ml + v.spilled_ml
+    assert abs(s - total) <= 1e-9
+    assert v.total_ml == pytest.approx(total, abs=1e-9)
+
+
+def test_mass_conserved_over_a_whole_pour():
+    recs, (x, _) = scripted_pour("water", "small_opening", 400.0, 100.0, 2.5)
+    assert recs[-1].volumes.cup_ml > 150  # it really poured
+    for r in recs:
+        _check_mass(r.volumes, 400.0)
+    assert np.isfinite(x).all()
+
+
+def _random_wrist(n_steps, volume, seed):
+    world = PourWorld("water", "small_opening", "blue")
+    world.reset(volume)
+    rng = np.random.default_rng(seed)
+    for _ in range(n_steps):
+        world.step(float(rng.uniform(-1, 1)))
+        _check_mass(world.volumes(), volume)
+        assert np.isfinite(world.liquid.positions()).all()
+    angle = world.wrist_angle
+    world.close()
+    return angle
+
+
+def test_mass_conserved_under_random_wrist_velocities():
+    _random_wrist(100, 300.0, seed=1)
+
+
+@pytest.mark.slow
+def test_mass_conserved_over_1000_random_steps():
+    _random_wrist(1000, 300.0, seed=2)
+
+
+def _inside_or_above(liquid, container, pose):
+    loc = pose.inverse_apply(liquid.positions())
+    rho = np.hypot(loc[:, 0], loc[:, 1])
+    in_cav = container.in_cavity(rho, loc[:, 2])
+    above = (loc[:, 2] > container.rim_z) & (rho < container.opening_radius)
+    return in_cav | above
+
+
+@pytest.mark.parametrize("seconds", [pytest.param(10.0, marks=pytest.mark.slow), 3.0])
+def test_full_cup_does_not_leak(seconds):
+    cup = get_cup("text")
+    liq = ParticleLiquid(get_liquid("water"), get_bottle("small_opening"), cup, Pose.identity())
+    liq.reset(BOTTLE_ASIDE, 0.0, 90.0)
+    n = liq.n
+    steps = int(seconds / liq.config.substep)
+    for _ in range(0, steps, 240):
+        liq.advance([BOTTLE_ASIDE] * 240, liq.config.substep)
+        assert _inside_or_above(liq, cup, Pose.identity()).all()
+    v = liq.volumes()
+    assert v.cup_ml == pytest.approx(n * liq.particle_volume_ml)
+    assert v.spilled_ml == 0.0
+
+
+def test_shaken_upright_bottle_does_not_leak():
+    world = PourWorld("water", "small_opening", "blue")
+    world.reset(300.0)
+    rng = np.random.default_rng(7)
+    for _ in range(80):
+        # Random wrist motion that stays well short of the ~86 deg onset of 300 ml.
+        cmd = float(rng.uniform(-1, 1)) if world.wrist_angle < np.radians(40) else -1.0
+        world.step(cmd)
+        assert _inside_or_above(world.liquid, world.bottle, world.bottle_pose()).all()
+        assert world.volumes().bottle_ml == pytest.approx(300.0)
+    world.close()
+
+
+@pytest.mark.parametrize("cup_name", ["blue", "text", "patterned"])
+@pytest.mark.parametrize("height_mm", [20.0, 60.0])
+def test_settled_surface_matches_volume_height_function(cup_name, height_mm):
+    cup = get_cup(cup_name)
+    liq = ParticleLiquid(get_liquid("water"), get_bottle("small_opening"), cup, Pose.identity(),
+                         PBFConfig(settle_time=0.0))  # fmt: skip
+    liq.reset(BOTTLE_ASIDE, 0.0, height_mm)
+    liq.advance([BOTTLE_ASIDE] * 360, liq.config.substep)
+    truth = liq.true_cup_height_mm()
+    assert truth == pytest.approx(height_mm, abs=0.2)  # pre-fill rounds to whole particles
+    assert abs(liq.cup_surface_mm() - truth) <= 2.0
+
+
+def test_same_inputs_same_liquid():
+    out = []
+    for _ in range(2):
+        world = PourWorld("water", "small_opening", "blue")
+        world.reset(250.0)
+        for k in range(25):
+            world.step(1.0 if k < 20 else -1.0)
+        out.append(world.liquid.positions())
+        world.close()
+    assert np.array_equal(out[0], out[1])
+
+
+def test_bad_input_errors():
+    with pytest.raises(ValueError, match="carbonated_water, milk, olive_oil, orange_juice, water"):
+        PourWorld("honey")
+    with pytest.raises(ValueError, match="small_opening, wide_opening"):
+        PourWorld("water", "jar")
+    with pytest.raises(ValueError, match="blue, patterned, text"):
+        PourWorld("water", "small_opening", "mug")
+    world = PourWorld()
+    with pytest.raises(ValueError, match=r"initial_volume_ml must be in \[0, 671\]"):
+        world.reset(900.0)
+    with pytest.raises(ValueError, match="initial_volume_ml"):
+        world.reset(-1.0)
+    with pytest.raises(ValueError, match=r"initial_cup_height_mm must be in \[0, 100\)"):
+        world.reset(300.0, 120.0)
+    world.close()
+    with pytest.raises(ValueError, match="spacing"):
+        PBFConfig(spacing=0.5)
+
+
+def test_custom_liquid():
+    honey_like = Liquid("syrup", density=1300.0, viscosity=2.0, refractive_index=1.49,
+                        transparent=True)  # fmt: skip
+    assert get_liquid(honey_like) is honey_like
+    assert set(LIQUIDS) == {"water", "carbonated_water", "olive_oil", "milk", "orange_juice"}
+    with pytest.raises(ValueError, match="viscosity"):
+        Liquid("bad", 1000.0, -1.0, 1.33, True)
