@@ -204,9 +204,9 @@ class Container:
             a0, b0 = k * segments, (k + 1) * segments
             for j in range(segments):
                 j1 = (j + 1) % segments
-                # The profile runs inside-up then outside-down; this winding faces the material's
-                # outside on both skins.
-                idx += [a0 + j, a0 + j1, b0 + j, b0 + j, a0 + j1, b0 + j1]
+                # The profile runs inside-up then outside-down; this winding puts the front
+                # face toward the cavity on the inner skin and outward on the outer skin.
+                idx += [a0 + j, b0 + j, a0 + j1, b0 + j, b0 + j1, a0 + j1]
         out = (vertices.astype(np.float64), np.asarray(idx, dtype=np.int32))
         self._cache[key] = out
         return out

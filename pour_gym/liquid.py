@@ -434,3 +434,15 @@ class ParticleLiquid:
     def bottle_liquid_mass(self) -> float:
         """Mass of the liquid inside the bottle, kg."""
         return self.volumes().bottle_ml * 1e-6 * self.liquid.density
+
+    def view(self):
+        """What the depth camera sees of this liquid: surface height and stream particles."""
+        from pour_gym.sensor import LiquidView
+
+        # The surface lies where the cup's liquid volume fills it: PBF compresses ~2 % under
+        # gravity, so the particle tops would read ~1.5 mm low at 60 mm.
+        cup_ml = self.volumes().cup_ml
+        s = float(self.cup.height_mm(cup_ml)) if cup_ml > 0 else None
+        z = None if s is None else float(self.cup_pose.position[2] + self.cup.floor_z + s * 1e-3)
+        stream = self._x[self._region == K.REGION_FLIGHT]
+        return LiquidView(z, stream, 0.5 * self._spacing)
