@@ -16,6 +16,22 @@ def _bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _static(args: argparse.Namespace) -> int:
+    from pour_gym.static import print_table, static_error
+
+    liquids = args.liquid or ["water", "milk"]
+    results = [static_error(liq, args.height, args.cup, args.frames, args.seed) for liq in liquids]
+    print_table(results)
+    return 0
+
+
+def _fit_kalman(args: argparse.Namespace) -> int:
+    from pour_gym.kalman_fit import main as fit_main
+
+    fit_main(write=not args.dry_run)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="pour-gym", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -23,6 +39,16 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--part", choices=["all", "physics"], default="all")
     b.add_argument("--volume", type=float, default=400.0, help="initial volume, ml")
     b.set_defaults(func=_bench)
+    s = sub.add_parser("static", help="the paper's Table 1: static height error at 60 mm")
+    s.add_argument("--liquid", action="append", help="liquid (repeatable; default water, milk)")
+    s.add_argument("--height", type=float, default=60.0, help="true liquid height, mm")
+    s.add_argument("--cup", default="blue", help="cup: blue, text or patterned")
+    s.add_argument("--frames", type=int, default=200)
+    s.add_argument("--seed", type=int, default=0)
+    s.set_defaults(func=_static)
+    k = sub.add_parser("fit-kalman", help="fit the Kalman filter's R and q from simulated pours")
+    k.add_argument("--dry-run", action="store_true", help="print, do not write kalman.yml")
+    k.set_defaults(func=_fit_kalman)
     return parser
 
 

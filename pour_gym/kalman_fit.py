@@ -1,0 +1,102 @@
+"""``pour-gym fit-kalman``: fit the Kalman filter's R and q from recorded simulated pours.
+
+For each optical class (transparent: water; opaque: milk) a few scripted pours are recorded with
+conditions outside the evaluation grid. R is the mean squared error of the per-frame height
+(after Eq. 1) against the ground truth; q maximises the filter's innovation likelihood of the
+recorded measurement sequences given that R. The result is written to
+``pour_gym/data/kalman.yml`` with the command that produced it.
+"""
+
+from __future__ import annotations
+
+import sys
+from importlib import resources
+
+import numpy as np
+import yaml
+
+from pour_gym.kalman import KALMAN_FILE, HeightFilter, KalmanParams
+from pour_gym.pours import servo_velocity
+from pour_gym.sensing import HeightSensing
+from pour_gym.world import PourWorld
+
+#: (liquid, initial volume ml, tilt deg, hold s, seed): off the grid's 50 ml steps.
+RECORDINGS = {
+    "transparent": [("water", 330.0, 97.0, 2.0, 11), ("water", 430.0, 92.0, 2.5, 12)],
+    "opaque": [("milk", 330.0, 97.0, 2.0, 13), ("milk", 430.0, 92.0, 2.5, 14)],
+}
+
+
+def record_pour(liquid, volume, tilt_deg, hold_s, seed, progress=None):
+    """Per-step (measured height or None, true height) of one scripted pour, mm."""
+    world = PourWorld(liquid, "small_opening", "blue")
+    world.reset(volume)
+    rng = np.random.default_rng(seed)
+    sensing = HeightSensing(world)
+    sensing.reset(rng)
+    meas, truth = [], []
+    phase, held = "tilt", 0
+    target = np.radians(tilt_deg)
+    while phase != "done":
+        if phase == "tilt" and abs(world.wrist_angle - target) < np.radians(1):
+            phase = "hold"
+        if phase == "hold":
+            held += 1
+            if held * world.control_dt >= hold_s:
+                phase = "back"
+        if phase == "back" and world.wrist_angle < np.radians(1):
+            phase = "settle"
+            held = 0
+        if phase == "settle":
+            held += 1
+            if held * world.control_dt >= 1.5:
+                phase = "done"
+        world.step(servo_velocity(world, target if phase in ("tilt", "hold") else 0.0))
+        r = sensing.step(rng)
+        meas.append(r.measured_mm)
+        truth.append(world.true_height_mm())
+        if progress is not None:
+            progress.update(1)
+    world.close()
+    return meas, truth
+
+
+def fit(recordings, dt: float) -> tuple[KalmanParams, dict]:
+    err = np.concatenate(
+        [[m - t for m, t in zip(ms, ts, strict=True) if m is not None] for ms, ts in recordings]
+    )
+    r = float(np.mean(err**2))
+    qs = np.logspace(0, 5, 26)
+    ll = []
+    for q in qs:
+        f = HeightFilter(KalmanParams(r, float(q)), dt)
+        ll.append(sum(f.log_likelihood_of(ms) for ms, _ in recordings))
+    q = float(qs[int(np.argmax(ll))])
+    return KalmanParams(r, q), {"frames": int(len(err)), "bias_mm": float(np.mean(err))}
+
+
+def main(write: bool = True) -> dict:
+    from tqdm import tqdm
+
+    out = {}
+    dt = 0.1
+    for cls, runs in RECORDINGS.items():
+        recs = []
+        with tqdm(desc=f"recording {cls} pours", unit="step") as bar:
+            for run in runs:
+                recs.append(record_pour(*run, progress=bar))
+        params, info = fit(recs, dt)
+        out[cls] = {"r_mm2": round(params.r, 5), "q_mm2_per_s3": round(params.q, 3), **info}
+        print(f"{cls}: R = {params.r:.4f} mm^2, q = {params.q:.1f} mm^2/s^3 "
+              f"({info['frames']} frames, bias {info['bias_mm']:+.2f} mm)")  # fmt: skip
+    if write:
+        path = resources.files("pour_gym.data").joinpath(KALMAN_FILE)
+        header = (
+            "# Fitted by `pour-gym fit-kalman` (pour_gym/kalman_fit.py) from simulated pours:\n"
+            f"# {yaml.safe_dump(RECORDINGS, default_flow_style=True, width=10**6).strip()}\n"
+            f"# command: {' '.join(['pour-gym', *sys.argv[1:]]) or 'pour-gym fit-kalman'}\n"
+        )
+        with open(str(path), "w") as fh:
+            fh.write(header + yaml.safe_dump(out, sort_keys=False))
+        print(f"wrote {path}")
+    return out
