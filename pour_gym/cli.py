@@ -32,6 +32,13 @@ def _fit_kalman(args: argparse.Namespace) -> int:
     return 0
 
 
+def _evaluate(args: argparse.Namespace) -> int:
+    from pour_gym.evaluate import main as eval_main
+
+    eval_main(args.agent, args.experiment, args.pours, args.workers, args.out, args.grid)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="pour-gym", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -49,6 +56,14 @@ def build_parser() -> argparse.ArgumentParser:
     k = sub.add_parser("fit-kalman", help="fit the Kalman filter's R and q from simulated pours")
     k.add_argument("--dry-run", action="store_true", help="print, do not write kalman.yml")
     k.set_defaults(func=_fit_kalman)
+    e = sub.add_parser("evaluate", help="rerun the paper's experiments with an agent")
+    e.add_argument("--agent", default="p-controller", help="p-controller or ppo:PATH")
+    e.add_argument("--experiment", default="all", help="experiment name(s), comma-separated, or all")
+    e.add_argument("--pours", type=int, default=None, help="pours per condition (default: grid's)")
+    e.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="processes")
+    e.add_argument("--out", default="runs/evaluate", help="output folder")
+    e.add_argument("--grid", default=None, help="experiment grid YAML (default configs/experiments.yml)")
+    e.set_defaults(func=_evaluate)
     return parser
 
 

@@ -2,8 +2,9 @@
 
 1. Table plane by RANSAC on the point cloud (camera frame).
 2. Points above the table.
-3. The cup: its rim (the highest ring of points above the table) projected onto the table plane,
-   a circle by RANSAC refined by least squares. Found once per episode and reused.
+3. The cup: the object standing on the table; its rim (the highest ring of its points)
+   projected onto the table plane, a circle by RANSAC refined by least squares, whose inner
+   edge is the cup's inner radius. Found once per episode and reused.
 4. A reduced-diameter region inside the cup; h_r is the mean height of its points above the
    cup's inner floor.
 5. For a transparent liquid, Eq. 1: h = s / (s - cos a) h_r, s = sqrt(n^2 - 1 + cos^2 a), with a
@@ -53,7 +54,7 @@ class PerceptionConfig:
 
 @dataclass(frozen=True)
 class CupModel:
-    """The cup as found: table plane (n . p = d, n up, camera frame), rim circle centre and radius."""
+    """The cup as found: table plane (n . p = d, n up, camera frame), rim centre and inner radius."""
 
     normal: np.ndarray
     offset: float
@@ -199,23 +200,44 @@ class LiquidHeightEstimator:
         e1 /= np.linalg.norm(e1)
         e2 = np.cross(nrm, e1)
         xy_all = np.column_stack([obj @ e1, obj @ e2])
-        # The cup is the object standing on the table: connected cells (5 mm) of points above
-        # the table that include points low on it. A held bottle does not touch the table.
+        # The cup is the object the camera is aimed at: of the connected groups of 5 mm cells
+        # of points above the table that rise at least 3 cm, the one nearest the optical axis
+        # (the paper places the cup so that the camera looks into it); 200 points at least, so
+        # that a few splinters of an edge cannot pass for it.
         cell = 0.005
         ij = np.floor((xy_all - xy_all.min(0)) / cell).astype(int)
         grid = np.zeros(ij.max(0) + 1, bool)
         grid[ij[:, 0], ij[:, 1]] = True
         labels, n_lab = ndimage.label(grid, structure=np.ones((3, 3)))
         lab = labels[ij[:, 0], ij[:, 1]]
-        standing = [k for k in np.unique(lab[ho < 0.02]) if ho[lab == k].max() > 0.03]
-        if len(standing) == 0:
-            raise RuntimeError("no object stands on the table")
-        sizes = [np.sum(lab == k) for k in standing]
-        mine = lab == standing[int(np.argmax(sizes))]
+        tall = [
+            k for k in range(1, n_lab + 1)
+            if np.sum(lab == k) >= 200 and ho[lab == k].max() > 0.03
+        ]  # fmt: skip
+        if not tall:
+            raise RuntimeError("no object on the table")
+        off_axis = []
+        for k in tall:
+            c = obj[lab == k].mean(0)
+            off_axis.append(np.hypot(c[0], c[1]) / c[2])
+        mine = lab == tall[int(np.argmin(off_axis))]
         obj, ho, xy_all = obj[mine], ho[mine], xy_all[mine]
-        top = np.percentile(ho, 99.5)
-        xy = xy_all[ho > top - cfg.rim_band]
-        c2, r = _circle_ransac(xy, rng, cfg.circle_iters, cfg.circle_tol)
+        # The rim: the highest 1 mm height bin that holds a real ring of points (noise at the
+        # rim's edges scatters a few points millimetres above it).
+        bins = np.arange(ho.min(), ho.max() + 0.001, 0.001)
+        counts, edges = np.histogram(ho, bins=bins)
+        need = 25
+        full = np.nonzero(counts >= need)[0]
+        top = float(edges[full[-1] + 1]) if len(full) else float(np.percentile(ho, 99))
+        xy = xy_all[(ho > top - cfg.rim_band) & (ho <= top + 0.001)]
+        if len(xy) < 10:
+            raise RuntimeError("no cup rim found")
+        c2, r_mid = _circle_ransac(xy, rng, cfg.circle_iters, cfg.circle_tol)
+        # The rim is an annulus, wall-thick: its inner edge lies sqrt(3) standard deviations of
+        # the radial spread inside the fitted mid-circle (uniform annulus).
+        d = np.linalg.norm(xy - c2, axis=1)
+        inl = np.abs(d - r_mid) < 2 * cfg.circle_tol
+        r = float(r_mid - np.sqrt(3.0) * np.std(d[inl]))
         center = c2[0] * e1 + c2[1] * e2 + off * nrm
         self._basis = (e1, e2)
         self.cup = CupModel(nrm, off, center, r, float(top))

@@ -1,0 +1,63 @@
+"""Tune the P-controller's gains on conditions outside the evaluation grid.
+
+``python -m agents.tune [--workers N]`` runs every gain combination of ``GRID`` on the pours of
+``CONDITIONS`` (volumes and targets off the grid's steps, other seeds), scores each by mean
+absolute error + spill, and writes the best to ``agents/p_controller.yml``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import multiprocessing as mp
+from pathlib import Path
+
+import numpy as np
+import yaml
+from tqdm import tqdm
+
+from pour_gym.evaluate import PourSpec, run_pour
+
+GRID = {
+    "kp": [0.03, 0.08],
+    "slow_band_mm": [8.0, 16.0],
+    "search_speed": [0.15, 0.3],
+    "stop_margin_mm": [1.0, 3.0],
+}
+CONDITIONS = [
+    PourSpec("tune", "w", "water", "small_opening", "blue", 375.0, 45.0, 0.0, 101),
+    PourSpec("tune", "m", "milk", "small_opening", "blue", 325.0, 35.0, 0.0, 102),
+]
+
+
+def _job(args):
+    gains, spec = args
+    agent = "p-controller:" + ",".join(f"{k}={v}" for k, v in gains.items())
+    return gains, run_pour(spec, agent)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--workers", type=int, default=2)
+    args = ap.parse_args()
+    combos = [dict(zip(GRID, vals, strict=True)) for vals in itertools.product(*GRID.values())]
+    jobs = [(g, s) for g in combos for s in CONDITIONS]
+    scores: dict = {}
+    with mp.get_context("spawn").Pool(args.workers) as pool:
+        for gains, row in tqdm(pool.imap(_job, jobs), total=len(jobs), desc="tuning"):
+            scores.setdefault(tuple(gains.items()), []).append(
+                row["abs_error_mm"] + 0.5 * row["spill_ml"]
+            )
+    ranked = sorted(scores.items(), key=lambda kv: np.mean(kv[1]))
+    for g, s in ranked[:5]:
+        print(dict(g), f"score {np.mean(s):.2f}")
+    best = dict(ranked[0][0])
+    out = {"gains": best, "score_mm": float(np.mean(ranked[0][1])),
+           "command": "python -m agents.tune", "grid": GRID,
+           "conditions": [s.__dict__ for s in CONDITIONS]}  # fmt: skip
+    Path(__file__).with_name("p_controller.yml").write_text(yaml.safe_dump(out, sort_keys=False))
+    print("wrote agents/p_controller.yml:", best)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,362 @@
+"""``pour-gym evaluate``: rerun the paper's experiments (Sec. 4) with an agent.
+
+Expands the grid of ``configs/experiments.yml`` into pours (random choices from the grid's fixed
+seed, so a grid is the same every run), runs them in a process pool with a progress bar, and
+writes ``pours.csv``, ``summary.md``, one figure per experiment, ``config.yml`` and
+``command.txt`` into the output folder.
+"""
+
+from __future__ import annotations
+
+import csv
+import multiprocessing as mp
+import sys
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from pour_gym.containers import BOTTLES, CUPS, get_cup
+from pour_gym.liquids import LIQUIDS
+from pour_gym.task import RIM_MARGIN_MM, VOLUME_MARGIN_ML
+
+VARY_KEYS = ("liquid", "bottle", "cup", "initial_volume_ml", "target_height_mm",
+             "initial_cup_height_mm")  # fmt: skip
+#: Worst 10-pour trial per cup in ml, Do & Burgard Sec. 4.7, and Schenck & Fox's mean error.
+PAPER_WORST_ML = {"blue": 23.9, "text": 13.2, "patterned": 30.5}
+SCHENCK_FOX_ML = 38.0
+CSV_COLUMNS = (
+    "experiment", "condition", "liquid", "bottle", "cup", "initial_volume_ml",
+    "target_height_mm", "initial_cup_height_mm", "seed", "final_true_height_mm",
+    "error_mm", "abs_error_mm", "error_ml", "abs_error_ml", "spill_ml", "duration_s",
+    "success", "steps", "terminated",
+)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class PourSpec:
+    """One pour of the grid."""
+
+    experiment: str
+    condition: str
+    liquid: str
+    bottle: str
+    cup: str
+    initial_volume_ml: float
+    target_height_mm: float
+    initial_cup_height_mm: float
+    seed: int
+
+
+def default_grid_path() -> Path:
+    here = Path(__file__).resolve().parent.parent / "configs" / "experiments.yml"
+    return here
+
+
+def load_grid(path: str | Path | None = None) -> dict:
+    """Read and validate an experiment grid (raises ValueError naming the valid values)."""
+    path = Path(path) if path else default_grid_path()
+    grid = yaml.safe_load(Path(path).read_text())
+    validate_grid(grid)
+    return grid
+
+
+def _check_value(key: str, value, where: str) -> None:
+    catalogs = {"liquid": LIQUIDS, "bottle": BOTTLES, "cup": CUPS}
+    values = value if isinstance(value, list) else [value]
+    for v in values:
+        if key in catalogs:
+            if v not in catalogs[key]:
+                raise ValueError(
+                    f"{where}: unknown {key} {v!r}; valid: {', '.join(sorted(catalogs[key]))}"
+                )
+        elif not isinstance(v, (int, float)) or not np.isfinite(v) or v < 0:
+            raise ValueError(f"{where}: {key} must be a number >= 0, got {v!r}")
+
+
+def validate_grid(grid: dict) -> None:
+    for k in ("seed", "pours_per_condition", "defaults", "experiments"):
+        if k not in grid:
+            raise ValueError(f"experiment grid: missing key {k!r}")
+    for key, val in grid["defaults"].items():
+        if key not in VARY_KEYS:
+            raise ValueError(f"defaults: unknown key {key!r}; valid: {', '.join(VARY_KEYS)}")
+        _check_value(key, val, "defaults")
+    for name, exp in grid["experiments"].items():
+        vary = exp.get("vary")
+        if vary not in VARY_KEYS:
+            raise ValueError(f"experiment {name!r}: vary must be one of {', '.join(VARY_KEYS)}")
+        if not exp.get("conditions"):
+            raise ValueError(f"experiment {name!r}: conditions must be a non-empty list")
+        for c in exp["conditions"]:
+            _check_value(vary, c, f"experiment {name!r}")
+        for liq in exp.get("liquids", []):
+            _check_value("liquid", liq, f"experiment {name!r}")
+        for key, val in exp.get("fixed", {}).items():
+            if key not in VARY_KEYS:
+                raise ValueError(f"experiment {name!r}: unknown fixed key {key!r}")
+            _check_value(key, val, f"experiment {name!r}")
+
+
+def _draw(rng: np.random.Generator, task: dict) -> dict:
+    """Resolve list values under the paper's rules."""
+    cup = get_cup(task["cup"])
+    pres = task["initial_cup_height_mm"]
+    pres = pres if isinstance(pres, list) else [pres]
+    vols = task["initial_volume_ml"]
+    vols = vols if isinstance(vols, list) else [vols]
+    tgts = task["target_height_mm"]
+    tgts = tgts if isinstance(tgts, list) else [tgts]
+    pre = float(pres[int(rng.integers(len(pres)))])
+    gap = 10.0 if pre > 0 else 0.0
+    pairs = [
+        (float(v), float(t))
+        for v in vols
+        for t in tgts
+        if t >= pre + gap
+        and t > pre
+        and t <= cup.inner_height * 1e3 - RIM_MARGIN_MM
+        and v >= cup.volume_ml(t) - cup.volume_ml(pre) + VOLUME_MARGIN_ML
+    ]
+    if not pairs:
+        raise ValueError(f"no volume/target pair fits {task}")
+    v, t = pairs[int(rng.integers(len(pairs)))]
+    return {**task, "initial_volume_ml": v, "target_height_mm": t, "initial_cup_height_mm": pre}
+
+
+def expand(grid: dict, experiments: list[str] | None = None, pours: int | None = None):
+    """The pours of the chosen experiments (all if None), ``pours`` per condition."""
+    names = list(grid["experiments"])
+    if experiments is not None:
+        unknown = [e for e in experiments if e not in grid["experiments"]]
+        if unknown:
+            raise ValueError(f"unknown experiment(s) {unknown}; valid: {', '.join(names)}, all")
+        names = [n for n in names if n in experiments]
+    n_pours = int(pours or grid["pours_per_condition"])
+    specs: list[PourSpec] = []
+    for idx, name in enumerate(grid["experiments"]):
+        exp = grid["experiments"][name]
+        # One generator per experiment, so a subset of experiments draws the same pours.
+        rng = np.random.default_rng([int(grid["seed"]), idx])
+        liquids = [None] if exp["vary"] == "liquid" else exp.get("liquids", ["water"])
+        for liq in liquids:
+            for cond in exp["conditions"]:
+                for _ in range(int(grid["pours_per_condition"])):
+                    task = {**grid["defaults"], **exp.get("fixed", {}), exp["vary"]: cond}
+                    if liq is not None:
+                        task["liquid"] = liq
+                    t = _draw(rng, task)
+                    seed = int(rng.integers(2**31 - 1))
+                    label = exp.get("label", str(cond))
+                    spec = PourSpec(name, label, t["liquid"], t["bottle"], t["cup"],
+                                    t["initial_volume_ml"], t["target_height_mm"],
+                                    t["initial_cup_height_mm"], seed)  # fmt: skip
+                    specs.append(spec)
+        if name not in names:
+            specs = [s for s in specs if s.experiment != name]
+    # Keep the first n_pours of every (experiment, liquid, condition) group.
+    seen: dict = {}
+    out = []
+    for s in specs:
+        k = (s.experiment, s.liquid, s.condition)
+        seen[k] = seen.get(k, 0) + 1
+        if seen[k] <= n_pours:
+            out.append(s)
+    return out
+
+
+def make_agent(agent: str):
+    """``p-controller[:key=value,...]`` or ``ppo:PATH`` (a stable-baselines3 PPO zip)."""
+    if agent == "p-controller" or agent.startswith("p-controller:"):
+        from agents.p_controller import PController
+
+        kw = {}
+        if ":" in agent:
+            for item in agent.split(":", 1)[1].split(","):
+                k, v = item.split("=")
+                kw[k.strip()] = float(v)
+        return PController(**kw)
+    if agent.startswith("ppo:"):
+        from stable_baselines3 import PPO
+
+        return PPO.load(agent[4:], device="cpu")
+    raise ValueError(f"unknown agent {agent!r}; valid: p-controller, ppo:PATH")
+
+
+def run_pour(spec: PourSpec, agent: str = "p-controller") -> dict:
+    """Run one pour to its end and score it against the settled ground truth."""
+    import gymnasium as gym
+
+    import pour_gym  # noqa: F401  (registers Pour-v0)
+
+    policy = make_agent(agent)
+    env = gym.make(
+        "Pour-v0",
+        liquid=spec.liquid,
+        bottle=spec.bottle,
+        cup=spec.cup,
+        initial_volume_ml=spec.initial_volume_ml,
+        target_height_mm=spec.target_height_mm,
+        initial_cup_height_mm=spec.initial_cup_height_mm,
+    )
+    obs, info = env.reset(seed=spec.seed)
+    state, start = None, np.array([True])
+    steps, terminated, truncated = 0, False, False
+    while not (terminated or truncated):
+        action, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
+        start = np.array([False])
+        obs, _, terminated, truncated, info = env.step(action)
+        steps += 1
+    env.close()
+    cup = get_cup(spec.cup)
+    final = info["true_height_mm"]
+    err = final - spec.target_height_mm
+    err_ml = float(cup.volume_ml(final) - cup.volume_ml(spec.target_height_mm))
+    return {
+        **asdict(spec),
+        "final_true_height_mm": round(final, 4),
+        "error_mm": round(err, 4),
+        "abs_error_mm": round(abs(err), 4),
+        "error_ml": round(err_ml, 4),
+        "abs_error_ml": round(abs(err_ml), 4),
+        "spill_ml": round(info["spilled_ml"], 4),
+        "duration_s": round(steps * 0.1, 2),
+        "success": bool(info["is_success"]),
+        "steps": steps,
+        "terminated": bool(terminated),
+    }
+
+
+def _worker(args):
+    return run_pour(*args)
+
+
+def run_grid(specs: list[PourSpec], agent: str, workers: int) -> list[dict]:
+    from tqdm import tqdm
+
+    rows = []
+    jobs = [(s, agent) for s in specs]
+    if workers <= 1:
+        for j in tqdm(jobs, desc="pours", unit="pour"):
+            rows.append(_worker(j))
+    else:
+        with mp.get_context("spawn").Pool(workers) as pool:
+            for row in tqdm(pool.imap(_worker, jobs), total=len(jobs), desc="pours", unit="pour"):
+                rows.append(row)
+    return rows
+
+
+def summarize(rows: list[dict]) -> tuple[list[dict], list[dict]]:
+    """Per-condition statistics, and the per-cup worst 10-pour trial in ml."""
+    groups: dict = {}
+    for r in rows:
+        groups.setdefault((r["experiment"], r["liquid"], r["condition"]), []).append(r)
+    table = []
+    for (exp, liq, cond), rs in groups.items():
+        e = np.array([r["abs_error_mm"] for r in rs])
+        table.append({
+            "experiment": exp, "liquid": liq, "condition": cond, "n": len(rs),
+            "mean_abs_mm": float(e.mean()), "std_mm": float(e.std()), "max_mm": float(e.max()),
+            "mean_signed_mm": float(np.mean([r["error_mm"] for r in rs])),
+            "mean_abs_ml": float(np.mean([r["abs_error_ml"] for r in rs])),
+            "spill_ml": float(np.mean([r["spill_ml"] for r in rs])),
+            "time_s": float(np.mean([r["duration_s"] for r in rs])),
+            "success": float(np.mean([r["success"] for r in rs])),
+            "cup": rs[0]["cup"],
+        })  # fmt: skip
+    worst = []
+    for cup in CUPS:
+        cands = [t for t in table if t["cup"] == cup]
+        if cands:
+            w = max(cands, key=lambda t: t["mean_abs_ml"])
+            worst.append({"cup": cup, "worst_ml": w["mean_abs_ml"], "trial": w,
+                          "paper_ml": PAPER_WORST_ML[cup]})  # fmt: skip
+    return table, worst
+
+
+def write_outputs(out: Path, rows, table, worst, config: dict, command: str, wall_s: float):
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / "pours.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=CSV_COLUMNS)
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: r[k] for k in CSV_COLUMNS})
+    lines = [
+        "# pour_gym evaluation",
+        "",
+        f"Command: `{command}`  ",
+        f"Pours: {len(rows)}, wall time {wall_s / 60:.1f} min.",
+        "",
+        "| experiment | liquid | condition | n | mean abs err mm | std mm | max mm | "
+        "mean signed mm | spill ml | time s | success |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for t in table:
+        lines.append(
+            f"| {t['experiment']} | {t['liquid']} | {t['condition']} | {t['n']} | "
+            f"{t['mean_abs_mm']:.2f} | {t['std_mm']:.2f} | {t['max_mm']:.2f} | "
+            f"{t['mean_signed_mm']:+.2f} | {t['spill_ml']:.2f} | {t['time_s']:.1f} | "
+            f"{100 * t['success']:.0f} % |"
+        )
+    lines += ["", "Worst trial per cup, mean abs volume error (paper: Do & Burgard Sec. 4.7; "
+              f"Schenck & Fox: {SCHENCK_FOX_ML:.0f} ml)", "",
+              "| cup | worst trial | sim ml | paper ml |", "|---|---|---|---|"]  # fmt: skip
+    for w in worst:
+        tr = w["trial"]
+        lines.append(f"| {w['cup']} | {tr['experiment']}/{tr['liquid']}/{tr['condition']} | "
+                     f"{w['worst_ml']:.1f} | {w['paper_ml']:.1f} |")  # fmt: skip
+    (out / "summary.md").write_text("\n".join(lines) + "\n")
+    (out / "config.yml").write_text(yaml.safe_dump(config, sort_keys=False))
+    (out / "command.txt").write_text(command + "\n")
+    _figures(out, table)
+    return "\n".join(lines)
+
+
+def _figures(out: Path, table: list[dict]) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    for exp in dict.fromkeys(t["experiment"] for t in table):
+        rows = [t for t in table if t["experiment"] == exp]
+        conds = list(dict.fromkeys(t["condition"] for t in rows))
+        liqs = list(dict.fromkeys(t["liquid"] for t in rows))
+        fig, ax = plt.subplots(figsize=(max(4, 1.2 * len(conds) * len(liqs)), 3.2))
+        width = 0.8 / len(liqs)
+        for j, liq in enumerate(liqs):
+            for i, c in enumerate(conds):
+                t = next((t for t in rows if t["liquid"] == liq and t["condition"] == c), None)
+                if t is None:
+                    continue
+                x = i + (j - (len(liqs) - 1) / 2) * width
+                ax.bar(x, t["mean_abs_mm"], width * 0.9, yerr=t["std_mm"], capsize=3,
+                       color=f"C{j}", label=liq if i == 0 else None)  # fmt: skip
+                ax.plot(x, t["max_mm"], "kx")
+        ax.set_xticks(range(len(conds)), conds if exp != "liquids" else [""] * len(conds))
+        ax.set_ylabel("abs. error [mm]")
+        ax.set_title(f"{exp} (bars: mean, whiskers: std, x: max)")
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        fig.savefig(out / f"fig_{exp}.png", dpi=110)
+        plt.close(fig)
+
+
+def main(agent: str, experiment: str, pours: int | None, workers: int, out: str,
+         grid_path: str | None = None) -> list[dict]:  # fmt: skip
+    grid = load_grid(grid_path)
+    exps = None if experiment == "all" else [e.strip() for e in experiment.split(",")]
+    specs = expand(grid, exps, pours)
+    make_agent(agent)  # fail early on a bad agent
+    t0 = time.perf_counter()
+    rows = run_grid(specs, agent, workers)
+    wall = time.perf_counter() - t0
+    table, worst = summarize(rows)
+    command = " ".join(["pour-gym", *sys.argv[1:]]) if sys.argv[1:] else "pour-gym evaluate"
+    config = {"grid": grid, "args": {"agent": agent, "experiment": experiment, "pours": pours,
+                                     "workers": workers, "out": out}}  # fmt: skip
+    text = write_outputs(Path(out), rows, table, worst, config, command, wall)
+    print(text)
+    return rows

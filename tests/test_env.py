@@ -1,0 +1,163 @@
+"""Pour-v0: API checkers, determinism, vector envs, a scripted pour, bad input."""
+
+import subprocess
+import sys
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env as gym_check_env
+from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+import pour_gym  # noqa: F401
+
+FIXED = dict(liquid="milk", bottle="small_opening", cup="text", initial_volume_ml=200.0,
+             target_height_mm=30.0)  # fmt: skip
+
+
+@pytest.mark.parametrize("kwargs", [{}, FIXED], ids=["default", "fixed"])
+def test_checkers_pass_without_warnings(kwargs):
+    env = gym.make("Pour-v0", **kwargs)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        gym_check_env(env.unwrapped, skip_render_check=True)
+        sb3_check_env(env.unwrapped, warn=True)
+    msgs = [str(w.message) for w in caught if "gymnasium" in w.filename or "stable" in w.filename]
+    assert not msgs, msgs
+    env.close()
+
+
+def _rollout(seed, n=12, **kwargs):
+    env = gym.make("Pour-v0", **{**FIXED, **kwargs})
+    obs, info = env.reset(seed=seed)
+    out = [obs.tobytes(), repr(sorted(info.items()))]
+    for k in range(n):
+        obs, r, term, trunc, info = env.step(np.array([1.0 if k < 9 else 0.0], np.float32))
+        out += [obs.tobytes(), repr(r), repr(sorted(info.items()))]
+    env.close()
+    return out
+
+
+def test_same_seed_same_everything():
+    assert _rollout(3) == _rollout(3)
+
+
+def test_same_seed_same_everything_across_processes():
+    code = (
+        "import hashlib, sys; sys.path.insert(0, 'tests');"
+        "from test_env import _rollout;"
+        "print(hashlib.sha256(repr(_rollout(4)).encode()).hexdigest())"
+    )
+    here = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                           check=True).stdout.split()[-1] for _ in range(2)]  # fmt: skip
+    import hashlib
+
+    assert here[0] == here[1] == hashlib.sha256(repr(_rollout(4)).encode()).hexdigest()
+
+
+def test_different_seeds_different_tasks():
+    env = gym.make("Pour-v0")
+    tasks = set()
+    for seed in range(6):
+        _, info = env.reset(seed=seed)
+        tasks.add((info["liquid"], info["bottle"], info["cup"], info["initial_volume_ml"],
+                   info["target_height_mm"]))  # fmt: skip
+    env.close()
+    assert len(tasks) >= 4
+
+
+def test_mass_constant_and_close_twice():
+    env = gym.make("Pour-v0", **FIXED)
+    _, info = env.reset(seed=0)
+    total = info["bottle_ml"] + info["cup_ml"] + info["in_flight_ml"] + info["spilled_ml"]
+    rng = np.random.default_rng(0)
+    for _ in range(30):
+        _, _, term, trunc, info = env.step(rng.uniform(-1, 1, 1).astype(np.float32))
+        s = info["bottle_ml"] + info["cup_ml"] + info["in_flight_ml"] + info["spilled_ml"]
+        assert abs(s - total) <= 1e-9
+        if term or trunc:
+            break
+    env.close()
+    env.close()
+
+
+def test_vector_envs_run():
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    venv = gym.make_vec("Pour-v0", num_envs=2, vectorization_mode="async", **FIXED)
+    obs, _ = venv.reset(seed=1)
+    assert obs.shape == (2, 9)
+    obs, r, term, trunc, info = venv.step(np.ones((2, 1), np.float32))
+    assert r.shape == (2,)
+    venv.close()
+    sb3 = make_vec_env("Pour-v0", n_envs=2, vec_env_cls=SubprocVecEnv, env_kwargs=FIXED, seed=0)
+    obs = sb3.reset()
+    obs, r, done, infos = sb3.step(np.ones((2, 1), np.float32))
+    assert obs.shape == (2, 9) and len(infos) == 2
+    sb3.close()
+
+
+def test_scripted_open_loop_pour_raises_height_and_ends():
+    env = gym.make("Pour-v0", **FIXED)
+    obs, info = env.reset(seed=0)
+    h0 = info["true_height_mm"]
+    term = trunc = False
+    k = 0
+    while not (term or trunc):
+        a = 1.0 if k < 17 else (0.0 if k < 30 else -1.0)  # tilt past onset, hold, tilt back
+        obs, r, term, trunc, info = env.step(np.array([a], np.float32))
+        k += 1
+    env.close()
+    assert term and not trunc
+    assert info["true_height_mm"] > h0 + 10.0
+    assert info["wrist_angle_rad"] < np.radians(2)
+    assert "is_success" in info and "reward_progress" in info
+
+
+def test_render_rgb_array():
+    env = gym.make("Pour-v0", render_mode="rgb_array", **FIXED)
+    env.reset(seed=0)
+    img = env.render()
+    assert img.shape == (480, 640, 3) and img.dtype == np.uint8
+    env.close()
+
+
+def test_depth_observation():
+    env = gym.make("Pour-v0", observe_depth=True, **FIXED)
+    obs, _ = env.reset(seed=0)
+    assert obs["depth"].shape == (64, 64) and obs["state"].shape == (9,)
+    assert env.observation_space.contains(obs)
+    env.close()
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(liquid="honey"), "carbonated_water, milk, olive_oil, orange_juice, water"),
+        (dict(bottle="jar"), "small_opening, wide_opening"),
+        (dict(cup="mug"), "blue, patterned, text"),
+        (dict(cup="blue", target_height_mm=95.0), r"target_height_mm must be in \(0, 80\]"),
+        (dict(cup="blue", initial_volume_ml=200.0, target_height_mm=60.0),
+         "initial_volume_ml must be in"),
+        (dict(cup="blue", target_height_mm=30.0, initial_cup_height_mm=30.0),
+         "initial_cup_height_mm must be in"),
+        (dict(render_mode="human"), "render_mode"),
+    ],
+)
+def test_bad_constructor_input(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        gym.make("Pour-v0", **kwargs)
+
+
+def test_bad_step_and_reset_input():
+    env = gym.make("Pour-v0", **FIXED)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="finite"):
+        env.step(np.array([np.nan], np.float32))
+    with pytest.raises(ValueError, match="shape"):
+        env.step(np.zeros(2, np.float32))
+    with pytest.raises(ValueError, match="unknown options key.*valid: liquid"):
+        env.reset(options={"colour": "red"})
+    env.close()
