@@ -3,6 +3,9 @@ height, with the paper's policies around it.
 
 * no liquid detected yet -> tilt slowly (``search_speed``);
 * no fresh measurement -> hold the angle;
+* liquid detected but no longer rising (filtered rate below ``min_rate_mm_s``) while short of
+  the target -> tilt slowly again, as when nothing was detected (the P-term alone would keep
+  turning back inside the slow band and end the pour short);
 * target reached (remaining <= ``stop_margin_mm``) -> rotate back to the start at full speed;
 * otherwise -> wrist speed ``kp`` x (remaining height - ``slow_band_mm``), clipped to [-1, 1]
   of the maximum: far from the target the bottle tilts further (more flow), within the band it
@@ -38,22 +41,27 @@ class PController:
         slow_band_mm: Remaining height below which the P-term turns the bottle back, mm.
         search_speed: Wrist speed before any liquid is detected, fraction of max speed.
         stop_margin_mm: Rotate back once the estimated remaining height is at most this, mm.
+        min_rate_mm_s: Below this filtered rise rate the pour counts as stalled, mm/s.
     """
 
     kp: float = _tuned().get("kp", 0.05)
     slow_band_mm: float = _tuned().get("slow_band_mm", 10.0)
     search_speed: float = _tuned().get("search_speed", 0.3)
     stop_margin_mm: float = _tuned().get("stop_margin_mm", 2.0)
+    min_rate_mm_s: float = _tuned().get("min_rate_mm_s", 1.0)
 
     def _act(self, o: np.ndarray, done: bool) -> tuple[float, bool]:
-        est, remaining, valid, age = o[0], o[3], o[6] > 0.5, o[7]
+        est, rate, remaining, valid, age = o[0], o[1], o[3], o[6] > 0.5, o[7]
         if done or (remaining <= self.stop_margin_mm and (valid or est > 0)):
             return -1.0, True
         if est <= 0.0 and not valid:
             return self.search_speed, False
         if not valid or age > 0:
             return 0.0, False
-        return float(np.clip(self.kp * (remaining - self.slow_band_mm), -1.0, 1.0)), False
+        v = float(np.clip(self.kp * (remaining - self.slow_band_mm), -1.0, 1.0))
+        if rate < self.min_rate_mm_s:
+            v = max(v, self.search_speed)
+        return v, False
 
     def predict(self, observation, state=None, episode_start=None, deterministic=True):
         """Action(s) for observation(s): (9,) -> (1,), (n, 9) -> (n, 1); Dict obs use "state".

@@ -19,10 +19,10 @@ from tqdm import tqdm
 from pour_gym.evaluate import PourSpec, run_pour
 
 GRID = {
-    "kp": [0.03, 0.08],
-    "slow_band_mm": [8.0, 16.0],
-    "search_speed": [0.15, 0.3],
-    "stop_margin_mm": [1.0, 3.0],
+    "kp": [0.015, 0.03],
+    "slow_band_mm": [16.0, 24.0, 32.0],
+    "search_speed": [0.15],
+    "stop_margin_mm": [3.0, 6.0],
 }
 CONDITIONS = [
     PourSpec("tune", "w", "water", "small_opening", "blue", 375.0, 45.0, 0.0, 101),
@@ -43,14 +43,16 @@ def main() -> None:
     combos = [dict(zip(GRID, vals, strict=True)) for vals in itertools.product(*GRID.values())]
     jobs = [(g, s) for g in combos for s in CONDITIONS]
     scores: dict = {}
+    signed: dict = {}
     with mp.get_context("spawn").Pool(args.workers) as pool:
         for gains, row in tqdm(pool.imap(_job, jobs), total=len(jobs), desc="tuning"):
             scores.setdefault(tuple(gains.items()), []).append(
                 row["abs_error_mm"] + 0.5 * row["spill_ml"]
             )
+            signed.setdefault(tuple(gains.items()), []).append(row["error_mm"])
     ranked = sorted(scores.items(), key=lambda kv: np.mean(kv[1]))
     for g, s in ranked[:5]:
-        print(dict(g), f"score {np.mean(s):.2f}")
+        print(dict(g), f"score {np.mean(s):.2f}", "signed errors mm", np.round(signed[g], 2))
     best = dict(ranked[0][0])
     out = {"gains": best, "score_mm": float(np.mean(ranked[0][1])),
            "command": "python -m agents.tune", "grid": GRID,

@@ -63,3 +63,74 @@ def print_physics(r: dict) -> None:
     print(f"  reset (settle) s            {r['reset_cold_s']:.2f} cold, "
           f"{r['reset_cached_s'] * 1e3:.1f} ms cached")  # fmt: skip
     print(f"  poured / spilled ml         {r['poured_ml']:.1f} / {r['spilled_ml']:.1f}")
+
+
+def bench_sensing(frames: int = 50) -> dict:
+    """Capture (crop and full frame) and perception + filter times on a 40 mm water pre-fill."""
+    from pour_gym.sensing import HeightSensing
+
+    world = PourWorld("water", "small_opening", "blue")
+    world.reset(300.0, 40.0)
+    rng = np.random.default_rng(0)
+    sensing = HeightSensing(world)
+    sensing.reset(rng)
+    view = world.liquid.view()
+    t0 = time.perf_counter()
+    for _ in range(5):
+        sensing.sensor.capture(view, rng, full=True)
+    full = (time.perf_counter() - t0) / 5
+    t0 = time.perf_counter()
+    crops = [sensing.sensor.capture(view, rng) for _ in range(frames)]
+    crop = (time.perf_counter() - t0) / frames
+    t0 = time.perf_counter()
+    for fr in crops:
+        m = sensing.estimator.measure(fr)
+        sensing.filter.step(m.height_mm)
+    perc = (time.perf_counter() - t0) / frames
+    w = sensing.sensor.crop
+    world.close()
+    return {"capture_full_ms": full * 1e3, "capture_crop_ms": crop * 1e3,
+            "crop": f"{w.width}x{w.height}", "perception_filter_ms": perc * 1e3}  # fmt: skip
+
+
+def bench_env(episodes: int = 2, seed: int = 0) -> dict:
+    """Env steps/s of Pour-v0 (default configuration) over whole episodes with the P-controller."""
+    import gymnasium as gym
+
+    import pour_gym  # noqa: F401
+    from agents.p_controller import PController
+
+    env = gym.make("Pour-v0")
+    agent = PController()
+    steps, step_time, resets, sim = 0, 0.0, [], 0.0
+    for ep in range(episodes):
+        t0 = time.perf_counter()
+        obs, info = env.reset(seed=seed + ep)
+        resets.append(time.perf_counter() - t0)
+        state, done = None, False
+        t0 = time.perf_counter()
+        while not done:
+            action, state = agent.predict(obs, state)
+            obs, _, term, trunc, info = env.step(action)
+            steps += 1
+            done = term or trunc
+        step_time += time.perf_counter() - t0
+    dt = env.unwrapped.world.control_dt
+    env.close()
+    sim = steps * dt
+    return {"episodes": episodes, "steps": steps, "steps_per_s": steps / step_time,
+            "realtime_factor": sim / step_time, "reset_s": float(np.mean(resets))}  # fmt: skip
+
+
+def print_sensing(r: dict) -> None:
+    print("sensing: water 40 mm in the blue cup")
+    print(f"  capture full 640x480 ms     {r['capture_full_ms']:.1f}")
+    print(f"  capture crop {r['crop']:<8} ms   {r['capture_crop_ms']:.1f}")
+    print(f"  perception + filter ms      {r['perception_filter_ms']:.2f}")
+
+
+def print_env(r: dict) -> None:
+    print(f"env: Pour-v0 default (random tasks), P-controller, {r['episodes']} episodes")
+    print(f"  env steps/s                 {r['steps_per_s']:.2f}  ({r['steps']} steps)")
+    print(f"  realtime factor             {r['realtime_factor']:.2f}")
+    print(f"  reset s (mean)              {r['reset_s']:.2f}")

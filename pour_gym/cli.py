@@ -10,9 +10,13 @@ import sys
 def _bench(args: argparse.Namespace) -> int:
     from pour_gym import bench
 
-    parts = ["physics"] if args.part == "all" else [args.part]
+    parts = ["physics", "sensing", "env"] if args.part == "all" else [args.part]
     if "physics" in parts:
         bench.print_physics(bench.bench_physics(volume_ml=args.volume))
+    if "sensing" in parts:
+        bench.print_sensing(bench.bench_sensing())
+    if "env" in parts:
+        bench.print_env(bench.bench_env(episodes=args.episodes))
     return 0
 
 
@@ -43,7 +47,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="pour-gym", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     b = sub.add_parser("bench", help="measure the speed of the simulation")
-    b.add_argument("--part", choices=["all", "physics"], default="all")
+    b.add_argument("--part", choices=["all", "physics", "sensing", "env"], default="all")
+    b.add_argument("--episodes", type=int, default=2, help="env episodes to time")
     b.add_argument("--volume", type=float, default=400.0, help="initial volume, ml")
     b.set_defaults(func=_bench)
     s = sub.add_parser("static", help="the paper's Table 1: static height error at 60 mm")

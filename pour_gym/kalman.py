@@ -61,9 +61,10 @@ class HeightFilter:
         self.reset()
 
     def reset(self, height_mm: float = 0.0) -> None:
-        """Start at ``height_mm`` (mm) at rest, with the uncertainty of one measurement."""
+        """Start at ``height_mm`` (mm), rate 0, with the uncertainty of one measurement."""
         self.kf.x = np.array([[float(height_mm)], [0.0]])
-        self.kf.P = np.diag([max(self.params.r, 1.0), 25.0])
+        # The first measurement may come mid-pour: rate unknown up to ~20 mm/s.
+        self.kf.P = np.diag([self.params.r, 400.0])
         self.initialized = False
 
     def step(self, measurement_mm: float | None) -> tuple[float, float]:
@@ -73,6 +74,7 @@ class HeightFilter:
         """
         if measurement_mm is not None and not self.initialized:
             self.kf.x = np.array([[float(measurement_mm)], [0.0]])
+            self.kf.P = np.diag([self.params.r, 400.0])
             self.initialized = True
             return self.height, self.rate
         self.kf.predict()
@@ -88,16 +90,3 @@ class HeightFilter:
     def rate(self) -> float:
         return float(self.kf.x[1, 0])
 
-    def log_likelihood_of(self, measurements: list[float | None]) -> float:
-        """Sum of the innovation log-likelihoods over a sequence (for fitting q)."""
-        self.reset()
-        total = 0.0
-        for z in measurements:
-            if z is not None and not self.initialized:
-                self.step(z)
-                continue
-            self.kf.predict()
-            if z is not None:
-                self.kf.update(np.array([[float(z)]]))
-                total += float(self.kf.log_likelihood)
-        return total

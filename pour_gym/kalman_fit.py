@@ -61,18 +61,33 @@ def record_pour(liquid, volume, tilt_deg, hold_s, seed, progress=None):
     return meas, truth
 
 
+def _filtered_rms(recordings, params: KalmanParams, dt: float) -> float:
+    err = []
+    for ms, ts in recordings:
+        f = HeightFilter(params, dt)
+        for m, t in zip(ms, ts, strict=True):
+            h, _ = f.step(m)
+            if f.initialized:
+                err.append(h - t)
+    return float(np.sqrt(np.mean(np.square(err))))
+
+
 def fit(recordings, dt: float) -> tuple[KalmanParams, dict]:
+    """R: mean squared error of the measurements; q: the one whose filtered heights track the
+    ground truth best (lowest RMS) on the recordings, from a log grid."""
     err = np.concatenate(
         [[m - t for m, t in zip(ms, ts, strict=True) if m is not None] for ms, ts in recordings]
     )
     r = float(np.mean(err**2))
-    qs = np.logspace(0, 5, 26)
-    ll = []
-    for q in qs:
-        f = HeightFilter(KalmanParams(r, float(q)), dt)
-        ll.append(sum(f.log_likelihood_of(ms) for ms, _ in recordings))
-    q = float(qs[int(np.argmax(ll))])
-    return KalmanParams(r, q), {"frames": int(len(err)), "bias_mm": float(np.mean(err))}
+    qs = np.logspace(0, 4, 33)
+    rms = [_filtered_rms(recordings, KalmanParams(r, float(q)), dt) for q in qs]
+    q = float(qs[int(np.argmin(rms))])
+    return KalmanParams(r, q), {
+        "frames": int(len(err)),
+        "bias_mm": float(np.mean(err)),
+        "measurement_rms_mm": float(np.sqrt(r)),
+        "filtered_rms_mm": float(min(rms)),
+    }
 
 
 def main(write: bool = True) -> dict:
