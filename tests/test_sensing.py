@@ -157,37 +157,28 @@ def test_noise_free_camera_is_quantised_only():
 
 
 def test_kalman_filter_tracks_a_pour():
-    from pour_gym.sensing import HeightSensing
+    from pour_gym.kalman_fit import record_pour
 
-    world = PourWorld("water", "small_opening", "blue")
-    world.reset(350.0)
-    rng = np.random.default_rng(0)
-    sensing = HeightSensing(world)
-    sensing.reset(rng)
-    est, meas, truth, rate, true_rate = [], [], [], [], []
-    prev = 0.0
-    while world.time < 7.0:  # tilt to 97 deg, hold, tilt back at 3.5 s, settle
-        up = world.time < 3.5
-        world.step(1.0 if up and world.wrist_angle < np.radians(97) else (0.0 if up else -1.0))
-        r = sensing.step(rng)
-        h = world.true_height_mm()
-        if r.valid:
-            est.append(r.estimated_mm)
-            meas.append(r.measured_mm)
-            truth.append(h)
-            rate.append(r.rate_mm_s)
-            true_rate.append((h - prev) / world.control_dt)
-        prev = h
-    world.close()
-    est, meas, truth = map(np.array, (est, meas, truth))
-    assert len(est) > 15
-    rms_f = np.sqrt(np.mean((est - truth) ** 2))
-    rms_m = np.sqrt(np.mean((meas - truth) ** 2))
+    # A pour unlike the fitting recordings: other volume, angle, hold and seed.
+    meas, truth = record_pour("water", 380.0, 95.0, 2.0, seed=21)
+    f = HeightFilter(load_params(True), 0.1)
+    est, rate = [], []
+    for m in meas:
+        h, r = f.step(m)
+        est.append(h if f.initialized else np.nan)
+        rate.append(r)
+    est, truth, rate = np.array(est), np.array(truth), np.array(rate)
+    m = np.array([np.nan if x is None else x for x in meas])
+    both = np.isfinite(m) & np.isfinite(est)
+    assert both.sum() > 20
+    rms_f = np.sqrt(np.mean((est[both] - truth[both]) ** 2))
+    rms_m = np.sqrt(np.mean((m[both] - truth[both]) ** 2))
     assert rms_f < rms_m
-    # The filtered rate follows the true rate (smoothed): strongly correlated, similar mean.
-    rate, true_rate = np.array(rate[5:]), np.array(true_rate[5:])
-    assert np.corrcoef(rate, np.convolve(true_rate, np.ones(3) / 3, "same"))[0, 1] > 0.5
-    assert abs(rate.mean() - true_rate.mean()) < 0.35 * abs(true_rate.mean())
+    # The filtered rate follows the true rate: strongly correlated, rising then back to ~0.
+    true_rate = np.gradient(truth, 0.1)
+    sel = np.isfinite(est)
+    assert np.corrcoef(rate[sel], true_rate[sel])[0, 1] > 0.7
+    assert abs(rate[-1]) < 2.0
 
 
 def test_kalman_parameters_fitted_per_class():
