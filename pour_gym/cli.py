@@ -63,11 +63,15 @@ def build_parser() -> argparse.ArgumentParser:
     k.set_defaults(func=_fit_kalman)
     e = sub.add_parser("evaluate", help="rerun the paper's experiments with an agent")
     e.add_argument("--agent", default="p-controller", help="p-controller or ppo:PATH")
-    e.add_argument("--experiment", default="all", help="experiment name(s), comma-separated, or all")
+    e.add_argument(
+        "--experiment", default="all", help="experiment name(s), comma-separated, or all"
+    )
     e.add_argument("--pours", type=int, default=None, help="pours per condition (default: grid's)")
     e.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="processes")
     e.add_argument("--out", default="runs/evaluate", help="output folder")
-    e.add_argument("--grid", default=None, help="experiment grid YAML (default configs/experiments.yml)")
+    e.add_argument(
+        "--grid", default=None, help="experiment grid YAML (default configs/experiments.yml)"
+    )
     e.set_defaults(func=_evaluate)
     return parser
 

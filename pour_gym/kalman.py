@@ -89,4 +89,3 @@ class HeightFilter:
     @property
     def rate(self) -> float:
         return float(self.kf.x[1, 0])
-

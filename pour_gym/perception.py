@@ -54,7 +54,7 @@ class PerceptionConfig:
 
 @dataclass(frozen=True)
 class CupModel:
-    """The cup as found: table plane (n . p = d, n up, camera frame), rim centre and inner radius."""
+    """The cup as found: table plane (n . p = d, n up; camera frame), rim centre, inner radius."""
 
     normal: np.ndarray
     offset: float

@@ -1,4 +1,4 @@
-"""A structured-light RGB-D camera (ASUS Xtion Pro / Kinect v1) that sees liquids as the device does.
+"""A structured-light RGB-D camera (Xtion Pro / Kinect v1) that sees liquids as the device does.
 
 PyBullet's TinyRenderer draws the rigid scene; this module turns its depth buffer into what the
 device reports, and composites the liquid:
@@ -128,7 +128,9 @@ class DepthFrame:
         z = self.depth[v, u].astype(np.float64)
         uu = u + self.window.u0
         vv = v + self.window.v0
-        return np.stack([(uu - self.cx) * z / self.focal_px, (vv - self.cy) * z / self.focal_px, z], 1)
+        return np.stack(
+            [(uu - self.cx) * z / self.focal_px, (vv - self.cy) * z / self.focal_px, z], 1
+        )
 
     def points_world(self) -> np.ndarray:
         """(M, 3) valid points in the world (table) frame, m."""
@@ -154,7 +156,9 @@ def sigma_axial(z: np.ndarray, theta: np.ndarray) -> np.ndarray:
     """Axial depth noise of a Kinect v1, m (Nguyen, Izadi & Lovell 2012), z in m, theta in rad."""
     th = np.minimum(theta, np.radians(89.0))
     s = 0.0012 + 0.0019 * (z - 0.4) ** 2
-    return s + np.where(th > np.radians(60), 0.0001 * th**2 / (np.sqrt(z) * (np.pi / 2 - th) ** 2), 0.0)
+    return s + np.where(
+        th > np.radians(60), 0.0001 * th**2 / (np.sqrt(z) * (np.pi / 2 - th) ** 2), 0.0
+    )
 
 
 def sigma_lateral(theta: np.ndarray) -> np.ndarray:
@@ -226,9 +230,7 @@ class RGBDSensor:
         return d @ self.R.T
 
     # ------------------------------------------------------------------ capture
-    def capture(
-        self, view: LiquidView, rng: np.random.Generator, full: bool = False
-    ) -> DepthFrame:
+    def capture(self, view: LiquidView, rng: np.random.Generator, full: bool = False) -> DepthFrame:
         """Capture one RGB-D frame.
 
         Args:
@@ -335,10 +337,10 @@ class RGBDSensor:
             nrm[wall, 2] = 0.0
         # Projector ray to P through the surface (Fermat): in the vertical plane through the
         # projector and P, find the crossing x with x / |(x, H1)| = n (D - x) / |(D - x, H2)|.
-        O = self.projector
-        H1 = O[2] - zs
+        proj = self.projector
+        H1 = proj[2] - zs
         H2 = np.maximum(zs - P[:, 2], 0.0)
-        hvec = P[:, :2] - O[:2]
+        hvec = P[:, :2] - proj[:2]
         D = np.linalg.norm(hvec, axis=1)
         lo = np.zeros(len(P))
         hi = D.copy()
@@ -349,9 +351,9 @@ class RGBDSensor:
             lo = np.where(g > 0, lo, x)
         x = 0.5 * (lo + hi)
         Sp = np.empty_like(P)
-        Sp[:, :2] = O[:2] + (x / np.maximum(D, 1e-12))[:, None] * hvec
+        Sp[:, :2] = proj[:2] + (x / np.maximum(D, 1e-12))[:, None] * hvec
         Sp[:, 2] = zs
-        dp = Sp - O
+        dp = Sp - proj
         r, fwd = self.R[:, 0], self.R[:, 2]
         xc = (d @ r) / (d @ fwd)
         xp = (dp @ r) / (dp @ fwd)

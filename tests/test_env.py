@@ -139,10 +139,14 @@ def test_depth_observation():
         (dict(bottle="jar"), "small_opening, wide_opening"),
         (dict(cup="mug"), "blue, patterned, text"),
         (dict(cup="blue", target_height_mm=95.0), r"target_height_mm must be in \(0, 80\]"),
-        (dict(cup="blue", initial_volume_ml=200.0, target_height_mm=60.0),
-         "initial_volume_ml must be in"),
-        (dict(cup="blue", target_height_mm=30.0, initial_cup_height_mm=30.0),
-         "initial_cup_height_mm must be in"),
+        (
+            dict(cup="blue", initial_volume_ml=200.0, target_height_mm=60.0),
+            "initial_volume_ml must be in",
+        ),
+        (
+            dict(cup="blue", target_height_mm=30.0, initial_cup_height_mm=30.0),
+            "initial_cup_height_mm must be in",
+        ),
         (dict(render_mode="human"), "render_mode"),
     ],
 )

@@ -55,7 +55,7 @@ def test_cup_radius_found(cup):
     world.close()
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _table1(liquid):
     return static_error(liquid, 60.0, "blue", frames=200)
 
