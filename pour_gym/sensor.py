@@ -197,6 +197,8 @@ class RGBDSensor:
         up = -self.R[:, 1]
         self._view = scene.view_matrix(self.C, self.C + self.R[:, 2], up)
         self.crop = self._cup_window()
+        self._trace_cache = None
+        self._rays: dict = {}
 
     # ------------------------------------------------------------------ geometry
     def project(self, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -251,7 +253,9 @@ class RGBDSensor:
         rgb = rgb.copy()
         z = (f * n / (f - (f - n) * buf.astype(np.float64))).astype(np.float64)
         z[seg < 0] = np.inf
-        rays = self._pixel_rays(win)  # forward component 1: point = C + z * ray
+        if win not in self._rays:
+            self._rays[win] = self._pixel_rays(win)
+        rays = self._rays[win]  # forward component 1: point = C + z * ray
         normal = self._normals(z, rays)
         disp_extra = np.zeros_like(z)  # disparity override for refracted pixels (px), 0 = none
         invalid = ~np.isfinite(z)
@@ -265,7 +269,14 @@ class RGBDSensor:
             r_in = self.cup.inner_radius(zs - self.scene.cup_pose.position[2] - self.cup.floor_z)
             on = (t > 0) & (t < z - 1e-4) & (rho < r_in)
             if self.liquid.transparent:
-                disp, nz = self._trace_transparent(rays[on], zs)
+                # The trace depends only on the surface height and the pixels: reuse it while
+                # the surface rests.
+                key = (round(zs, 7), win, on.tobytes())
+                if self._trace_cache is not None and self._trace_cache[0] == key:
+                    disp, nz = self._trace_cache[1]
+                else:
+                    disp, nz = self._trace_transparent(rays[on], zs)
+                    self._trace_cache = (key, (disp, nz))
                 disp_extra[on] = disp
                 normal[on] = nz
                 rgb[on] = (0.7 * rgb[on] + 0.3 * 255 * np.asarray(self.liquid.color)).astype(
@@ -323,7 +334,7 @@ class RGBDSensor:
             lo = np.zeros(wall.sum())
             hi = s_floor[wall].copy()
             Sw, dw = S[wall], dt[wall]
-            for _ in range(30):
+            for _ in range(18):  # 2^-18 of a <= 10 cm segment: sub-micrometre
                 mid = 0.5 * (lo + hi)
                 q = Sw + mid[:, None] * dw
                 out = np.hypot(q[:, 0] - cp[0], q[:, 1] - cp[1]) > self.cup.inner_radius(
@@ -342,14 +353,16 @@ class RGBDSensor:
         H2 = np.maximum(zs - P[:, 2], 0.0)
         hvec = P[:, :2] - proj[:2]
         D = np.linalg.norm(hvec, axis=1)
-        lo = np.zeros(len(P))
-        hi = D.copy()
-        for _ in range(40):
-            x = 0.5 * (lo + hi)
-            g = x / np.hypot(x, H1) - n_l * (D - x) / np.maximum(np.hypot(D - x, H2), 1e-12)
-            hi = np.where(g > 0, x, hi)
-            lo = np.where(g > 0, lo, x)
-        x = 0.5 * (lo + hi)
+        # g(x) = sin(a) - n sin(b) rises monotonically in x: Newton from the straight-line
+        # crossing, kept inside [0, D] (converges to ~1e-9 m in a few steps).
+        H2s = np.maximum(H2, 1e-9)
+        x = D * H1 / (H1 + H2s)
+        for _ in range(6):
+            r1 = np.hypot(x, H1)
+            r2 = np.hypot(D - x, H2s)
+            g = x / r1 - n_l * (D - x) / r2
+            dg = H1**2 / r1**3 + n_l * H2s**2 / r2**3
+            x = np.clip(x - g / dg, 0.0, D)
         Sp = np.empty_like(P)
         Sp[:, :2] = proj[:2] + (x / np.maximum(D, 1e-12))[:, None] * hvec
         Sp[:, 2] = zs
