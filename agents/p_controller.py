@@ -1,18 +1,20 @@
-"""The paper's controller (Do & Burgard, Sec. 3.3): proportional wrist velocity on the remaining
-height, with the paper's policies around it.
+"""The paper's controller (Do & Burgard, Sec. 3.3): proportional control of the wrist velocity on
+the remaining height, with the paper's policies around it.
+
+The proportional law is written as a cascade, because the wrist velocity drives the *flow*, not
+the height: the remaining height sets a desired rise rate (``kh`` x remaining, capped at
+``max_rate_mm_s``), and the wrist velocity is proportional to the rate error (``kv`` x (desired
+- filtered rate)). Far from the target the bottle tilts on until the liquid rises fast; near it
+the bottle turns back so the flow dies down as the height arrives. Around it:
 
 * no liquid detected yet -> tilt slowly (``search_speed``);
 * no fresh measurement -> hold the angle;
-* liquid detected but no longer rising (filtered rate below ``min_rate_mm_s``) while short of
-  the target -> tilt slowly again, as when nothing was detected (the P-term alone would keep
-  turning back inside the slow band and end the pour short);
-* target reached (remaining <= ``stop_margin_mm``) -> rotate back to the start at full speed;
-* otherwise -> wrist speed ``kp`` x (remaining height - ``slow_band_mm``), clipped to [-1, 1]
-  of the maximum: far from the target the bottle tilts further (more flow), within the band it
-  tilts back in proportion (less flow), so the flow dies down as the height nears the target.
+* target reached -> rotate back to the start at full speed. "Reached" anticipates the liquid
+  still on its way (the flow delay the paper blames for over-pouring): remaining <=
+  ``stop_margin_mm`` + ``lead_s`` x the filtered rise rate.
 
 Same call shape as a stable-baselines3 model, so the evaluator treats both alike. The defaults
-are the tuned values in ``configs/p_controller.yml`` (``python -m agents.tune``).
+are the tuned values in ``agents/p_controller.yml`` (``python -m agents.tune``).
 """
 
 from __future__ import annotations
@@ -34,34 +36,35 @@ def _tuned() -> dict:
 
 @dataclass
 class PController:
-    """P-controller baseline for Pour-v0.
+    """P-controller baseline for Pour-v0 (actions are fractions of the maximum wrist speed).
 
     Attributes:
-        kp: Wrist speed per mm of remaining height, fraction of max speed per mm.
-        slow_band_mm: Remaining height below which the P-term turns the bottle back, mm.
+        kh: Desired rise rate per mm of remaining height, 1/s.
+        kv: Wrist speed per mm/s of rate error, fraction of max speed per (mm/s).
+        max_rate_mm_s: Cap on the desired rise rate, mm/s.
         search_speed: Wrist speed before any liquid is detected, fraction of max speed.
-        stop_margin_mm: Rotate back once the estimated remaining height is at most this, mm.
-        min_rate_mm_s: Below this filtered rise rate the pour counts as stalled, mm/s.
+        stop_margin_mm: Rotate back once the remaining height is at most this (plus the lead), mm.
+        lead_s: Anticipation of the stop, s of the current rise rate.
     """
 
-    kp: float = _tuned().get("kp", 0.05)
-    slow_band_mm: float = _tuned().get("slow_band_mm", 10.0)
-    search_speed: float = _tuned().get("search_speed", 0.3)
-    stop_margin_mm: float = _tuned().get("stop_margin_mm", 2.0)
-    min_rate_mm_s: float = _tuned().get("min_rate_mm_s", 1.0)
+    kh: float = _tuned().get("kh", 0.5)
+    kv: float = _tuned().get("kv", 0.03)
+    max_rate_mm_s: float = _tuned().get("max_rate_mm_s", 15.0)
+    search_speed: float = _tuned().get("search_speed", 0.15)
+    stop_margin_mm: float = _tuned().get("stop_margin_mm", 1.0)
+    lead_s: float = _tuned().get("lead_s", 0.3)
 
     def _act(self, o: np.ndarray, done: bool) -> tuple[float, bool]:
         est, rate, remaining, valid, age = o[0], o[1], o[3], o[6] > 0.5, o[7]
-        if done or (remaining <= self.stop_margin_mm and (valid or est > 0)):
+        stop = self.stop_margin_mm + self.lead_s * max(rate, 0.0)
+        if done or (remaining <= stop and (valid or est > 0)):
             return -1.0, True
         if est <= 0.0 and not valid:
             return self.search_speed, False
         if not valid or age > 0:
             return 0.0, False
-        v = float(np.clip(self.kp * (remaining - self.slow_band_mm), -1.0, 1.0))
-        if rate < self.min_rate_mm_s:
-            v = max(v, self.search_speed)
-        return v, False
+        desired = min(self.kh * remaining, self.max_rate_mm_s)
+        return float(np.clip(self.kv * (desired - rate), -1.0, 1.0)), False
 
     def predict(self, observation, state=None, episode_start=None, deterministic=True):
         """Action(s) for observation(s): (9,) -> (1,), (n, 9) -> (n, 1); Dict obs use "state".

@@ -1,23 +1,28 @@
 gains:
-  kp: 0.015
-  slow_band_mm: 16.0
+  kh: 0.6
+  kv: 0.02
+  max_rate_mm_s: 15.0
   search_speed: 0.15
-  stop_margin_mm: 3.0
-score_mm: 1.96665
+  stop_margin_mm: 1.0
+  lead_s: 0.3
+score_mm: 0.9323
 command: python -m agents.tune
 grid:
-  kp:
-  - 0.015
-  - 0.03
-  slow_band_mm:
-  - 16.0
-  - 24.0
-  - 32.0
+  kh:
+  - 0.3
+  - 0.6
+  kv:
+  - 0.02
+  - 0.05
+  max_rate_mm_s:
+  - 15.0
   search_speed:
   - 0.15
   stop_margin_mm:
-  - 3.0
-  - 6.0
+  - 1.0
+  lead_s:
+  - 0.3
+  - 0.6
 conditions:
 - experiment: tune
   condition: w
@@ -37,3 +42,12 @@ conditions:
   target_height_mm: 35.0
   initial_cup_height_mm: 0.0
   seed: 102
+- experiment: tune
+  condition: mt
+  liquid: milk
+  bottle: small_opening
+  cup: text
+  initial_volume_ml: 275.0
+  target_height_mm: 55.0
+  initial_cup_height_mm: 0.0
+  seed: 103

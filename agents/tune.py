@@ -19,14 +19,17 @@ from tqdm import tqdm
 from pour_gym.evaluate import PourSpec, run_pour
 
 GRID = {
-    "kp": [0.015, 0.03],
-    "slow_band_mm": [16.0, 24.0, 32.0],
+    "kh": [0.3, 0.6],
+    "kv": [0.02, 0.05],
+    "max_rate_mm_s": [15.0],
     "search_speed": [0.15],
-    "stop_margin_mm": [3.0, 6.0],
+    "stop_margin_mm": [1.0],
+    "lead_s": [0.3, 0.6],
 }
 CONDITIONS = [
     PourSpec("tune", "w", "water", "small_opening", "blue", 375.0, 45.0, 0.0, 101),
     PourSpec("tune", "m", "milk", "small_opening", "blue", 325.0, 35.0, 0.0, 102),
+    PourSpec("tune", "mt", "milk", "small_opening", "text", 275.0, 55.0, 0.0, 103),
 ]
 
 

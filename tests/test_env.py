@@ -92,7 +92,9 @@ def test_vector_envs_run():
     obs, r, term, trunc, info = venv.step(np.ones((2, 1), np.float32))
     assert r.shape == (2,)
     venv.close()
-    sb3 = make_vec_env("Pour-v0", n_envs=2, vec_env_cls=SubprocVecEnv, env_kwargs=FIXED, seed=0)
+    # "module:id" makes each subprocess import pour_gym (which registers Pour-v0).
+    sb3 = make_vec_env("pour_gym:Pour-v0", n_envs=2, vec_env_cls=SubprocVecEnv, env_kwargs=FIXED,
+                       seed=0)  # fmt: skip
     obs = sb3.reset()
     obs, r, done, infos = sb3.step(np.ones((2, 1), np.float32))
     assert obs.shape == (2, 9) and len(infos) == 2
@@ -147,7 +149,7 @@ def test_depth_observation():
             dict(cup="blue", target_height_mm=30.0, initial_cup_height_mm=30.0),
             "initial_cup_height_mm must be in",
         ),
-        (dict(render_mode="human"), "render_mode"),
+        (dict(render_mode="ansi"), "render_mode"),
     ],
 )
 def test_bad_constructor_input(kwargs, match):
