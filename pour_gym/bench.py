@@ -82,6 +82,12 @@ def bench_sensing(frames: int = 50) -> dict:
     t0 = time.perf_counter()
     crops = [sensing.sensor.capture(view, rng) for _ in range(frames)]
     crop = (time.perf_counter() - t0) / frames
+    # While liquid pours the surface moves every step and the refraction trace is redone.
+    t0 = time.perf_counter()
+    for _ in range(frames):
+        sensing.sensor._trace_cache = None
+        sensing.sensor.capture(view, rng)
+    crop_traced = (time.perf_counter() - t0) / frames
     t0 = time.perf_counter()
     for fr in crops:
         m = sensing.estimator.measure(fr)
@@ -90,6 +96,7 @@ def bench_sensing(frames: int = 50) -> dict:
     w = sensing.sensor.crop
     world.close()
     return {"capture_full_ms": full * 1e3, "capture_crop_ms": crop * 1e3,
+            "capture_crop_traced_ms": crop_traced * 1e3,
             "crop": f"{w.width}x{w.height}", "perception_filter_ms": perc * 1e3}  # fmt: skip
 
 
@@ -125,7 +132,8 @@ def bench_env(episodes: int = 2, seed: int = 0) -> dict:
 def print_sensing(r: dict) -> None:
     print("sensing: water 40 mm in the blue cup")
     print(f"  capture full 640x480 ms     {r['capture_full_ms']:.1f}")
-    print(f"  capture crop {r['crop']:<8} ms   {r['capture_crop_ms']:.1f}")
+    print(f"  capture crop {r['crop']:<8} ms   {r['capture_crop_ms']:.1f} surface at rest, "
+          f"{r['capture_crop_traced_ms']:.1f} surface moving")  # fmt: skip
     print(f"  perception + filter ms      {r['perception_filter_ms']:.2f}")
 
 
