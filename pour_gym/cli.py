@@ -39,7 +39,9 @@ def _fit_kalman(args: argparse.Namespace) -> int:
 def _evaluate(args: argparse.Namespace) -> int:
     from pour_gym.evaluate import main as eval_main
 
-    eval_main(args.agent, args.experiment, args.pours, args.workers, args.out, args.grid)
+    eval_main(
+        args.agent, args.experiment, args.pours, args.workers, args.out, args.grid, args.resume
+    )
     return 0
 
 
@@ -72,6 +74,7 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument(
         "--grid", default=None, help="experiment grid YAML (default configs/experiments.yml)"
     )
+    e.add_argument("--resume", action="store_true", help="finish an interrupted run in --out")
     e.set_defaults(func=_evaluate)
     return parser
 

@@ -233,19 +233,68 @@ def _worker(args):
     return run_pour(*args)
 
 
-def run_grid(specs: list[PourSpec], agent: str, workers: int) -> list[dict]:
+def _spec_key(row) -> tuple:
+    return tuple(str(row[k]) for k in ("experiment", "condition", "liquid", "seed"))
+
+
+def _read_partial(path: Path) -> list[dict]:
+    """Rows already written by an interrupted run (values parsed back to numbers)."""
+    if not path.exists():
+        return []
+    rows = []
+    with open(path, newline="") as fh:
+        for r in csv.DictReader(fh):
+            for k, v in r.items():
+                if k in ("experiment", "condition", "liquid", "bottle", "cup"):
+                    continue
+                r[k] = v == "True" if v in ("True", "False") else float(v)
+            r["seed"], r["steps"] = int(r["seed"]), int(r["steps"])
+            rows.append(r)
+    return rows
+
+
+def run_grid(specs: list[PourSpec], agent: str, workers: int,
+             partial: Path | None = None) -> list[dict]:  # fmt: skip
+    """Run the pours; each finished row is appended to ``partial`` at once, so nothing is lost.
+
+    Rows already in ``partial`` (from an interrupted run of the same grid) are not rerun.
+    Returns the rows in the order of ``specs``.
+    """
     from tqdm import tqdm
 
-    rows = []
-    jobs = [(s, agent) for s in specs]
-    if workers <= 1:
-        for j in tqdm(jobs, desc="pours", unit="pour"):
-            rows.append(_worker(j))
-    else:
-        with mp.get_context("spawn").Pool(workers) as pool:
-            for row in tqdm(pool.imap(_worker, jobs), total=len(jobs), desc="pours", unit="pour"):
-                rows.append(row)
-    return rows
+    done = {_spec_key(r): r for r in _read_partial(partial)} if partial else {}
+    jobs = [(s, agent) for s in specs if _spec_key(asdict(s)) not in done]
+    fh = None
+    if partial is not None:
+        partial.parent.mkdir(parents=True, exist_ok=True)
+        fresh = not partial.exists()
+        fh = open(partial, "a", newline="")  # closed in the finally below
+        writer = csv.DictWriter(fh, fieldnames=CSV_COLUMNS)
+        if fresh:
+            writer.writeheader()
+    bar = tqdm(total=len(specs), initial=len(specs) - len(jobs), desc="pours", unit="pour")
+
+    def record(row):
+        done[_spec_key(row)] = row
+        if fh is not None:
+            writer.writerow({k: row[k] for k in CSV_COLUMNS})
+            fh.flush()
+        bar.update()
+
+    try:
+        if workers <= 1:
+            for j in jobs:
+                record(_worker(j))
+        elif jobs:
+            with mp.get_context("spawn").Pool(workers) as pool:
+                # Unordered: pours differ several-fold in length, keep both cores busy.
+                for row in pool.imap_unordered(_worker, jobs):
+                    record(row)
+    finally:
+        bar.close()
+        if fh is not None:
+            fh.close()
+    return [done[_spec_key(asdict(s))] for s in specs]
 
 
 def summarize(rows: list[dict]) -> tuple[list[dict], list[dict]]:
@@ -345,18 +394,36 @@ def _figures(out: Path, table: list[dict]) -> None:
 
 
 def main(agent: str, experiment: str, pours: int | None, workers: int, out: str,
-         grid_path: str | None = None) -> list[dict]:  # fmt: skip
+         grid_path: str | None = None, resume: bool = False) -> list[dict]:  # fmt: skip
+    """Run an evaluation and write its outputs into ``out`` (see the module docstring).
+
+    Args:
+        agent: ``p-controller[:k=v,...]`` or ``ppo:PATH``.
+        experiment: experiment name(s), comma-separated, or ``all``.
+        pours: pours per condition (None: the grid's).
+        workers: processes.
+        out: output folder.
+        grid_path: experiment grid YAML (None: ``configs/experiments.yml``).
+        resume: finish an interrupted run in ``out`` (its ``pours.partial.csv``).
+    """
     grid = load_grid(grid_path)
     exps = None if experiment == "all" else [e.strip() for e in experiment.split(",")]
     specs = expand(grid, exps, pours)
     make_agent(agent)  # fail early on a bad agent
+    partial = Path(out) / "pours.partial.csv"
+    if partial.exists() and not resume:
+        raise FileExistsError(
+            f"{partial} holds rows of an unfinished run: pass --resume to finish it, "
+            "or choose another --out"
+        )
     t0 = time.perf_counter()
-    rows = run_grid(specs, agent, workers)
+    rows = run_grid(specs, agent, workers, partial)
     wall = time.perf_counter() - t0
     table, worst = summarize(rows)
     command = " ".join(["pour-gym", *sys.argv[1:]]) if sys.argv[1:] else "pour-gym evaluate"
     config = {"grid": grid, "args": {"agent": agent, "experiment": experiment, "pours": pours,
                                      "workers": workers, "out": out}}  # fmt: skip
     text = write_outputs(Path(out), rows, table, worst, config, command, wall)
+    partial.unlink()
     print(text)
     return rows
