@@ -8,10 +8,11 @@ import numpy as np
 
 from pour_gym.liquid import _SETTLED
 from pour_gym.pours import tilt_hold_back
-from pour_gym.world import PourWorld
+from pour_gym.world import PourWorld, WorldConfig
 
 
-def bench_physics(volume_ml: float = 400.0, angle_deg: float = 100.0, hold_s: float = 2.5) -> dict:
+def bench_physics(volume_ml: float = 400.0, angle_deg: float = 100.0, hold_s: float = 2.5,
+                  liquid_model: str = "particles") -> dict:  # fmt: skip
     """A scripted pour of water from the small bottle into the blue cup, timed.
 
     Tilts to ``angle_deg`` (past the ~82 deg onset of 400 ml), holds, tilts back and settles.
@@ -19,7 +20,7 @@ def bench_physics(volume_ml: float = 400.0, angle_deg: float = 100.0, hold_s: fl
     Returns:
         A dict of the figures printed by ``pour-gym bench``.
     """
-    world = PourWorld("water", "small_opening", "blue")
+    world = PourWorld("water", "small_opening", "blue", WorldConfig(liquid_model=liquid_model))
     _SETTLED.clear()
     t0 = time.perf_counter()
     world.reset(volume_ml)
@@ -33,14 +34,15 @@ def bench_physics(volume_ml: float = 400.0, angle_deg: float = 100.0, hold_s: fl
     n_steps = len(recs)
     sim = recs[-1].t
     substeps = n_steps * world.config.substeps
-    n = world.liquid.n
+    n = world.liquid.n if liquid_model == "particles" else 0
     v = recs[-1].volumes
     world.close()
     return {
+        "liquid_model": liquid_model,
         "particles": n,
         "control_steps": n_steps,
         "substeps_per_control_step": world.config.substeps,
-        "us_per_particle_substep": wall / (substeps * n) * 1e6,
+        "us_per_particle_substep": wall / (substeps * n) * 1e6 if n else float("nan"),
         "ms_per_control_step": wall / n_steps * 1e3,
         "control_steps_per_s": n_steps / wall,
         "realtime_factor": sim / wall,
@@ -52,11 +54,14 @@ def bench_physics(volume_ml: float = 400.0, angle_deg: float = 100.0, hold_s: fl
 
 
 def print_physics(r: dict) -> None:
-    print("physics: 400 ml water, small_opening bottle -> blue cup, tilt 100 deg, hold, back")
-    print(f"  particles                   {r['particles']}")
+    print(f"physics ({r['liquid_model']}): 400 ml water, small_opening bottle -> blue cup, "
+          "tilt 100 deg, hold, back")  # fmt: skip
+    if r["particles"]:
+        print(f"  particles                   {r['particles']}")
     print(f"  control steps (10 Hz)       {r['control_steps']}  "
           f"({r['substeps_per_control_step']} substeps each)")  # fmt: skip
-    print(f"  us per particle-substep     {r['us_per_particle_substep']:.2f}")
+    if r["particles"]:
+        print(f"  us per particle-substep     {r['us_per_particle_substep']:.2f}")
     print(f"  wall ms per control step    {r['ms_per_control_step']:.1f}")
     print(f"  control steps/s             {r['control_steps_per_s']:.2f}")
     print(f"  realtime factor             {r['realtime_factor']:.2f}")
@@ -65,7 +70,7 @@ def print_physics(r: dict) -> None:
     print(f"  poured / spilled ml         {r['poured_ml']:.1f} / {r['spilled_ml']:.1f}")
 
 
-def bench_sensing(frames: int = 50) -> dict:
+def bench_sensing(frames: int = 50) -> dict:  # the sensor sees the same view of either model
     """Capture (crop and full frame) and perception + filter times on a 40 mm water pre-fill."""
     from pour_gym.sensing import HeightSensing
 
@@ -100,14 +105,14 @@ def bench_sensing(frames: int = 50) -> dict:
             "crop": f"{w.width}x{w.height}", "perception_filter_ms": perc * 1e3}  # fmt: skip
 
 
-def bench_env(episodes: int = 2, seed: int = 0) -> dict:
-    """Env steps/s of Pour-v0 (default configuration) over whole episodes with the P-controller."""
+def bench_env(episodes: int = 2, seed: int = 0, liquid_model: str = "particles") -> dict:
+    """Env steps/s of Pour-v0 (random tasks) over whole episodes with the P-controller."""
     import gymnasium as gym
 
     import pour_gym  # noqa: F401
     from agents.p_controller import PController
 
-    env = gym.make("Pour-v0")
+    env = gym.make("Pour-v0", liquid_model=liquid_model)
     agent = PController()
     steps, step_time, resets, sim = 0, 0.0, [], 0.0
     for ep in range(episodes):
@@ -125,8 +130,9 @@ def bench_env(episodes: int = 2, seed: int = 0) -> dict:
     dt = env.unwrapped.world.control_dt
     env.close()
     sim = steps * dt
-    return {"episodes": episodes, "steps": steps, "steps_per_s": steps / step_time,
-            "realtime_factor": sim / step_time, "reset_s": float(np.mean(resets))}  # fmt: skip
+    return {"liquid_model": liquid_model, "episodes": episodes, "steps": steps,
+            "steps_per_s": steps / step_time, "realtime_factor": sim / step_time,
+            "reset_s": float(np.mean(resets))}  # fmt: skip
 
 
 def print_sensing(r: dict) -> None:
@@ -138,7 +144,8 @@ def print_sensing(r: dict) -> None:
 
 
 def print_env(r: dict) -> None:
-    print(f"env: Pour-v0 default (random tasks), P-controller, {r['episodes']} episodes")
+    print(f"env: Pour-v0 liquid_model={r['liquid_model']} (random tasks), P-controller, "
+          f"{r['episodes']} episodes")  # fmt: skip
     print(f"  env steps/s                 {r['steps_per_s']:.2f}  ({r['steps']} steps)")
     print(f"  realtime factor             {r['realtime_factor']:.2f}")
     print(f"  reset s (mean)              {r['reset_s']:.2f}")

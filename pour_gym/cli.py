@@ -12,11 +12,13 @@ def _bench(args: argparse.Namespace) -> int:
 
     parts = ["physics", "sensing", "env"] if args.part == "all" else [args.part]
     if "physics" in parts:
-        bench.print_physics(bench.bench_physics(volume_ml=args.volume))
+        bench.print_physics(
+            bench.bench_physics(volume_ml=args.volume, liquid_model=args.liquid_model)
+        )
     if "sensing" in parts:
         bench.print_sensing(bench.bench_sensing())
     if "env" in parts:
-        bench.print_env(bench.bench_env(episodes=args.episodes))
+        bench.print_env(bench.bench_env(episodes=args.episodes, liquid_model=args.liquid_model))
     return 0
 
 
@@ -36,11 +38,25 @@ def _fit_kalman(args: argparse.Namespace) -> int:
     return 0
 
 
+def _fit_flow(args: argparse.Namespace) -> int:
+    from pour_gym.flow_fit import main as fit_main
+
+    fit_main(dry_run=args.dry_run)
+    return 0
+
+
 def _evaluate(args: argparse.Namespace) -> int:
     from pour_gym.evaluate import main as eval_main
 
     eval_main(
-        args.agent, args.experiment, args.pours, args.workers, args.out, args.grid, args.resume
+        args.agent,
+        args.experiment,
+        args.pours,
+        args.workers,
+        args.out,
+        args.grid,
+        args.resume,
+        args.liquid_model,
     )
     return 0
 
@@ -52,6 +68,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--part", choices=["all", "physics", "sensing", "env"], default="all")
     b.add_argument("--episodes", type=int, default=2, help="env episodes to time")
     b.add_argument("--volume", type=float, default=400.0, help="initial volume, ml")
+    b.add_argument("--liquid-model", default="particles", choices=["particles", "flow"])
     b.set_defaults(func=_bench)
     s = sub.add_parser("static", help="the paper's Table 1: static height error at 60 mm")
     s.add_argument("--liquid", action="append", help="liquid (repeatable; default water, milk)")
@@ -63,6 +80,11 @@ def build_parser() -> argparse.ArgumentParser:
     k = sub.add_parser("fit-kalman", help="fit the Kalman filter's R and q from simulated pours")
     k.add_argument("--dry-run", action="store_true", help="print, do not write kalman.yml")
     k.set_defaults(func=_fit_kalman)
+    f = sub.add_parser(
+        "fit-flow", help="fit the reduced-order liquid's constants against the particle liquid"
+    )
+    f.add_argument("--dry-run", action="store_true", help="print, do not write flow.yml")
+    f.set_defaults(func=_fit_flow)
     e = sub.add_parser("evaluate", help="rerun the paper's experiments with an agent")
     e.add_argument("--agent", default="p-controller", help="p-controller or ppo:PATH")
     e.add_argument(
@@ -75,6 +97,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--grid", default=None, help="experiment grid YAML (default configs/experiments.yml)"
     )
     e.add_argument("--resume", action="store_true", help="finish an interrupted run in --out")
+    e.add_argument(
+        "--liquid-model",
+        default="particles",
+        choices=["particles", "flow"],
+        help="particles (Position Based Fluids) or flow (reduced-order, fast)",
+    )
     e.set_defaults(func=_evaluate)
     return parser
 

@@ -185,8 +185,14 @@ def make_agent(agent: str):
     raise ValueError(f"unknown agent {agent!r}; valid: p-controller, ppo:PATH")
 
 
-def run_pour(spec: PourSpec, agent: str = "p-controller") -> dict:
-    """Run one pour to its end and score it against the settled ground truth."""
+def run_pour(spec: PourSpec, agent: str = "p-controller", liquid_model: str = "particles") -> dict:
+    """Run one pour to its end and score it against the settled ground truth.
+
+    Args:
+        spec: The pour.
+        agent: See :func:`make_agent`.
+        liquid_model: ``"particles"`` or ``"flow"`` (see :class:`~pour_gym.world.WorldConfig`).
+    """
     import gymnasium as gym
 
     import pour_gym  # noqa: F401  (registers Pour-v0)
@@ -200,6 +206,7 @@ def run_pour(spec: PourSpec, agent: str = "p-controller") -> dict:
         initial_volume_ml=spec.initial_volume_ml,
         target_height_mm=spec.target_height_mm,
         initial_cup_height_mm=spec.initial_cup_height_mm,
+        liquid_model=liquid_model,
     )
     obs, info = env.reset(seed=spec.seed)
     state, start = None, np.array([True])
@@ -253,8 +260,8 @@ def _read_partial(path: Path) -> list[dict]:
     return rows
 
 
-def run_grid(specs: list[PourSpec], agent: str, workers: int,
-             partial: Path | None = None) -> list[dict]:  # fmt: skip
+def run_grid(specs: list[PourSpec], agent: str, workers: int, partial: Path | None = None,
+             liquid_model: str = "particles") -> list[dict]:  # fmt: skip
     """Run the pours; each finished row is appended to ``partial`` at once, so nothing is lost.
 
     Rows already in ``partial`` (from an interrupted run of the same grid) are not rerun.
@@ -263,7 +270,7 @@ def run_grid(specs: list[PourSpec], agent: str, workers: int,
     from tqdm import tqdm
 
     done = {_spec_key(r): r for r in _read_partial(partial)} if partial else {}
-    jobs = [(s, agent) for s in specs if _spec_key(asdict(s)) not in done]
+    jobs = [(s, agent, liquid_model) for s in specs if _spec_key(asdict(s)) not in done]
     fh = None
     if partial is not None:
         partial.parent.mkdir(parents=True, exist_ok=True)
@@ -336,7 +343,10 @@ def write_outputs(out: Path, rows, table, worst, config: dict, command: str, wal
         "# pour_gym evaluation",
         "",
         f"Command: `{command}`  ",
-        f"Pours: {len(rows)}, wall time {wall_s / 60:.1f} min.",
+        f"Liquid model: {config['args']['liquid_model']}, agent: {config['args']['agent']}, "
+        f"workers: {config['args']['workers']}.  ",
+        f"Pours: {len(rows)}, wall time {wall_s / 60:.1f} min"
+        + (" (this invocation; the run was resumed)." if config["args"]["resume"] else "."),
         "",
         "| experiment | liquid | condition | n | mean abs err mm | std mm | max mm | "
         "mean signed mm | spill ml | time s | success |",
@@ -394,7 +404,8 @@ def _figures(out: Path, table: list[dict]) -> None:
 
 
 def main(agent: str, experiment: str, pours: int | None, workers: int, out: str,
-         grid_path: str | None = None, resume: bool = False) -> list[dict]:  # fmt: skip
+         grid_path: str | None = None, resume: bool = False,
+         liquid_model: str = "particles") -> list[dict]:  # fmt: skip
     """Run an evaluation and write its outputs into ``out`` (see the module docstring).
 
     Args:
@@ -405,7 +416,14 @@ def main(agent: str, experiment: str, pours: int | None, workers: int, out: str,
         out: output folder.
         grid_path: experiment grid YAML (None: ``configs/experiments.yml``).
         resume: finish an interrupted run in ``out`` (its ``pours.partial.csv``).
+        liquid_model: ``"particles"`` or ``"flow"``.
     """
+    from pour_gym.world import LIQUID_MODELS
+
+    if liquid_model not in LIQUID_MODELS:
+        raise ValueError(
+            f"unknown liquid model {liquid_model!r}; valid: {', '.join(LIQUID_MODELS)}"
+        )
     grid = load_grid(grid_path)
     exps = None if experiment == "all" else [e.strip() for e in experiment.split(",")]
     specs = expand(grid, exps, pours)
@@ -417,12 +435,13 @@ def main(agent: str, experiment: str, pours: int | None, workers: int, out: str,
             "or choose another --out"
         )
     t0 = time.perf_counter()
-    rows = run_grid(specs, agent, workers, partial)
+    rows = run_grid(specs, agent, workers, partial, liquid_model)
     wall = time.perf_counter() - t0
     table, worst = summarize(rows)
     command = " ".join(["pour-gym", *sys.argv[1:]]) if sys.argv[1:] else "pour-gym evaluate"
     config = {"grid": grid, "args": {"agent": agent, "experiment": experiment, "pours": pours,
-                                     "workers": workers, "out": out}}  # fmt: skip
+                                     "workers": workers, "out": out, "liquid_model": liquid_model,
+                                     "resume": resume}}  # fmt: skip
     text = write_outputs(Path(out), rows, table, worst, config, command, wall)
     partial.unlink()
     print(text)

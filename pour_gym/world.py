@@ -9,11 +9,14 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from pour_gym.containers import get_bottle, get_cup
+from pour_gym.flow import FlowConfig, FlowLiquid
 from pour_gym.geometry import Container
 from pour_gym.liquid import ParticleLiquid, PBFConfig, RegionVolumes
 from pour_gym.liquids import Liquid, get_liquid
 from pour_gym.scene import Scene, WristConfig
 from pour_gym.transforms import Pose
+
+LIQUID_MODELS = ("particles", "flow")
 
 
 @dataclass(frozen=True)
@@ -22,13 +25,29 @@ class WorldConfig:
 
     Attributes:
         control_hz: Control steps per second, Hz.
-        pbf: Particle liquid parameters (its substep is also PyBullet's time step).
+        pbf: Particle liquid parameters (its substep is also PyBullet's time step, for both
+            liquid models).
         wrist: Wrist joint parameters.
+        liquid_model: ``"particles"`` (Position Based Fluids, :mod:`pour_gym.liquid`) or
+            ``"flow"`` (reduced-order, :mod:`pour_gym.flow`, a few hundred times faster).
+        flow: Constants of the reduced-order liquid (default: fitted, ``flow.yml``).
     """
 
     control_hz: float = 10.0
     pbf: PBFConfig = field(default_factory=PBFConfig)
     wrist: WristConfig = field(default_factory=WristConfig)
+    liquid_model: str = "particles"
+    flow: FlowConfig | None = None
+
+    def __post_init__(self) -> None:
+        if self.liquid_model not in LIQUID_MODELS:
+            raise ValueError(
+                f"unknown liquid_model {self.liquid_model!r}; valid: {', '.join(LIQUID_MODELS)}"
+            )
+        if not 0 < self.control_hz <= 1.0 / self.pbf.substep:
+            raise ValueError(
+                f"control_hz must be in (0, {1.0 / self.pbf.substep:.0f}] Hz, got {self.control_hz}"
+            )
 
     @property
     def substeps(self) -> int:
@@ -37,7 +56,7 @@ class WorldConfig:
 
 
 class PourWorld:
-    """A bottle on a wrist over a cup, with a particle liquid.
+    """A bottle on a wrist over a cup, with a particle or a reduced-order liquid.
 
     Args:
         liquid, bottle, cup: Catalog names or objects.
@@ -56,9 +75,15 @@ class PourWorld:
         self.bottle = get_bottle(bottle)
         self.cup = get_cup(cup)
         self.scene = Scene(self.bottle, self.cup, self.config.wrist, self.config.pbf.substep)
-        self.liquid = ParticleLiquid(
-            self.liquid_props, self.bottle, self.cup, self.scene.cup_pose, self.config.pbf
-        )
+        cup_pose = self.scene.cup_pose
+        if self.config.liquid_model == "flow":
+            self.liquid = FlowLiquid(
+                self.liquid_props, self.bottle, self.cup, cup_pose, self.config.flow
+            )
+        else:
+            self.liquid = ParticleLiquid(
+                self.liquid_props, self.bottle, self.cup, cup_pose, self.config.pbf
+            )
         self.time = 0.0
 
     @property

@@ -35,7 +35,8 @@ class PourEnv(gym.Env):
     ## Description
     A wrist holds a bottle beside a cup on a table (Do & Burgard, *Accurate Pouring with an
     Autonomous Robot Using an RGB-D Camera*). The agent sets the wrist's angular velocity. The
-    liquid is a particle fluid (Position Based Fluids). The agent does not see the liquid's true
+    liquid is a particle fluid (Position Based Fluids), or with ``liquid_model="flow"`` a
+    reduced-order model fitted to it. The agent does not see the liquid's true
     height: it gets the height a simulated structured-light camera and the paper's perception
     pipeline estimate, filtered by a Kalman filter. Transparent liquids refract, so the camera
     sees them far lower than they are; Eq. 1 of the paper corrects that approximately.
@@ -101,12 +102,15 @@ class PourEnv(gym.Env):
     * ``sensor_dropout``: probability that a frame yields no measurement (default 0).
     * ``observe_depth``: add the depth crop to the observation (default False).
     * ``particle_spacing``: liquid resolution, m (default 0.005).
+    * ``liquid_model``: ``"particles"`` (default: Position Based Fluids, ~4 steps/s) or
+      ``"flow"`` (reduced-order tank-and-stream liquid fitted to the particles, for fast
+      training; see :mod:`pour_gym.flow`).
 
     ``reset(seed=..., options={...})`` accepts the task keys (liquid, bottle, cup,
     initial_volume_ml, target_height_mm, initial_cup_height_mm) for one episode.
 
     ## Version History
-    * v0: first release.
+    * v0: first release; ``liquid_model`` added (default unchanged).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
@@ -128,6 +132,7 @@ class PourEnv(gym.Env):
         sensor_dropout: float = 0.0,
         observe_depth: bool = False,
         particle_spacing: float = 0.005,
+        liquid_model: str = "particles",
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
@@ -162,7 +167,9 @@ class PourEnv(gym.Env):
             control_hz=self.control_hz,
             pbf=PBFConfig(spacing=particle_spacing),
             wrist=WristConfig(max_speed=max(1.0, self.max_wrist_speed)),
+            liquid_model=liquid_model,
         )
+        self.liquid_model = liquid_model
         self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
         low = np.array([s[2] for s in OBS_SPEC], np.float32)
         high = np.array([s[3] for s in OBS_SPEC], np.float32)

@@ -1,0 +1,127 @@
+"""``pour-gym fit-flow``: fit the reduced-order liquid's constants against the particle liquid.
+
+A few scripted pours (tilt, hold, back; conditions apart from the ones the tests compare on) are
+simulated with the particle liquid, recording the bottle's pose at every substep and the cup's
+volume at every control step. The reduced-order liquid is replayed on exactly those poses, and
+its discharge coefficient, viscous factor and head lag are chosen to minimise the RMS difference
+of the cup volume curves (Nelder-Mead, log-parameters). The result goes to
+``pour_gym/data/flow.yml`` with the command that produced it.
+"""
+
+from __future__ import annotations
+
+import sys
+from importlib import resources
+
+import numpy as np
+import yaml
+
+from pour_gym.containers import get_bottle, get_cup
+from pour_gym.flow import FLOW_FILE, FlowConfig, FlowLiquid
+from pour_gym.liquids import get_liquid
+from pour_gym.pours import tilt_hold_back
+from pour_gym.world import PourWorld
+
+#: (liquid, bottle, initial volume ml, hold angle deg, hold s).
+RECORDINGS = [
+    ("water", "small_opening", 300.0, 100.0, 1.5),
+    ("water", "small_opening", 450.0, 88.0, 2.0),
+    ("water", "wide_opening", 250.0, 97.0, 1.0),
+    ("olive_oil", "small_opening", 300.0, 100.0, 2.0),
+    ("olive_oil", "wide_opening", 350.0, 92.0, 1.5),
+]
+
+
+def record(liquid: str, bottle: str, volume: float, angle_deg: float, hold_s: float) -> dict:
+    """One particle-liquid pour: substep poses, and per control step the cup volume, ml."""
+    world = PourWorld(liquid, bottle, "blue")
+    world.reset(volume)
+    poses = [world.bottle_pose()]
+    step = world.scene.step
+
+    def recording_step(velocity, n):
+        out = step(velocity, n)
+        poses.extend(out)
+        return out
+
+    world.scene.step = recording_step
+    recs = tilt_hold_back(world, np.radians(angle_deg), hold_s, settle_s=1.5)
+    world.close()
+    return {
+        "liquid": liquid,
+        "bottle": bottle,
+        "volume": volume,
+        "poses": poses,
+        "substeps": world.config.substeps,
+        "dt": world.config.pbf.substep,
+        "cup_ml": np.array([r.volumes.cup_ml for r in recs]),
+        "cup_pose": world.scene.cup_pose,
+    }
+
+
+def replay(rec: dict, config: FlowConfig) -> np.ndarray:
+    """Cup volume per control step of the reduced-order liquid on a recording's poses, ml."""
+    liq = FlowLiquid(get_liquid(rec["liquid"]), get_bottle(rec["bottle"]), get_cup("blue"),
+                     rec["cup_pose"], config)  # fmt: skip
+    poses, n = rec["poses"], rec["substeps"]
+    liq.reset(poses[0], rec["volume"])
+    out = []
+    for k in range(len(rec["cup_ml"])):
+        liq.advance(poses[1 + k * n : 1 + (k + 1) * n], rec["dt"])
+        out.append(liq.volumes().cup_ml)
+    return np.array(out)
+
+
+def fit(recordings: list[dict], progress=None) -> tuple[FlowConfig, dict]:
+    """Constants minimising the cup-volume RMS over the recordings; and the per-pour RMS, ml."""
+    from scipy.optimize import minimize
+
+    def config(x):
+        return FlowConfig(discharge=float(np.exp(x[0])), viscous_drag=float(np.exp(x[1])),
+                          lag_s=float(np.exp(x[2])))  # fmt: skip
+
+    def loss(x):
+        cfg = config(x)
+        err = [np.mean((replay(r, cfg) - r["cup_ml"]) ** 2) for r in recordings]
+        if progress is not None:
+            progress.update(1)
+        return float(np.mean(err))
+
+    x0 = np.log([0.6, 0.01, 0.1])
+    res = minimize(loss, x0, method="Nelder-Mead",
+                   options={"xatol": 0.01, "fatol": 0.01, "maxfev": 200})  # fmt: skip
+    best = config(res.x)
+    rms = {
+        f"{r['liquid']}/{r['bottle']}/{r['volume']:.0f}": float(
+            np.sqrt(np.mean((replay(r, best) - r["cup_ml"]) ** 2))
+        )
+        for r in recordings
+    }
+    return best, rms
+
+
+def main(dry_run: bool = False) -> dict:
+    from tqdm import tqdm
+
+    recs = [record(*c) for c in tqdm(RECORDINGS, desc="particle pours", unit="pour")]
+    with tqdm(desc="fitting", unit="eval") as bar:
+        best, rms = fit(recs, bar)
+    data = {
+        "discharge": round(best.discharge, 5),
+        "viscous_drag": round(best.viscous_drag, 6),
+        "lag_s": round(best.lag_s, 5),
+        "cup_rms_ml": {k: round(v, 3) for k, v in rms.items()},
+    }
+    command = " ".join(["pour-gym", *sys.argv[1:]]) if sys.argv[1:] else "pour-gym fit-flow"
+    text = (
+        "# Fitted by `pour-gym fit-flow` (pour_gym/flow_fit.py) against the particle liquid on\n"
+        f"# {[list(c) for c in RECORDINGS]}\n"
+        f"# command: {command}\n" + yaml.safe_dump(data, sort_keys=False)
+    )
+    print(text)
+    if not dry_run:
+        path = resources.files("pour_gym.data").joinpath(FLOW_FILE)
+        with resources.as_file(path) as p:
+            p.write_text(text)
+        print(f"wrote {path}")
+    return data
