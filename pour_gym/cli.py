@@ -45,6 +45,13 @@ def _fit_flow(args: argparse.Namespace) -> int:
     return 0
 
 
+def _report(args: argparse.Namespace) -> int:
+    from pour_gym.evaluate import report
+
+    print(report(args.out))
+    return 0
+
+
 def _evaluate(args: argparse.Namespace) -> int:
     from pour_gym.evaluate import main as eval_main
 
@@ -104,14 +111,22 @@ def build_parser() -> argparse.ArgumentParser:
         help="particles (Position Based Fluids) or flow (reduced-order, fast)",
     )
     e.set_defaults(func=_evaluate)
+    r = sub.add_parser("report", help="rebuild summary.md and figures from a run's pours.csv")
+    r.add_argument("out", help="the --out folder of a finished evaluate run")
+    r.set_defaults(func=_report)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     # One numba thread per process: scale with vector environments instead.
     os.environ.setdefault("NUMBA_NUM_THREADS", "1")
-    args = build_parser().parse_args(argv)
-    return int(args.func(args) or 0)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except (ValueError, FileNotFoundError, FileExistsError) as err:
+        # Bad input: one clear line, not a traceback.
+        parser.exit(2, f"pour-gym {args.command}: error: {err}\n")
 
 
 if __name__ == "__main__":

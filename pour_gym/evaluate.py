@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import csv
 import multiprocessing as mp
+import re
 import sys
 import time
 from dataclasses import asdict, dataclass
@@ -244,8 +245,8 @@ def _spec_key(row) -> tuple:
     return tuple(str(row[k]) for k in ("experiment", "condition", "liquid", "seed"))
 
 
-def _read_partial(path: Path) -> list[dict]:
-    """Rows already written by an interrupted run (values parsed back to numbers)."""
+def read_pours_csv(path: Path) -> list[dict]:
+    """Rows of a ``pours.csv`` (or of an interrupted run's ``pours.partial.csv``), parsed."""
     if not path.exists():
         return []
     rows = []
@@ -269,7 +270,7 @@ def run_grid(specs: list[PourSpec], agent: str, workers: int, partial: Path | No
     """
     from tqdm import tqdm
 
-    done = {_spec_key(r): r for r in _read_partial(partial)} if partial else {}
+    done = {_spec_key(r): r for r in read_pours_csv(partial)} if partial else {}
     jobs = [(s, agent, liquid_model) for s in specs if _spec_key(asdict(s)) not in done]
     fh = None
     if partial is not None:
@@ -332,21 +333,33 @@ def summarize(rows: list[dict]) -> tuple[list[dict], list[dict]]:
     return table, worst
 
 
-def write_outputs(out: Path, rows, table, worst, config: dict, command: str, wall_s: float):
+def write_outputs(out: Path, rows, config: dict, command: str, wall_s: float) -> str:
+    """Write ``pours.csv``, the report (:func:`write_report`), ``config.yml``, ``command.txt``."""
     out.mkdir(parents=True, exist_ok=True)
     with open(out / "pours.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=CSV_COLUMNS)
         w.writeheader()
         for r in rows:
             w.writerow({k: r[k] for k in CSV_COLUMNS})
+    config = {**config, "wall_s": round(wall_s, 1)}
+    (out / "config.yml").write_text(yaml.safe_dump(config, sort_keys=False))
+    (out / "command.txt").write_text(command + "\n")
+    return write_report(out, rows, config, command, wall_s)
+
+
+def write_report(out: Path, rows, config: dict, command: str, wall_s: float | None) -> str:
+    """Write ``summary.md`` and the figures for ``rows``; return the summary text."""
+    table, worst = summarize(rows)
+    args = config.get("args", {})
+    wall = "unknown" if wall_s is None else f"{wall_s / 60:.1f} min"
     lines = [
         "# pour_gym evaluation",
         "",
         f"Command: `{command}`  ",
-        f"Liquid model: {config['args']['liquid_model']}, agent: {config['args']['agent']}, "
-        f"workers: {config['args']['workers']}.  ",
-        f"Pours: {len(rows)}, wall time {wall_s / 60:.1f} min"
-        + (" (this invocation; the run was resumed)." if config["args"]["resume"] else "."),
+        f"Liquid model: {args.get('liquid_model', 'particles')}, agent: "
+        f"{args.get('agent', '?')}, workers: {args.get('workers', '?')}.  ",
+        f"Pours: {len(rows)}, wall time {wall}"
+        + (" (the last invocation; the run was resumed)." if args.get("resume") else "."),
         "",
         "| experiment | liquid | condition | n | mean abs err mm | std mm | max mm | "
         "mean signed mm | spill ml | time s | success |",
@@ -366,40 +379,82 @@ def write_outputs(out: Path, rows, table, worst, config: dict, command: str, wal
         tr = w["trial"]
         lines.append(f"| {w['cup']} | {tr['experiment']}/{tr['liquid']}/{tr['condition']} | "
                      f"{w['worst_ml']:.1f} | {w['paper_ml']:.1f} |")  # fmt: skip
-    (out / "summary.md").write_text("\n".join(lines) + "\n")
-    (out / "config.yml").write_text(yaml.safe_dump(config, sort_keys=False))
-    (out / "command.txt").write_text(command + "\n")
+    text = "\n".join(lines)
+    (out / "summary.md").write_text(text + "\n")
     _figures(out, table)
-    return "\n".join(lines)
+    return text
+
+
+def report(out: str | Path) -> str:
+    """Rebuild ``summary.md`` and the figures of a finished run from its ``pours.csv``.
+
+    Raises:
+        FileNotFoundError: if ``out`` holds no ``pours.csv``.
+    """
+    out = Path(out)
+    path = out / "pours.csv"
+    if not path.exists():
+        raise FileNotFoundError(f"{path} not found: give the --out folder of a finished run")
+    rows = read_pours_csv(path)
+    cfg_path, cmd_path = out / "config.yml", out / "command.txt"
+    config = yaml.safe_load(cfg_path.read_text()) if cfg_path.exists() else {}
+    command = cmd_path.read_text().strip() if cmd_path.exists() else "unknown"
+    wall = config.get("wall_s")
+    if wall is None and (out / "summary.md").exists():
+        # Runs written before config.yml kept the wall time: take it from their summary.
+        m = re.search(r"wall time ([0-9.]+) min", (out / "summary.md").read_text())
+        wall = float(m.group(1)) * 60 if m else None
+    return write_report(out, rows, config, command, wall)
+
+
+def _bars(ax, rows: list[dict], exp: str) -> None:
+    conds = list(dict.fromkeys(t["condition"] for t in rows))
+    liqs = list(dict.fromkeys(t["liquid"] for t in rows))
+    width = 0.8 / len(liqs)
+    for j, liq in enumerate(liqs):
+        for i, c in enumerate(conds):
+            t = next((t for t in rows if t["liquid"] == liq and t["condition"] == c), None)
+            if t is None:
+                continue
+            x = i + (j - (len(liqs) - 1) / 2) * width
+            ax.bar(x, t["mean_abs_mm"], width * 0.9, yerr=t["std_mm"], capsize=3,
+                   color=f"C{j}", label=liq if i == 0 else None)  # fmt: skip
+            ax.plot(x, t["max_mm"], "kx")
+    ax.set_xticks(range(len(conds)), conds if exp != "liquids" else [""] * len(conds))
+    ax.set_ylabel("abs. error [mm]")
+    ax.legend(fontsize=7)
 
 
 def _figures(out: Path, table: list[dict]) -> None:
+    """One figure per experiment in the paper's style, and all of them in ``fig_all.png``."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    for exp in dict.fromkeys(t["experiment"] for t in table):
+    exps = list(dict.fromkeys(t["experiment"] for t in table))
+    for exp in exps:
         rows = [t for t in table if t["experiment"] == exp]
-        conds = list(dict.fromkeys(t["condition"] for t in rows))
-        liqs = list(dict.fromkeys(t["liquid"] for t in rows))
-        fig, ax = plt.subplots(figsize=(max(4, 1.2 * len(conds) * len(liqs)), 3.2))
-        width = 0.8 / len(liqs)
-        for j, liq in enumerate(liqs):
-            for i, c in enumerate(conds):
-                t = next((t for t in rows if t["liquid"] == liq and t["condition"] == c), None)
-                if t is None:
-                    continue
-                x = i + (j - (len(liqs) - 1) / 2) * width
-                ax.bar(x, t["mean_abs_mm"], width * 0.9, yerr=t["std_mm"], capsize=3,
-                       color=f"C{j}", label=liq if i == 0 else None)  # fmt: skip
-                ax.plot(x, t["max_mm"], "kx")
-        ax.set_xticks(range(len(conds)), conds if exp != "liquids" else [""] * len(conds))
-        ax.set_ylabel("abs. error [mm]")
+        n = len({t["condition"] for t in rows}) * len({t["liquid"] for t in rows})
+        fig, ax = plt.subplots(figsize=(max(4, 1.2 * n), 3.2))
+        _bars(ax, rows, exp)
         ax.set_title(f"{exp} (bars: mean, whiskers: std, x: max)")
-        ax.legend(fontsize=8)
         fig.tight_layout()
         fig.savefig(out / f"fig_{exp}.png", dpi=110)
+        plt.close(fig)
+    if len(exps) > 1:
+        cols = 3
+        nrow = -(-len(exps) // cols)
+        fig, axes = plt.subplots(nrow, cols, figsize=(13, 3.3 * nrow), sharey=True,
+                                 squeeze=False)  # fmt: skip
+        for ax, exp in zip(axes.ravel(), exps, strict=False):
+            _bars(ax, [t for t in table if t["experiment"] == exp], exp)
+            ax.set_title(exp)
+        for ax in axes.ravel()[len(exps) :]:
+            ax.set_visible(False)
+        fig.suptitle("abs. height error per condition (bars: mean, whiskers: std, x: max)")
+        fig.tight_layout()
+        fig.savefig(out / "fig_all.png", dpi=110)
         plt.close(fig)
 
 
@@ -437,12 +492,11 @@ def main(agent: str, experiment: str, pours: int | None, workers: int, out: str,
     t0 = time.perf_counter()
     rows = run_grid(specs, agent, workers, partial, liquid_model)
     wall = time.perf_counter() - t0
-    table, worst = summarize(rows)
     command = " ".join(["pour-gym", *sys.argv[1:]]) if sys.argv[1:] else "pour-gym evaluate"
     config = {"grid": grid, "args": {"agent": agent, "experiment": experiment, "pours": pours,
                                      "workers": workers, "out": out, "liquid_model": liquid_model,
                                      "resume": resume}}  # fmt: skip
-    text = write_outputs(Path(out), rows, table, worst, config, command, wall)
+    text = write_outputs(Path(out), rows, config, command, wall)
     partial.unlink()
     print(text)
     return rows

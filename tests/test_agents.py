@@ -118,3 +118,31 @@ def test_evaluate_end_to_end_and_repeatable(tmp_path):
         assert (out / f).exists()
     _, again = _evaluate(tmp_path, "b")
     assert rows == again
+
+
+def test_report_rebuilds_summary_and_figures(tmp_path):
+    from pour_gym.evaluate import report, write_outputs
+
+    specs = expand(load_grid(), ["liquids", "cups"], 2)
+    rng = np.random.default_rng(0)
+    rows = []
+    for s in specs:
+        err = float(rng.normal(1.0, 2.0))
+        rows.append({**s.__dict__, "final_true_height_mm": s.target_height_mm + err,
+                     "error_mm": err, "abs_error_mm": abs(err), "error_ml": 5 * err,
+                     "abs_error_ml": abs(5 * err), "spill_ml": 0.0, "duration_s": 12.0,
+                     "success": abs(err) <= 5, "steps": 120, "terminated": True})  # fmt: skip
+    cfg = {"args": {"agent": "p-controller", "workers": 1, "liquid_model": "flow"}}
+    first = write_outputs(tmp_path, rows, cfg, "pour-gym evaluate ...", 61.0)
+    for f in ("pours.csv", "summary.md", "fig_liquids.png", "fig_cups.png", "fig_all.png"):
+        assert (tmp_path / f).stat().st_size > 0, f
+    (tmp_path / "summary.md").unlink()
+    again = report(tmp_path)
+    assert again == first  # the CSV alone gives back the same report
+    line = next(x for x in again.splitlines() if "| cups | water | text |" in x)
+    assert float(line.split("|")[5]) == pytest.approx(
+        np.mean([r["abs_error_mm"] for r in rows if r["condition"] == "text"
+                 and r["liquid"] == "water"]), abs=0.005)  # fmt: skip
+    bad = subprocess.run([sys.executable, "-m", "pour_gym.cli", "report", str(tmp_path / "no")],
+                         capture_output=True, text=True)  # fmt: skip
+    assert bad.returncode == 2 and "pours.csv not found" in bad.stderr
