@@ -46,9 +46,9 @@ def _fit_flow(args: argparse.Namespace) -> int:
 
 
 def _report(args: argparse.Namespace) -> int:
-    from pour_gym.evaluate import report
+    from pour_gym.evaluate import compare, report
 
-    print(report(args.out))
+    print(compare(args.out, args.compare) if args.compare else report(args.out))
     return 0
 
 
@@ -113,6 +113,7 @@ def build_parser() -> argparse.ArgumentParser:
     e.set_defaults(func=_evaluate)
     r = sub.add_parser("report", help="rebuild summary.md and figures from a run's pours.csv")
     r.add_argument("out", help="the --out folder of a finished evaluate run")
+    r.add_argument("--compare", metavar="OTHER", help="print a per-condition table beside OTHER")
     r.set_defaults(func=_report)
     return parser
 

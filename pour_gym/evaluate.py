@@ -407,6 +407,45 @@ def report(out: str | Path) -> str:
     return write_report(out, rows, config, command, wall)
 
 
+def compare(a: str | Path, b: str | Path) -> str:
+    """Side-by-side per-condition table of two finished runs (e.g. particles vs flow).
+
+    Raises:
+        FileNotFoundError: if either folder holds no ``pours.csv``.
+    """
+    tables = []
+    for d in (a, b):
+        path = Path(d) / "pours.csv"
+        if not path.exists():
+            raise FileNotFoundError(f"{path} not found: give the --out folder of a finished run")
+        tables.append({(t["experiment"], t["liquid"], t["condition"]): t
+                       for t in summarize(read_pours_csv(path))[0]})  # fmt: skip
+    ta, tb = tables
+    lines = [
+        f"A: {a}  ",
+        f"B: {b}",
+        "",
+        "| experiment | liquid | condition | n A/B | mean abs mm A | B | mean signed mm A | B |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    both = [k for k in ta if k in tb]
+    for k in both:
+        x, y = ta[k], tb[k]
+        lines.append(f"| {k[0]} | {k[1]} | {k[2]} | {x['n']}/{y['n']} | {x['mean_abs_mm']:.2f} | "
+                     f"{y['mean_abs_mm']:.2f} | {x['mean_signed_mm']:+.2f} | "
+                     f"{y['mean_signed_mm']:+.2f} |")  # fmt: skip
+    if both:
+        ea = np.array([ta[k]["mean_abs_mm"] for k in both])
+        eb = np.array([tb[k]["mean_abs_mm"] for k in both])
+        sa = np.array([ta[k]["mean_signed_mm"] for k in both])
+        sb = np.array([tb[k]["mean_signed_mm"] for k in both])
+        corr = np.corrcoef(ea, eb)[0, 1] if len(both) > 2 else float("nan")
+        lines += ["", f"{len(both)} conditions in both; mean abs error A {ea.mean():.2f} mm, "
+                  f"B {eb.mean():.2f} mm; mean signed A {sa.mean():+.2f}, B {sb.mean():+.2f} mm; "
+                  f"correlation of the per-condition mean abs errors {corr:.2f}."]  # fmt: skip
+    return "\n".join(lines)
+
+
 def _bars(ax, rows: list[dict], exp: str) -> None:
     conds = list(dict.fromkeys(t["condition"] for t in rows))
     liqs = list(dict.fromkeys(t["liquid"] for t in rows))

@@ -121,7 +121,7 @@ def test_evaluate_end_to_end_and_repeatable(tmp_path):
 
 
 def test_report_rebuilds_summary_and_figures(tmp_path):
-    from pour_gym.evaluate import report, write_outputs
+    from pour_gym.evaluate import compare, report, write_outputs
 
     specs = expand(load_grid(), ["liquids", "cups"], 2)
     rng = np.random.default_rng(0)
@@ -143,6 +143,11 @@ def test_report_rebuilds_summary_and_figures(tmp_path):
     assert float(line.split("|")[5]) == pytest.approx(
         np.mean([r["abs_error_mm"] for r in rows if r["condition"] == "text"
                  and r["liquid"] == "water"]), abs=0.005)  # fmt: skip
+    side = compare(tmp_path, tmp_path)
+    assert "| cups | water | text | 2/2 |" in side
+    summary_line = side.splitlines()[-1]
+    a = summary_line.split("mean abs error A ")[1].split(" mm")[0]
+    assert summary_line.count(f"{a} mm") == 2  # a run beside itself: A equals B
     bad = subprocess.run([sys.executable, "-m", "pour_gym.cli", "report", str(tmp_path / "no")],
                          capture_output=True, text=True)  # fmt: skip
     assert bad.returncode == 2 and "pours.csv not found" in bad.stderr
