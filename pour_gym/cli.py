@@ -91,6 +91,11 @@ def build_parser() -> argparse.ArgumentParser:
         "fit-flow", help="fit the reduced-order liquid's constants against the particle liquid"
     )
     f.add_argument("--dry-run", action="store_true", help="print, do not write flow.yml")
+    f.add_argument(
+        "--recordings",
+        default="runs/fit_flow/recordings.npz",
+        help="particle recordings: loaded if the file exists, else recorded and saved there",
+    )
     f.set_defaults(func=_fit_flow)
     e = sub.add_parser("evaluate", help="rerun the paper's experiments with an agent")
     e.add_argument("--agent", default="p-controller", help="p-controller or ppo:PATH")

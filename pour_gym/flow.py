@@ -273,9 +273,11 @@ class FlowLiquid:
         self.head += k * (h_eq - self.head)
         q, yc, speed = self.outflow(theta, self.head)
         out_ml = min(q * dt * 1e6, self.bottle_ml)
-        lip = pose.apply(np.array([[0.0, yc, self.bottle.rim_z]]))[0]
-        lip_v = np.zeros(3) if self._lip_prev is None else (lip - self._lip_prev) / dt
-        self._lip_prev = lip
+        # The lip's velocity from its lowest point (fixed on the bottle; the centroid moves).
+        zr = self.bottle.rim_z
+        lip, low = pose.apply(np.array([[0.0, yc, zr], [0.0, -self.bottle.opening_radius, zr]]))
+        lip_v = np.zeros(3) if self._lip_prev is None else (low - self._lip_prev) / dt
+        self._lip_prev = low
         self._fly(dt)
         if out_ml > 0:
             self.bottle_ml -= out_ml

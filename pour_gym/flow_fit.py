@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import sys
 from importlib import resources
+from pathlib import Path
 
 import numpy as np
 import yaml
@@ -20,7 +21,8 @@ from pour_gym.containers import get_bottle, get_cup
 from pour_gym.flow import FLOW_FILE, FlowConfig, FlowLiquid
 from pour_gym.liquids import get_liquid
 from pour_gym.pours import tilt_hold_back
-from pour_gym.world import PourWorld
+from pour_gym.transforms import Pose
+from pour_gym.world import PourWorld, WorldConfig
 
 #: (liquid, bottle, initial volume ml, hold angle deg, hold s).
 RECORDINGS = [
@@ -32,9 +34,19 @@ RECORDINGS = [
 ]
 
 
-def record(liquid: str, bottle: str, volume: float, angle_deg: float, hold_s: float) -> dict:
-    """One particle-liquid pour: substep poses, and per control step the cup volume, ml."""
-    world = PourWorld(liquid, bottle, "blue")
+def record(liquid: str, bottle: str, volume: float, angle_deg: float, hold_s: float,
+           config: WorldConfig | None = None, settle_s: float = 1.5) -> dict:  # fmt: skip
+    """One scripted pour: substep poses, and per control step the cup volume, ml.
+
+    Args:
+        liquid, bottle: Catalog names (the cup is the blue one).
+        volume: Initial volume, ml.
+        angle_deg: Hold angle, deg.
+        hold_s: Hold time, s.
+        config: World configuration (default: the particle liquid).
+        settle_s: Time upright at the end, s.
+    """
+    world = PourWorld(liquid, bottle, "blue", config)
     world.reset(volume)
     poses = [world.bottle_pose()]
     step = world.scene.step
@@ -45,7 +57,7 @@ def record(liquid: str, bottle: str, volume: float, angle_deg: float, hold_s: fl
         return out
 
     world.scene.step = recording_step
-    recs = tilt_hold_back(world, np.radians(angle_deg), hold_s, settle_s=1.5)
+    recs = tilt_hold_back(world, np.radians(angle_deg), hold_s, settle_s=settle_s)
     world.close()
     return {
         "liquid": liquid,
@@ -100,10 +112,46 @@ def fit(recordings: list[dict], progress=None) -> tuple[FlowConfig, dict]:
     return best, rms
 
 
-def main(dry_run: bool = False) -> dict:
+def save_recordings(recs: list[dict], path: Path) -> None:
+    """Keep the particle recordings (poses and cup volumes) so that a refit needs no rerun."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    arrays = {}
+    for i, r in enumerate(recs):
+        arrays[f"{i}_R"] = np.array([p.rotation for p in r["poses"]])
+        arrays[f"{i}_t"] = np.array([p.position for p in r["poses"]])
+        arrays[f"{i}_cup_ml"] = r["cup_ml"]
+    meta = [{k: r[k] for k in ("liquid", "bottle", "volume", "substeps", "dt")} for r in recs]
+    np.savez_compressed(path, meta=np.array(yaml.safe_dump(meta)), **arrays)
+
+
+def load_recordings(path: Path, cup_pose: Pose) -> list[dict]:
+    """Recordings written by :func:`save_recordings`."""
+    data = np.load(path)
+    meta = yaml.safe_load(str(data["meta"]))
+    return [{**m, "cup_pose": cup_pose, "cup_ml": data[f"{i}_cup_ml"],
+             "poses": [Pose(t, R) for t, R in zip(data[f"{i}_t"], data[f"{i}_R"], strict=True)]}
+            for i, m in enumerate(meta)]  # fmt: skip
+
+
+def main(dry_run: bool = False, recordings: str | None = None) -> dict:
+    """Record (or load), fit, print and write ``flow.yml``.
+
+    Args:
+        dry_run: Print only.
+        recordings: An ``.npz`` of particle recordings: loaded if it exists (no particle runs),
+            else written after recording.
+    """
     from tqdm import tqdm
 
-    recs = [record(*c) for c in tqdm(RECORDINGS, desc="particle pours", unit="pour")]
+    path = Path(recordings) if recordings else None
+    if path is not None and path.exists():
+        world = PourWorld("water", "small_opening", "blue")
+        recs = load_recordings(path, world.scene.cup_pose)
+        world.close()
+    else:
+        recs = [record(*c) for c in tqdm(RECORDINGS, desc="particle pours", unit="pour")]
+        if path is not None:
+            save_recordings(recs, path)
     with tqdm(desc="fitting", unit="eval") as bar:
         best, rms = fit(recs, bar)
     data = {

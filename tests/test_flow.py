@@ -174,3 +174,20 @@ def test_fitted_constants_are_loaded():
     cfg = FlowConfig.fitted()
     assert cfg != FlowConfig()  # flow.yml exists and differs from the placeholders
     assert 0.1 < cfg.discharge < 1.5 and cfg.lag_s < 1.0
+
+
+def test_fit_flow_recovers_known_constants(tmp_path):
+    """Recordings made by the reduced model itself with known constants are fitted back."""
+    from pour_gym.flow_fit import fit, load_recordings, record, save_recordings
+
+    truth = FlowConfig(discharge=0.45, viscous_drag=0.02, lag_s=0.05)
+    cfg = WorldConfig(liquid_model="flow", flow=truth)
+    recs = [record("water", "small_opening", 350.0, 100.0, 1.0, cfg, settle_s=1.0),
+            record("olive_oil", "wide_opening", 300.0, 95.0, 1.0, cfg, settle_s=1.0)]  # fmt: skip
+    save_recordings(recs, tmp_path / "rec.npz")
+    loaded = load_recordings(tmp_path / "rec.npz", recs[0]["cup_pose"])
+    assert np.array_equal(loaded[1]["cup_ml"], recs[1]["cup_ml"])
+    best, rms = fit(loaded)
+    assert best.discharge == pytest.approx(truth.discharge, rel=0.05)
+    assert best.viscous_drag == pytest.approx(truth.viscous_drag, rel=0.2)
+    assert max(rms.values()) < 1.0  # ml
