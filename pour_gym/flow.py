@@ -35,7 +35,7 @@ import numpy as np
 import yaml
 
 from pour_gym.geometry import Container
-from pour_gym.liquid import RegionVolumes
+from pour_gym.liquid import RegionVolumes, check_fill
 from pour_gym.liquids import Liquid
 from pour_gym.transforms import Pose
 
@@ -186,18 +186,7 @@ class FlowLiquid:
             ValueError: on a volume outside [0, bottle capacity] or a pre-fill outside
                 [0, cup inner height).
         """
-        vol = float(initial_volume_ml)
-        if not np.isfinite(vol) or vol < 0 or vol > self.bottle.capacity_ml:
-            raise ValueError(
-                f"initial_volume_ml must be in [0, {self.bottle.capacity_ml:.0f}] ml (capacity of "
-                f"bottle {self.bottle.name!r}), got {initial_volume_ml}"
-            )
-        pre = float(initial_cup_height_mm)
-        if not np.isfinite(pre) or pre < 0 or pre >= self.cup.inner_height * 1e3:
-            raise ValueError(
-                f"initial_cup_height_mm must be in [0, {self.cup.inner_height * 1e3:.0f}) mm "
-                f"(inner height of cup {self.cup.name!r}), got {initial_cup_height_mm}"
-            )
+        vol, pre = check_fill(self.bottle, self.cup, initial_volume_ml, initial_cup_height_mm)
         self._clear(vol, float(self.cup.volume_ml(pre)))
         self._bottle_pose = bottle_pose
         self.sim_time = 0.0

@@ -57,6 +57,28 @@ class LiquidModel(Protocol):
     def true_cup_height_mm(self) -> float: ...
 
 
+def check_fill(bottle: Container, cup: Container, initial_volume_ml, initial_cup_height_mm):
+    """The initial fill as floats (ml, mm), or ValueError naming the valid range.
+
+    Raises:
+        ValueError: on a volume outside [0, bottle capacity] or a pre-fill outside
+            [0, cup inner height).
+    """
+    vol = float(initial_volume_ml)
+    if not np.isfinite(vol) or vol < 0 or vol > bottle.capacity_ml:
+        raise ValueError(
+            f"initial_volume_ml must be in [0, {bottle.capacity_ml:.0f}] ml (capacity of "
+            f"bottle {bottle.name!r}), got {initial_volume_ml}"
+        )
+    pre = float(initial_cup_height_mm)
+    if not np.isfinite(pre) or pre < 0 or pre >= cup.inner_height * 1e3:
+        raise ValueError(
+            f"initial_cup_height_mm must be in [0, {cup.inner_height * 1e3:.0f}) mm "
+            f"(inner height of cup {cup.name!r}), got {initial_cup_height_mm}"
+        )
+    return vol, pre
+
+
 @dataclass(frozen=True)
 class PBFConfig:
     """Numerical parameters of the particle liquid.
@@ -276,18 +298,7 @@ class ParticleLiquid:
             ValueError: on a volume outside [0, bottle capacity] or a pre-fill outside
                 [0, cup inner height).
         """
-        vol = float(initial_volume_ml)
-        if not np.isfinite(vol) or vol < 0 or vol > self.bottle.capacity_ml:
-            raise ValueError(
-                f"initial_volume_ml must be in [0, {self.bottle.capacity_ml:.0f}] ml (capacity of "
-                f"bottle {self.bottle.name!r}), got {initial_volume_ml}"
-            )
-        pre = float(initial_cup_height_mm)
-        if not np.isfinite(pre) or pre < 0 or pre >= self.cup.inner_height * 1e3:
-            raise ValueError(
-                f"initial_cup_height_mm must be in [0, {self.cup.inner_height * 1e3:.0f}) mm "
-                f"(inner height of cup {self.cup.name!r}), got {initial_cup_height_mm}"
-            )
+        vol, pre = check_fill(self.bottle, self.cup, initial_volume_ml, initial_cup_height_mm)
         cfg = self.config
         n_b = int(round(vol * 1e-6 / cfg.spacing**3))
         # The particle volume is chosen so that the bottle holds exactly the requested volume.
