@@ -449,19 +449,22 @@ def compare(a: str | Path, b: str | Path) -> str:
 def _bars(ax, rows: list[dict], exp: str) -> None:
     conds = list(dict.fromkeys(t["condition"] for t in rows))
     liqs = list(dict.fromkeys(t["liquid"] for t in rows))
-    width = 0.8 / len(liqs)
+    # An experiment that varies the liquid has one bar per condition: no groups.
+    single = all(sum(t["condition"] == c for t in rows) == 1 for c in conds)
+    width = 0.7 if single else 0.8 / len(liqs)
     for j, liq in enumerate(liqs):
         for i, c in enumerate(conds):
             t = next((t for t in rows if t["liquid"] == liq and t["condition"] == c), None)
             if t is None:
                 continue
-            x = i + (j - (len(liqs) - 1) / 2) * width
+            x = i if single else i + (j - (len(liqs) - 1) / 2) * width
             ax.bar(x, t["mean_abs_mm"], width * 0.9, yerr=t["std_mm"], capsize=3,
-                   color=f"C{j}", label=liq if i == 0 else None)  # fmt: skip
+                   color=f"C{j}", label=None if single or i else liq)  # fmt: skip
             ax.plot(x, t["max_mm"], "kx")
-    ax.set_xticks(range(len(conds)), conds if exp != "liquids" else [""] * len(conds))
+    ax.set_xticks(range(len(conds)), [c.replace("_", " ") for c in conds], fontsize=8)
     ax.set_ylabel("abs. error [mm]")
-    ax.legend(fontsize=7)
+    if not single:
+        ax.legend(fontsize=7)
 
 
 def _figures(out: Path, table: list[dict]) -> None:

@@ -16,8 +16,10 @@ particle liquid at a few hundred times its speed, for training and for quick eva
   ``pour_gym/data/flow.yml``.
 * **Stream.** One parcel per substep leaves the wetted part of the opening with the mean outflow
   speed plus the lip's own velocity and falls ballistically. A parcel that passes the cup's rim
-  plane inside the rim goes to the cup when it reaches the surface; outside, it is spilled when it
-  reaches the table. Liquid above the cup's capacity overflows (spilled).
+  plane inside the rim goes to the cup when it reaches the surface (running down the wall if it
+  meets it); outside, it is spilled when it reaches the table. Liquid above the cup's capacity
+  overflows (spilled). The camera sees the stream drawn like the particle liquid's, down to
+  the cup's rim.
 * **Cup.** A volume; its surface is flat at the height of the cup's height function.
 
 Not modelled: sloshing, splashing out of the cup, the stream hitting the cup's wall, glugging
@@ -42,6 +44,8 @@ from pour_gym.transforms import Pose
 FLOW_FILE = "flow.yml"
 G = 9.81
 NU_WATER = 1.0e-3 / 998.0  # m^2/s
+#: Radius of the drawn stream and clearance at the cup wall, m: the particle liquid's radius.
+STREAM_RADIUS = 0.0025
 
 
 @dataclass(frozen=True)
@@ -299,8 +303,17 @@ class FlowLiquid:
             self._decide(np.flatnonzero(new))
         inside = self._fate == 1
         if np.any(inside):
-            # Inside the cup the stream falls straight: no horizontal drift through the wall.
-            self._v[inside, :2] = 0.0
+            # Inside the cup a parcel keeps its course until it meets the wall, then runs down it.
+            d = self._p[inside] - self.cup_pose.position
+            rho = np.hypot(d[:, 0], d[:, 1])
+            r_wall = self.cup.inner_radius(np.maximum(d[:, 2] - self.cup.floor_z, 0.0))
+            r_max = np.maximum(r_wall - STREAM_RADIUS, 0.0)
+            hit = rho > r_max
+            if np.any(hit):
+                idx = np.flatnonzero(inside)[hit]
+                scale = r_max[hit] / rho[hit]
+                self._p[idx, :2] = self.cup_pose.position[:2] + d[hit, :2] * scale[:, None]
+                self._v[idx, :2] = 0.0
         surface = self.surface_z()
         landed = inside & (self._p[:, 2] <= surface)
         spilt = (self._fate == 2) & (self._p[:, 2] <= 0.0)
@@ -358,24 +371,25 @@ class FlowLiquid:
     def view(self):
         """What the depth camera sees of this liquid: the flat surface and the stream.
 
-        The stream is drawn as points every ~2 mm along the parcels' path (consecutive parcels
-        left the bottle one substep apart), with the radius continuity gives the stream.
+        The stream is drawn as the particle liquid draws its own: spheres of the particles'
+        2.5 mm radius, 5 mm apart along the parcels' path (consecutive parcels left the bottle
+        one substep apart). A thicker drawn stream would cover more of the cup's measuring
+        region than the particles do and bias the opaque readings.
         """
         from pour_gym.sensor import LiquidView
 
         z = self.surface_z() if self.cup_ml > 0 else None
-        if len(self._vol) < 2:
-            return LiquidView(z, self._p.copy(), 0.003)
-        speed = np.maximum(np.linalg.norm(self._v, axis=1), 0.1)
-        radius = float(np.clip(np.median(np.sqrt(self._rate / (np.pi * speed))), 1e-3, 6e-3))
-        a, b = self._p[:-1], self._p[1:]
+        # As with the particles, the stream is seen down to the rim; below it, inside the cup,
+        # the liquid counts as the cup's (its surface).
+        p = self._p[self._fate != 1]
+        if len(p) < 2:
+            return LiquidView(z, p.copy(), STREAM_RADIUS)
+        a, b = p[:-1], p[1:]
         gap = np.linalg.norm(b - a, axis=1)
+        pts = [p]
         # Parcels of one stream are close; a larger gap is where the flow stopped and restarted.
-        joined = gap < 0.03
-        pts = [self._p]
-        for k in np.flatnonzero(joined):
-            m = int(gap[k] / 0.002)
-            if m > 1:
-                t = (np.arange(1, m) / m)[:, None]
-                pts.append(a[k] + t * (b[k] - a[k]))
-        return LiquidView(z, np.concatenate(pts), radius)
+        for k in np.flatnonzero((gap < 0.03) & (gap > 2 * STREAM_RADIUS)):
+            m = int(gap[k] / (2 * STREAM_RADIUS))
+            t = (np.arange(1, m) / m)[:, None]
+            pts.append(a[k] + t * (b[k] - a[k]))
+        return LiquidView(z, np.concatenate(pts), STREAM_RADIUS)
