@@ -151,3 +151,22 @@ def test_report_rebuilds_summary_and_figures(tmp_path):
     bad = subprocess.run([sys.executable, "-m", "pour_gym.cli", "report", str(tmp_path / "no")],
                          capture_output=True, text=True)  # fmt: skip
     assert bad.returncode == 2 and "pours.csv not found" in bad.stderr
+
+
+def test_interrupted_run_resumes_to_the_same_rows(tmp_path):
+    """Finished pours survive an interruption; --resume runs only the rest."""
+    from pour_gym.evaluate import main
+
+    full = main("p-controller", "liquids", 1, 1, str(tmp_path / "a"), liquid_model="flow")
+    assert len(full) == 5 and not (tmp_path / "a" / "pours.partial.csv").exists()
+    # An interrupted run: its partial file holds the header and the first two pours.
+    lines = (tmp_path / "a" / "pours.csv").read_text().splitlines(keepends=True)
+    (tmp_path / "b").mkdir()
+    (tmp_path / "b" / "pours.partial.csv").write_text("".join(lines[:3]))
+    with pytest.raises(FileExistsError, match="--resume"):
+        main("p-controller", "liquids", 1, 1, str(tmp_path / "b"), liquid_model="flow")
+    resumed = main("p-controller", "liquids", 1, 1, str(tmp_path / "b"), resume=True,
+                   liquid_model="flow")  # fmt: skip
+    assert (tmp_path / "b" / "pours.csv").read_text() == "".join(lines)
+    assert [r["error_mm"] for r in resumed] == [r["error_mm"] for r in full]
+    assert "resumed" in (tmp_path / "b" / "summary.md").read_text()
