@@ -1,7 +1,8 @@
 """A reduced-order liquid: the bottle as a tank draining over its lip, the stream as parcels.
 
 :class:`FlowLiquid` implements the same :class:`~pour_gym.liquid.LiquidModel` interface as the
-particle liquid at a few hundred times its speed, for training and for quick evaluation runs:
+particle liquid at ~130 times its speed (~30 times for the whole env step, where the sensing
+then dominates), for training and for quick evaluation runs:
 
 * **Bottle.** The liquid in the bottle is at rest with a flat surface normal to gravity. Its
   level follows from the volume and the tilt through a table computed once per bottle from the
@@ -13,7 +14,7 @@ particle liquid at a few hundred times its speed, for training and for quick eva
   ``lag_s`` of the head behind its quasi-static value (the liquid needs time to run into the
   neck, and keeps draining from it a moment after the bottle turns back). The three constants
   are fitted against the particle liquid by ``pour-gym fit-flow`` and stored in
-  ``pour_gym/data/flow.yml``.
+  ``pour_gym/data/flow.yml`` (the fitted lag is ~0.2 ms: the particles need none).
 * **Stream.** One parcel per substep leaves the wetted part of the opening with the mean outflow
   speed plus the lip's own velocity and falls ballistically. A parcel that passes the cup's rim
   plane inside the rim goes to the cup when it reaches the surface (running down the wall if it
@@ -22,8 +23,8 @@ particle liquid at a few hundred times its speed, for training and for quick eva
   the cup's rim.
 * **Cup.** A volume; its surface is flat at the height of the cup's height function.
 
-Not modelled: sloshing, splashing out of the cup, the stream hitting the cup's wall, glugging
-(the particle liquid has no air either).
+Not modelled: sloshing, splashing out of the cup, glugging (the particle liquid has no air
+either).
 """
 
 from __future__ import annotations
