@@ -172,7 +172,6 @@ class FlowLiquid:
         self._p = np.zeros((0, 3))
         self._v = np.zeros((0, 3))
         self._vol = np.zeros(0)
-        self._rate = np.zeros(0)
         self._fate = np.zeros(0, np.int8)  # 0 undecided, 1 to the cup, 2 spilled
         self._lip_prev: np.ndarray | None = None
 
@@ -282,7 +281,6 @@ class FlowLiquid:
             self._p = np.vstack([self._p, lip])
             self._v = np.vstack([self._v, lip_v + speed * axis])
             self._vol = np.append(self._vol, out_ml)
-            self._rate = np.append(self._rate, out_ml * 1e-6 / dt)
             self._fate = np.append(self._fate, np.int8(0))
             if lip[2] <= self.cup_pose.position[2] + self.cup.rim_z:
                 self._decide(len(self._vol) - 1)
@@ -327,7 +325,7 @@ class FlowLiquid:
                 self.spilled_ml += over
             keep = ~(landed | spilt)
             self._p, self._v = self._p[keep], self._v[keep]
-            self._vol, self._rate, self._fate = self._vol[keep], self._rate[keep], self._fate[keep]
+            self._vol, self._fate = self._vol[keep], self._fate[keep]
 
     # ------------------------------------------------------------------ queries
     def surface_z(self) -> float:
