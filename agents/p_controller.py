@@ -14,7 +14,7 @@ the bottle turns back so the flow dies down as the height arrives. Around it:
   ``stop_margin_mm`` + ``lead_s`` x the filtered rise rate.
 
 Same call shape as a stable-baselines3 model, so the evaluator treats both alike. The defaults
-are the tuned values in ``agents/p_controller.yml`` (``python -m agents.tune``).
+are the tuned values in ``agents/p_controller.yml`` (``pour-gym tune``).
 """
 
 from __future__ import annotations

@@ -6,7 +6,7 @@ gains:
   stop_margin_mm: 1.0
   lead_s: 0.3
 score_mm: 0.9323
-command: python -m agents.tune
+command: pour-gym tune
 grid:
   kh:
   - 0.3

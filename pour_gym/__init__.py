@@ -2,20 +2,28 @@
 
 import os
 
+# The one place the numba thread count is set (before numba is imported anywhere): one thread
+# per process; scale with vector environments and worker processes.
+os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+
 import gymnasium as gym
 
-from pour_gym.containers import BOTTLES, CUPS, get_bottle, get_cup
-from pour_gym.geometry import Container
-from pour_gym.liquids import LIQUIDS, Liquid, get_liquid
+from pour_gym.world.catalog import (
+    BOTTLES,
+    CUPS,
+    LIQUIDS,
+    Liquid,
+    get_bottle,
+    get_cup,
+    get_liquid,
+)
+from pour_gym.world.geometry import Container
 
 __version__ = "0.1.0"
 
-# One numba thread per process; scale with vector environments.
-os.environ.setdefault("NUMBA_NUM_THREADS", "1")
-
 gym.register(
     id="Pour-v0",
-    entry_point="pour_gym.envs.pour_env:PourEnv",
+    entry_point="pour_gym.env:PourEnv",
     max_episode_steps=600,
 )
 

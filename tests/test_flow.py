@@ -3,14 +3,14 @@
 import gymnasium as gym
 import numpy as np
 import pytest
-from conftest import onset_angle, scripted_pour
 from gymnasium.utils.env_checker import check_env as gym_check_env
+from helpers import onset_angle, scripted_pour
 
 import pour_gym  # noqa: F401
-from pour_gym.containers import BOTTLES
-from pour_gym.flow import FlowConfig, FlowLiquid, tank_table
-from pour_gym.pours import tilt_hold_back
-from pour_gym.world import PourWorld, WorldConfig
+from pour_gym.commands.pours import tilt_hold_back
+from pour_gym.liquid.flow import FlowConfig, FlowLiquid, tank_table
+from pour_gym.world.catalog import BOTTLES
+from pour_gym.world.world import PourWorld, WorldConfig
 
 FLOW = WorldConfig(liquid_model="flow")
 
@@ -117,7 +117,7 @@ def _drive(liq, world, seconds_tilting=2.0, seconds=12.0):
 
 
 def test_spill_when_the_cup_is_missed_and_overflow():
-    from pour_gym.transforms import Pose
+    from pour_gym.world.transforms import Pose
 
     world = PourWorld("water", "wide_opening", "blue", FLOW)
     world.reset(0.0)
@@ -178,7 +178,7 @@ def test_fitted_constants_are_loaded():
 
 def test_fit_flow_recovers_known_constants(tmp_path):
     """Recordings made by the reduced model itself with known constants are fitted back."""
-    from pour_gym.flow_fit import fit, load_recordings, record, save_recordings
+    from pour_gym.commands.fit_flow import fit, load_recordings, record, save_recordings
 
     truth = FlowConfig(discharge=0.45, viscous_drag=0.02, lag_s=0.05)
     cfg = WorldConfig(liquid_model="flow", flow=truth)

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from pour_gym import BOTTLES, CUPS, Container, get_bottle, get_cup
-from pour_gym.geometry import SEG_INNER
+from pour_gym.world.geometry import SEG_INNER
 
 
 @pytest.mark.parametrize("name", sorted(CUPS) + sorted(BOTTLES))

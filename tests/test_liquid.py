@@ -2,12 +2,12 @@
 
 import numpy as np
 import pytest
-from conftest import scripted_pour
+from helpers import scripted_pour
 
 from pour_gym import LIQUIDS, Liquid, get_bottle, get_cup, get_liquid
-from pour_gym.liquid import ParticleLiquid, PBFConfig
-from pour_gym.transforms import Pose
-from pour_gym.world import PourWorld
+from pour_gym.liquid.particles import ParticleLiquid, PBFConfig
+from pour_gym.world.transforms import Pose
+from pour_gym.world.world import PourWorld
 
 BOTTLE_ASIDE = Pose(np.array([0.0, 0.3, 0.08]), np.eye(3))
 

@@ -1,7 +1,7 @@
 """It pours like a liquid: onset, head, neck, opening, viscosity, after-flow."""
 
 import numpy as np
-from conftest import onset_angle, scripted_pour
+from helpers import onset_angle, scripted_pour
 
 
 def _outflow(recs, volume):

@@ -5,11 +5,11 @@ import functools
 import numpy as np
 import pytest
 
-from pour_gym.kalman import HeightFilter, load_params
-from pour_gym.perception import LiquidHeightEstimator
-from pour_gym.sensor import CameraConfig, RGBDSensor
-from pour_gym.static import static_error
-from pour_gym.world import PourWorld
+from pour_gym.commands.static import static_error
+from pour_gym.sensing.camera import CameraConfig, RGBDSensor
+from pour_gym.sensing.kalman import HeightFilter, load_params
+from pour_gym.sensing.perception import LiquidHeightEstimator
+from pour_gym.world.world import PourWorld
 
 
 def _settled(liquid, cup, height_mm):
@@ -157,7 +157,7 @@ def test_noise_free_camera_is_quantised_only():
 
 
 def test_kalman_filter_tracks_a_pour():
-    from pour_gym.kalman_fit import record_pour
+    from pour_gym.commands.fit_kalman import record_pour
 
     # A pour unlike the fitting recordings: other volume, angle, hold and seed.
     meas, truth = record_pour("water", 380.0, 95.0, 2.0, seed=21)

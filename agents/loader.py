@@ -1,0 +1,122 @@
+"""Agents by name: what ``pour-gym evaluate --agent SPEC`` (and ``record``) accept.
+
+Specs:
+
+* ``p-controller[:key=value,...]``: the paper's controller
+  (:class:`~agents.p_controller.PController`), options override its gains;
+* ``ppo``: the shipped PPO policy (``agents/ppo/Pour-v0.zip`` with its normalisation statistics);
+* ``ppo:PATH``: any stable-baselines3 PPO zip, or an rl-zoo3 log folder (its ``Pour-v0.zip`` or
+  ``best_model.zip`` and ``Pour-v0/vecnormalize.pkl``).
+
+Every agent has the call shape of a stable-baselines3 model:
+``action, state = agent.predict(obs, state=None, episode_start=None, deterministic=True)``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import pickle
+from pathlib import Path
+
+import numpy as np
+
+SHIPPED_PPO = Path(__file__).resolve().parent / "ppo" / "Pour-v0.zip"
+AGENTS = ("p-controller", "ppo", "ppo:PATH")
+
+
+class SB3Agent:
+    """A stable-baselines3 model with the observation normalisation it was trained with.
+
+    Args:
+        model: The loaded model.
+        vecnormalize: The ``VecNormalize`` statistics saved beside it, or None.
+    """
+
+    def __init__(self, model, vecnormalize=None) -> None:
+        self.model = model
+        self.vecnormalize = vecnormalize
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        obs = np.asarray(observation, np.float32)
+        if self.vecnormalize is not None:
+            obs = self.vecnormalize.normalize_obs(obs)
+        return self.model.predict(
+            obs, state=state, episode_start=episode_start, deterministic=deterministic
+        )
+
+
+def _find_model(path: Path) -> tuple[Path, Path | None]:
+    """The model zip and its VecNormalize statistics (or None) for a zip or a run folder."""
+    if path.is_dir():
+        cands = [path / "model.zip", path / "Pour-v0.zip", path / "best_model.zip"]
+        cands += sorted(path.glob("*.zip"))
+        zips = [c for c in cands if c.is_file()]
+        if not zips:
+            raise FileNotFoundError(f"no model zip in {path} (looked for model.zip, Pour-v0.zip)")
+        model = zips[0]
+    elif path.is_file():
+        model = path
+    else:
+        raise FileNotFoundError(f"agent file {path} not found")
+    folder = model.parent
+    stats = [
+        folder / (model.stem + ".vecnormalize.pkl"),
+        folder / "vecnormalize.pkl",
+        folder / "Pour-v0" / "vecnormalize.pkl",
+    ]
+    return model, next((s for s in stats if s.is_file()), None)
+
+
+def load_sb3(path: str | Path) -> SB3Agent:
+    """Load a stable-baselines3 PPO zip (or a run folder holding one) with its statistics.
+
+    Raises:
+        FileNotFoundError: if there is no such file or no zip in the folder.
+        ValueError: if the file is not a stable-baselines3 model.
+    """
+    from stable_baselines3 import PPO
+
+    model_path, stats_path = _find_model(Path(path))
+    try:
+        model = PPO.load(model_path, device="cpu")
+    except Exception as err:  # SB3 raises several kinds on a file that is no model zip
+        raise ValueError(f"{model_path} is not a stable-baselines3 PPO zip ({err})") from None
+    vecnorm = None
+    if stats_path is not None:
+        with open(stats_path, "rb") as fh:
+            vecnorm = pickle.load(fh)
+        vecnorm.training = False
+    return SB3Agent(model, vecnorm)
+
+
+def load_agent(spec: str):
+    """An agent from its spec (see the module docstring).
+
+    Raises:
+        ValueError: on an unknown agent or option, naming the valid ones.
+        FileNotFoundError: if a PPO path does not exist.
+    """
+    from agents.p_controller import PController
+
+    name, _, opts = spec.partition(":")
+    if name == "p-controller":
+        fields = [f.name for f in dataclasses.fields(PController)]
+        kw = {}
+        for item in filter(None, opts.split(",")):
+            key, eq, value = item.partition("=")
+            key = key.strip()
+            if not eq or key not in fields:
+                raise ValueError(
+                    f"bad p-controller option {item!r}; valid: key=value with key one of "
+                    f"{', '.join(fields)}"
+                )
+            try:
+                kw[key] = float(value)
+            except ValueError:
+                raise ValueError(
+                    f"p-controller option {key} must be a number, got {value!r}"
+                ) from None
+        return PController(**kw)
+    if name == "ppo":
+        return load_sb3(opts if opts else SHIPPED_PPO)
+    raise ValueError(f"unknown agent {spec!r}; valid: {', '.join(AGENTS)}")

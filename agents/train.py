@@ -1,0 +1,302 @@
+"""``pour-gym train``: PPO (stable-baselines3) on Pour-v0, with the hyperparameters of
+``configs/ppo.yml`` (rl-baselines3-zoo's format, the one source for both).
+
+The run folder gets ``model.zip`` (and ``vecnormalize.pkl`` when the config normalises),
+``config.yml`` (the hyperparameters and arguments used), ``command.txt``, ``progress.csv`` (per
+evaluation: timesteps, wall time, mean abs height error mm, spill ml, success rate on the held-out
+tasks), ``learning_curve.png`` and ``checkpoints/``. ``--resume`` continues from the latest
+checkpoint.
+
+The periodic evaluation runs the deterministic policy on :data:`EVAL_TASKS`: volumes and targets
+between the paper's grid values (so neither the grid nor the P-controller's tuning pours), over
+all cups, both bottles and all liquids.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+ALGOS = ("ppo",)
+CONFIG_KEYS = ("policy", "n_timesteps", "n_envs")
+ZOO_KEYS = ("n_envs", "n_timesteps", "normalize", "env_kwargs", "policy")
+ENV_ID = "Pour-v0"
+#: Held-out evaluation tasks: (liquid, bottle, cup, initial volume ml, target mm, seed).
+EVAL_TASKS = (
+    ("water", "small_opening", "blue", 325.0, 35.0, 9001),
+    ("milk", "small_opening", "text", 275.0, 45.0, 9002),
+    ("olive_oil", "wide_opening", "patterned", 425.0, 25.0, 9003),
+    ("orange_juice", "small_opening", "patterned", 475.0, 55.0, 9004),
+    ("carbonated_water", "wide_opening", "blue", 475.0, 65.0, 9005),
+    ("milk", "wide_opening", "blue", 225.0, 25.0, 9006),
+    ("water", "small_opening", "text", 425.0, 55.0, 9007),
+    ("milk", "small_opening", "patterned", 375.0, 35.0, 9008),
+)
+PROGRESS_COLUMNS = ("timesteps", "wall_s", "eval_mean_abs_error_mm", "eval_spill_ml",
+                    "eval_success_rate")  # fmt: skip
+
+
+def load_config(path: str | Path) -> dict:
+    """The ``Pour-v0`` entry of an rl-zoo3 hyperparameter file.
+
+    Raises:
+        FileNotFoundError: if the file does not exist.
+        ValueError: if it has no ``Pour-v0`` entry or lacks a required key.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"config {path} not found")
+    data = yaml.safe_load(path.read_text()) or {}
+    if ENV_ID not in data:
+        raise ValueError(f"config {path}: no {ENV_ID!r} entry (keys: {', '.join(data) or 'none'})")
+    cfg = dict(data[ENV_ID])
+    missing = [k for k in CONFIG_KEYS if k not in cfg]
+    if missing:
+        raise ValueError(f"config {path}: {ENV_ID} lacks {', '.join(missing)} "
+                         f"(required: {', '.join(CONFIG_KEYS)})")  # fmt: skip
+    return cfg
+
+
+def _parse(value):
+    """rl-zoo3 writes ``policy_kwargs`` and ``normalize`` as Python expressions in strings."""
+    if isinstance(value, str) and value.startswith("dict("):
+        return eval(value, {"dict": dict, "__builtins__": {}})  # the config is the user's own
+    return value
+
+
+def ppo_kwargs(cfg: dict) -> dict:
+    """PPO's own keyword arguments from a config entry (the zoo's keys removed)."""
+    kw = {k: _parse(v) for k, v in cfg.items() if k not in ZOO_KEYS}
+    return kw
+
+
+def make_env(liquid_model: str, n_envs: int, seed: int, env_kwargs: dict | None = None):
+    """The vector env: subprocesses for several workers, in-process for one (deterministic)."""
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    kwargs = {**(env_kwargs or {}), "liquid_model": liquid_model}
+    cls = SubprocVecEnv if n_envs > 1 else DummyVecEnv
+    return make_vec_env(f"pour_gym:{ENV_ID}", n_envs=n_envs, seed=seed, vec_env_cls=cls,
+                        env_kwargs=kwargs)  # fmt: skip
+
+
+def evaluate_policy_on_tasks(model, vecnorm, liquid_model: str, env_kwargs: dict | None = None,
+                             tasks=EVAL_TASKS) -> dict:  # fmt: skip
+    """Deterministic episodes on fixed tasks: mean abs height error (mm), spill (ml), success."""
+    import gymnasium as gym
+
+    import pour_gym  # noqa: F401
+
+    errs, spills, succ = [], [], []
+    kwargs = {**(env_kwargs or {}), "liquid_model": liquid_model}
+    env = gym.make(ENV_ID, **kwargs)
+    for liquid, bottle, cup, vol, tgt, seed in tasks:
+        obs, info = env.reset(seed=seed, options={"liquid": liquid, "bottle": bottle, "cup": cup,
+                                                  "initial_volume_ml": vol,
+                                                  "target_height_mm": tgt})  # fmt: skip
+        done = False
+        while not done:
+            o = vecnorm.normalize_obs(obs) if vecnorm is not None else obs
+            action, _ = model.predict(o, deterministic=True)
+            obs, _, term, trunc, info = env.step(action)
+            done = term or trunc
+        errs.append(abs(info["true_height_mm"] - tgt))
+        spills.append(info["spilled_ml"])
+        succ.append(float(info["is_success"]))
+    env.close()
+    return {"eval_mean_abs_error_mm": float(np.mean(errs)),
+            "eval_spill_ml": float(np.mean(spills)),
+            "eval_success_rate": float(np.mean(succ))}  # fmt: skip
+
+
+def _callback(out: Path, total: int, eval_freq: int, liquid_model: str, env_kwargs: dict,
+              t_offset: float, eval_tasks):  # fmt: skip
+    from stable_baselines3.common.callbacks import BaseCallback
+    from tqdm import tqdm
+
+    class Progress(BaseCallback):
+        """Progress bar (running success and error), periodic evaluation and checkpoints."""
+
+        def _on_training_start(self) -> None:
+            self.t0 = time.perf_counter() - t_offset
+            # PPO collects whole rollouts: the run ends at the next multiple of one.
+            chunk = self.model.n_steps * self.training_env.num_envs
+            end = -(-total // chunk) * chunk
+            self.bar = tqdm(total=end, initial=self.num_timesteps, unit="step", desc="train")
+            self.recent: list[tuple[float, float]] = []
+            self.last_eval = self.num_timesteps
+
+        def _on_step(self) -> bool:
+            self.bar.update(self.training_env.num_envs)
+            for done, info in zip(self.locals["dones"], self.locals["infos"], strict=True):
+                if done:
+                    err = abs(info["true_height_mm"] - info["target_height_mm"])
+                    self.recent = [*self.recent[-49:], (float(info["is_success"]), err)]
+            if self.recent:
+                s, e = np.mean(self.recent, axis=0)
+                self.bar.set_postfix(success=f"{s:.0%}", abs_err_mm=f"{e:.1f}", refresh=False)
+            if self.num_timesteps - self.last_eval >= eval_freq:
+                self.last_eval = self.num_timesteps
+                self.evaluate()
+            return True
+
+        def evaluate(self) -> None:
+            vecnorm = self.model.get_vec_normalize_env()
+            res = evaluate_policy_on_tasks(self.model, vecnorm, liquid_model, env_kwargs,
+                                           eval_tasks)  # fmt: skip
+            row = {"timesteps": self.num_timesteps,
+                   "wall_s": round(time.perf_counter() - self.t0, 1), **res}  # fmt: skip
+            path = out / "progress.csv"
+            fresh = not path.exists()
+            with open(path, "a", newline="") as fh:
+                w = csv.DictWriter(fh, fieldnames=PROGRESS_COLUMNS)
+                if fresh:
+                    w.writeheader()
+                w.writerow(row)
+            save_checkpoint(self.model, out, self.num_timesteps, row["wall_s"])
+            plot_learning_curve(out)
+            self.bar.write(f"eval @ {self.num_timesteps}: abs err "
+                           f"{res['eval_mean_abs_error_mm']:.2f} mm, spill "
+                           f"{res['eval_spill_ml']:.2f} ml, success "
+                           f"{res['eval_success_rate']:.0%}")  # fmt: skip
+
+        def _on_training_end(self) -> None:
+            self.bar.close()
+
+    return Progress()
+
+
+def save_checkpoint(model, out: Path, timesteps: int, wall_s: float) -> None:
+    ck = out / "checkpoints"
+    ck.mkdir(exist_ok=True)
+    model.save(ck / f"model_{timesteps}.zip")
+    vecnorm = model.get_vec_normalize_env()
+    if vecnorm is not None:
+        vecnorm.save(str(ck / f"model_{timesteps}.vecnormalize.pkl"))
+    (ck / "latest.json").write_text(json.dumps({"timesteps": timesteps, "wall_s": wall_s}))
+
+
+def plot_learning_curve(out: Path) -> None:
+    """``learning_curve.png`` from ``progress.csv``: eval error and success over timesteps."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    with open(out / "progress.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    if not rows:
+        return
+    t = [int(r["timesteps"]) for r in rows]
+    fig, ax = plt.subplots(figsize=(6, 3.4))
+    ax.plot(t, [float(r["eval_mean_abs_error_mm"]) for r in rows], "o-", color="C0")
+    ax.set_xlabel("timesteps")
+    ax.set_ylabel("held-out mean abs error [mm]", color="C0")
+    ax.set_yscale("log")
+    ax2 = ax.twinx()
+    ax2.plot(t, [100 * float(r["eval_success_rate"]) for r in rows], "s--", color="C1")
+    ax2.set_ylabel("success [%]", color="C1")
+    ax2.set_ylim(-5, 105)
+    ax.set_title("PPO on Pour-v0: deterministic policy on the held-out tasks")
+    fig.tight_layout()
+    fig.savefig(out / "learning_curve.png", dpi=110)
+    plt.close(fig)
+
+
+def train(config: str | Path, out: str | Path, timesteps: int | None = None,
+          workers: int | None = None, seed: int = 0, liquid_model: str | None = None,
+          resume: bool = False, algo: str = "ppo", tensorboard: bool = False,
+          eval_freq: int | None = None, eval_tasks=EVAL_TASKS):  # fmt: skip
+    """Train (or resume) a policy; returns the model. See the module docstring for the outputs.
+
+    Args:
+        config: rl-zoo3 hyperparameter file with a ``Pour-v0`` entry.
+        out: Run folder.
+        timesteps: Total timesteps (default: the config's ``n_timesteps``).
+        workers: Environments in parallel, one process each (default: the config's ``n_envs``,
+            at most the cores).
+        seed: Seed of the environments and the policy.
+        liquid_model: ``flow`` or ``particles`` (default: the config's ``env_kwargs``).
+        resume: Continue the run in ``out`` from its latest checkpoint.
+        algo: Only ``ppo``.
+        tensorboard: Also log to ``out/tensorboard``.
+        eval_freq: Timesteps between evaluations (default: a tenth of the run, >= 2048).
+        eval_tasks: The held-out tasks.
+
+    Raises:
+        ValueError: on an unknown algorithm, a bad config, or bad numbers.
+        FileExistsError: if ``out`` holds a run and ``resume`` is not set.
+    """
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from pour_gym.world.world import LIQUID_MODELS
+
+    if algo not in ALGOS:
+        raise ValueError(f"unknown algo {algo!r}; valid: {', '.join(ALGOS)}")
+    cfg = load_config(config)
+    env_kwargs = dict(cfg.get("env_kwargs") or {})
+    liquid_model = liquid_model or env_kwargs.pop("liquid_model", "flow")
+    env_kwargs.pop("liquid_model", None)
+    if liquid_model not in LIQUID_MODELS:
+        raise ValueError(
+            f"unknown liquid model {liquid_model!r}; valid: {', '.join(LIQUID_MODELS)}"
+        )
+    total = int(timesteps if timesteps is not None else float(cfg["n_timesteps"]))
+    n_envs = int(workers if workers is not None else min(int(cfg["n_envs"]), os.cpu_count() or 1))
+    if total < 1 or n_envs < 1:
+        raise ValueError(f"--timesteps and --workers must be >= 1, got {total} and {n_envs}")
+    out = Path(out)
+    latest = out / "checkpoints" / "latest.json"
+    if resume and not latest.exists():
+        raise FileNotFoundError(f"--resume: no checkpoint in {out / 'checkpoints'}")
+    if not resume and out.exists() and any(out.iterdir()):
+        raise FileExistsError(f"{out} holds another run: pass --resume to continue it, or "
+                              "choose another --out")  # fmt: skip
+    out.mkdir(parents=True, exist_ok=True)
+    normalize = _parse(cfg.get("normalize", False))
+    eval_freq = eval_freq or max(2048, total // 10)
+    venv = make_env(liquid_model, n_envs, seed, env_kwargs)
+    t_offset = 0.0
+    if resume:
+        state = json.loads(latest.read_text())
+        ck = out / "checkpoints" / f"model_{state['timesteps']}"
+        if normalize:
+            venv = VecNormalize.load(str(ck) + ".vecnormalize.pkl", venv)
+        model = PPO.load(str(ck) + ".zip", env=venv, device="cpu")
+        t_offset = float(state["wall_s"])
+    else:
+        if normalize:
+            venv = VecNormalize(venv, **(normalize if isinstance(normalize, dict) else {}))
+        model = PPO(cfg["policy"], venv, seed=seed, device="cpu", verbose=0,
+                    tensorboard_log=str(out / "tensorboard") if tensorboard else None,
+                    **ppo_kwargs(cfg))  # fmt: skip
+        used = {"algo": algo, "env_id": ENV_ID, "hyperparams": cfg, "config_file": str(config),
+                "args": {"timesteps": total, "workers": n_envs, "seed": seed,
+                         "liquid_model": liquid_model, "eval_freq": eval_freq},
+                "eval_tasks": [list(t) for t in eval_tasks]}  # fmt: skip
+        (out / "config.yml").write_text(yaml.safe_dump(used, sort_keys=False))
+    command = " ".join(["pour-gym", *sys.argv[1:]]) if sys.argv[1:] else "pour-gym train"
+    with open(out / "command.txt", "a") as fh:
+        fh.write(command + "\n")
+    cb = _callback(out, total, eval_freq, liquid_model, env_kwargs, t_offset, eval_tasks)
+    remaining = total - model.num_timesteps
+    try:
+        if remaining > 0:
+            model.learn(remaining, callback=cb, reset_num_timesteps=False)
+            if cb.last_eval != model.num_timesteps:
+                cb.evaluate()  # the final policy's row (and checkpoint)
+    finally:
+        venv.close()
+    model.save(out / "model.zip")
+    if model.get_vec_normalize_env() is not None:
+        model.get_vec_normalize_env().save(str(out / "vecnormalize.pkl"))
+    return model

@@ -1,0 +1,154 @@
+"""``pour-gym bench``: speed of the physics (and, as they exist, the sensing and the env)."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from pour_gym.commands.pours import tilt_hold_back
+from pour_gym.liquid.particles import clear_settle_cache
+from pour_gym.world.world import PourWorld, WorldConfig
+
+
+def bench_physics(volume_ml: float = 400.0, angle_deg: float = 100.0, hold_s: float = 2.5,
+                  liquid_model: str = "particles") -> dict:  # fmt: skip
+    """A scripted pour of water from the small bottle into the blue cup, timed.
+
+    Tilts to ``angle_deg`` (past the ~82 deg onset of 400 ml), holds, tilts back and settles.
+
+    Returns:
+        A dict of the figures printed by ``pour-gym bench``.
+    """
+    world = PourWorld("water", "small_opening", "blue", WorldConfig(liquid_model=liquid_model))
+    clear_settle_cache()
+    t0 = time.perf_counter()
+    world.reset(volume_ml)
+    reset_cold = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    world.reset(volume_ml)
+    reset_warm = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    recs = tilt_hold_back(world, np.radians(angle_deg), hold_s)
+    wall = time.perf_counter() - t0
+    n_steps = len(recs)
+    sim = recs[-1].t
+    substeps = n_steps * world.config.substeps
+    n = world.liquid.n if liquid_model == "particles" else 0
+    v = recs[-1].volumes
+    world.close()
+    return {
+        "liquid_model": liquid_model,
+        "volume_ml": volume_ml,
+        "angle_deg": angle_deg,
+        "control_hz": world.config.control_hz,
+        "particles": n,
+        "control_steps": n_steps,
+        "substeps_per_control_step": world.config.substeps,
+        "us_per_particle_substep": wall / (substeps * n) * 1e6 if n else float("nan"),
+        "ms_per_control_step": wall / n_steps * 1e3,
+        "control_steps_per_s": n_steps / wall,
+        "realtime_factor": sim / wall,
+        "reset_cold_s": reset_cold,
+        "reset_cached_s": reset_warm,
+        "poured_ml": v.cup_ml,
+        "spilled_ml": v.spilled_ml,
+    }
+
+
+def print_physics(r: dict) -> None:
+    print(f"physics ({r['liquid_model']}): {r['volume_ml']:.0f} ml water, small_opening bottle "
+          f"-> blue cup, tilt {r['angle_deg']:.0f} deg, hold, back")  # fmt: skip
+    if r["particles"]:
+        print(f"  particles                   {r['particles']}")
+    print(f"  control steps ({r['control_hz']:.0f} Hz)       {r['control_steps']}  "
+          f"({r['substeps_per_control_step']} substeps each)")  # fmt: skip
+    if r["particles"]:
+        print(f"  us per particle-substep     {r['us_per_particle_substep']:.2f}")
+    print(f"  wall ms per control step    {r['ms_per_control_step']:.1f}")
+    print(f"  control steps/s             {r['control_steps_per_s']:.2f}")
+    print(f"  realtime factor             {r['realtime_factor']:.2f}")
+    print(f"  reset (settle) s            {r['reset_cold_s']:.2f} cold, "
+          f"{r['reset_cached_s'] * 1e3:.1f} ms cached")  # fmt: skip
+    print(f"  poured / spilled ml         {r['poured_ml']:.1f} / {r['spilled_ml']:.1f}")
+
+
+def bench_sensing(frames: int = 50) -> dict:  # the sensor sees the same view of either model
+    """Capture (crop and full frame) and perception + filter times on a 40 mm water pre-fill."""
+    from pour_gym.sensing.height import HeightSensing
+
+    world = PourWorld("water", "small_opening", "blue")
+    world.reset(300.0, 40.0)
+    rng = np.random.default_rng(0)
+    sensing = HeightSensing(world)
+    sensing.reset(rng)
+    view = world.liquid.view()
+    t0 = time.perf_counter()
+    for _ in range(5):
+        sensing.sensor.capture(view, rng, full=True)
+    full = (time.perf_counter() - t0) / 5
+    t0 = time.perf_counter()
+    crops = [sensing.sensor.capture(view, rng) for _ in range(frames)]
+    crop = (time.perf_counter() - t0) / frames
+    # While liquid pours the surface moves every step and the refraction trace is redone.
+    t0 = time.perf_counter()
+    for _ in range(frames):
+        sensing.sensor._trace_cache = None
+        sensing.sensor.capture(view, rng)
+    crop_traced = (time.perf_counter() - t0) / frames
+    t0 = time.perf_counter()
+    for fr in crops:
+        m = sensing.estimator.measure(fr)
+        sensing.filter.step(m.height_mm)
+    perc = (time.perf_counter() - t0) / frames
+    w = sensing.sensor.crop
+    world.close()
+    return {"capture_full_ms": full * 1e3, "capture_crop_ms": crop * 1e3,
+            "capture_crop_traced_ms": crop_traced * 1e3,
+            "crop": f"{w.width}x{w.height}", "perception_filter_ms": perc * 1e3}  # fmt: skip
+
+
+def bench_env(episodes: int = 2, seed: int = 0, liquid_model: str = "particles") -> dict:
+    """Env steps/s of Pour-v0 (random tasks) over whole episodes with the P-controller."""
+    import gymnasium as gym
+
+    import pour_gym  # noqa: F401
+    from agents.p_controller import PController
+
+    env = gym.make("Pour-v0", liquid_model=liquid_model)
+    agent = PController()
+    steps, step_time, resets, sim = 0, 0.0, [], 0.0
+    for ep in range(episodes):
+        t0 = time.perf_counter()
+        obs, info = env.reset(seed=seed + ep)
+        resets.append(time.perf_counter() - t0)
+        state, done = None, False
+        t0 = time.perf_counter()
+        while not done:
+            action, state = agent.predict(obs, state)
+            obs, _, term, trunc, info = env.step(action)
+            steps += 1
+            done = term or trunc
+        step_time += time.perf_counter() - t0
+    dt = env.unwrapped.world.control_dt
+    env.close()
+    sim = steps * dt
+    return {"liquid_model": liquid_model, "episodes": episodes, "steps": steps,
+            "steps_per_s": steps / step_time, "realtime_factor": sim / step_time,
+            "reset_s": float(np.mean(resets))}  # fmt: skip
+
+
+def print_sensing(r: dict) -> None:
+    print("sensing: water 40 mm in the blue cup")
+    print(f"  capture full 640x480 ms     {r['capture_full_ms']:.1f}")
+    print(f"  capture crop {r['crop']:<8} ms   {r['capture_crop_ms']:.1f} surface at rest, "
+          f"{r['capture_crop_traced_ms']:.1f} surface moving")  # fmt: skip
+    print(f"  perception + filter ms      {r['perception_filter_ms']:.2f}")
+
+
+def print_env(r: dict) -> None:
+    print(f"env: Pour-v0 liquid_model={r['liquid_model']} (random tasks), P-controller, "
+          f"{r['episodes']} episodes")  # fmt: skip
+    print(f"  env steps/s                 {r['steps_per_s']:.2f}  ({r['steps']} steps)")
+    print(f"  realtime factor             {r['realtime_factor']:.2f}")
+    print(f"  reset s (mean)              {r['reset_s']:.2f}")

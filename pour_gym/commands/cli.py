@@ -1,0 +1,176 @@
+"""The ``pour-gym`` command line."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+
+def _bench(args: argparse.Namespace) -> int:
+    from pour_gym.commands import bench
+
+    parts = ["physics", "sensing", "env"] if args.part == "all" else [args.part]
+    if "physics" in parts:
+        bench.print_physics(
+            bench.bench_physics(volume_ml=args.volume, liquid_model=args.liquid_model)
+        )
+    if "sensing" in parts:
+        bench.print_sensing(bench.bench_sensing())
+    if "env" in parts:
+        bench.print_env(bench.bench_env(episodes=args.episodes, liquid_model=args.liquid_model))
+    return 0
+
+
+def _static(args: argparse.Namespace) -> int:
+    from pour_gym.commands.static import print_table, static_error
+
+    liquids = args.liquid or ["water", "milk"]
+    results = [static_error(liq, args.height, args.cup, args.frames, args.seed) for liq in liquids]
+    print_table(results)
+    return 0
+
+
+def _fit_kalman(args: argparse.Namespace) -> int:
+    from pour_gym.commands.fit_kalman import main as fit_main
+
+    fit_main(write=not args.dry_run, out_path=args.out)
+    return 0
+
+
+def _fit_flow(args: argparse.Namespace) -> int:
+    from pour_gym.commands.fit_flow import main as fit_main
+
+    fit_main(dry_run=args.dry_run, recordings=args.recordings, out=args.out)
+    return 0
+
+
+def _train(args: argparse.Namespace) -> int:
+    from agents.train import train
+
+    train(args.config, args.out, timesteps=args.timesteps, workers=args.workers, seed=args.seed,
+          liquid_model=args.liquid_model, resume=args.resume, algo=args.algo,
+          tensorboard=args.tensorboard)  # fmt: skip
+    print(f"wrote {args.out}/model.zip")
+    return 0
+
+
+def _tune(args: argparse.Namespace) -> int:
+    from pour_gym.commands.tune import main as tune_main
+
+    tune_main(workers=args.workers, out=args.out)
+    return 0
+
+
+def _report(args: argparse.Namespace) -> int:
+    from pour_gym.commands.evaluate import compare, report
+
+    print(compare(args.out, args.compare) if args.compare else report(args.out))
+    return 0
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    from pour_gym.commands.evaluate import main as eval_main
+
+    eval_main(
+        args.agent,
+        args.experiment,
+        args.pours,
+        args.workers,
+        args.out,
+        args.grid,
+        args.resume,
+        args.liquid_model,
+    )
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="pour-gym", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    b = sub.add_parser("bench", help="measure the speed of the simulation")
+    b.add_argument("--part", choices=["all", "physics", "sensing", "env"], default="all")
+    b.add_argument("--episodes", type=int, default=2, help="env episodes to time")
+    b.add_argument("--volume", type=float, default=400.0, help="initial volume, ml")
+    b.add_argument("--liquid-model", default="particles", choices=["particles", "flow"])
+    b.set_defaults(func=_bench)
+    s = sub.add_parser("static", help="the paper's Table 1: static height error at 60 mm")
+    s.add_argument("--liquid", action="append", help="liquid (repeatable; default water, milk)")
+    s.add_argument("--height", type=float, default=60.0, help="true liquid height, mm")
+    s.add_argument("--cup", default="blue", help="cup: blue, text or patterned")
+    s.add_argument("--frames", type=int, default=200)
+    s.add_argument("--seed", type=int, default=0)
+    s.set_defaults(func=_static)
+    k = sub.add_parser("fit-kalman", help="fit the Kalman filter's R and q from simulated pours")
+    k.add_argument("--dry-run", action="store_true", help="print, do not write the file")
+    k.add_argument("--out", default="kalman.yml", help="where to write the fitted parameters")
+    k.set_defaults(func=_fit_kalman)
+    f = sub.add_parser(
+        "fit-flow", help="fit the reduced-order liquid's constants against the particle liquid"
+    )
+    f.add_argument("--dry-run", action="store_true", help="print, do not write the file")
+    f.add_argument("--out", default="flow.yml", help="where to write the fitted constants")
+    f.add_argument(
+        "--recordings",
+        default="runs/fit_flow/recordings.npz",
+        help="particle recordings: loaded if the file exists, else recorded and saved there",
+    )
+    f.set_defaults(func=_fit_flow)
+    e = sub.add_parser("evaluate", help="rerun the paper's experiments with an agent")
+    e.add_argument(
+        "--agent",
+        default="p-controller",
+        help="p-controller[:key=value,...], ppo (the shipped policy) or ppo:PATH",
+    )
+    e.add_argument(
+        "--experiment", default="all", help="experiment name(s), comma-separated, or all"
+    )
+    e.add_argument("--pours", type=int, default=None, help="pours per condition (default: grid's)")
+    e.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="processes")
+    e.add_argument("--out", default="runs/evaluate", help="output folder")
+    e.add_argument(
+        "--grid", default=None, help="experiment grid YAML (default: the paper's, as in configs/)"
+    )
+    e.add_argument("--resume", action="store_true", help="finish an interrupted run in --out")
+    e.add_argument(
+        "--liquid-model",
+        default="particles",
+        choices=["particles", "flow"],
+        help="particles (Position Based Fluids) or flow (reduced-order, fast)",
+    )
+    e.set_defaults(func=_evaluate)
+    r = sub.add_parser("report", help="rebuild summary.md and figures from a run's pours.csv")
+    r.add_argument("out", help="the --out folder of a finished evaluate run")
+    r.add_argument("--compare", metavar="OTHER", help="print a per-condition table beside OTHER")
+    r.set_defaults(func=_report)
+    tr = sub.add_parser("train", help="train a PPO policy (stable-baselines3) on Pour-v0")
+    tr.add_argument("--algo", default="ppo", help="the algorithm (ppo)")
+    tr.add_argument("--config", default="configs/ppo.yml", help="rl-zoo3 hyperparameter file")
+    tr.add_argument("--timesteps", type=int, default=None, help="default: the config's")
+    tr.add_argument("--workers", type=int, default=None, help="env processes (default: all cores)")
+    tr.add_argument("--seed", type=int, default=0)
+    tr.add_argument("--liquid-model", default=None, choices=["particles", "flow"],
+                    help="default: the config's env_kwargs (flow)")  # fmt: skip
+    tr.add_argument("--out", default="runs/train", help="run folder")
+    tr.add_argument("--resume", action="store_true", help="continue from the latest checkpoint")
+    tr.add_argument("--tensorboard", action="store_true", help="also log to OUT/tensorboard")
+    tr.set_defaults(func=_train)
+    t = sub.add_parser("tune", help="tune the P-controller's gains off the evaluation grid")
+    t.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="processes")
+    t.add_argument("--out", default="p_controller.yml", help="where to write the gains")
+    t.set_defaults(func=_tune)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except (ValueError, FileNotFoundError, FileExistsError) as err:
+        # Bad input: one clear line, not a traceback.
+        parser.exit(2, f"pour-gym {args.command}: error: {err}\n")
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,88 @@
+"""``pour-gym evaluate``: rerun the paper's experiments (Sec. 4) with an agent.
+
+Expands the grid (:mod:`.grid`) into pours, runs them (:mod:`.runner`) in a process pool with a
+progress bar, and writes ``pours.csv``, ``summary.md``, one figure per experiment, ``config.yml``
+and ``command.txt`` into the output folder (:mod:`.report`).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+from pour_gym.commands.evaluate.grid import PourSpec, expand, load_grid, validate_grid
+from pour_gym.commands.evaluate.report import compare, report, summarize, write_outputs
+from pour_gym.commands.evaluate.runner import (
+    CSV_COLUMNS,
+    read_pours_csv,
+    run_grid,
+    run_info,
+    run_pour,
+)
+
+__all__ = [
+    "CSV_COLUMNS",
+    "PourSpec",
+    "compare",
+    "expand",
+    "load_grid",
+    "main",
+    "read_pours_csv",
+    "report",
+    "run_grid",
+    "run_pour",
+    "summarize",
+    "validate_grid",
+    "write_outputs",
+]
+
+
+def main(agent: str, experiment: str, pours: int | None, workers: int, out: str,
+         grid_path: str | None = None, resume: bool = False,
+         liquid_model: str = "particles") -> list[dict]:  # fmt: skip
+    """Run an evaluation and write its outputs into ``out`` (see the module docstring).
+
+    Args:
+        agent: An agent spec (:func:`agents.loader.load_agent`).
+        experiment: experiment name(s), comma-separated, or ``all``.
+        pours: pours per condition (None: the grid's).
+        workers: processes.
+        out: output folder.
+        grid_path: experiment grid YAML (None: the packaged paper grid).
+        resume: finish an interrupted run in ``out`` (its ``pours.partial.csv``).
+        liquid_model: ``"particles"`` or ``"flow"``.
+    """
+    from agents.loader import load_agent
+    from pour_gym.world.world import LIQUID_MODELS
+
+    if liquid_model not in LIQUID_MODELS:
+        raise ValueError(
+            f"unknown liquid model {liquid_model!r}; valid: {', '.join(LIQUID_MODELS)}"
+        )
+    if workers < 1:
+        raise ValueError(f"--workers must be >= 1, got {workers}")
+    grid = load_grid(grid_path)
+    exps = None if experiment == "all" else [e.strip() for e in experiment.split(",")]
+    specs = expand(grid, exps, pours)
+    load_agent(agent)  # fail early on a bad agent
+    partial = Path(out) / "pours.partial.csv"
+    if partial.exists() and not resume:
+        raise FileExistsError(
+            f"{partial} holds rows of an unfinished run: pass --resume to finish it, "
+            "or choose another --out"
+        )
+    t0 = time.perf_counter()
+    rows = run_grid(
+        specs, agent, workers, partial, liquid_model, run_info(agent, liquid_model, grid)
+    )
+    wall = time.perf_counter() - t0
+    command = " ".join(["pour-gym", *sys.argv[1:]]) if sys.argv[1:] else "pour-gym evaluate"
+    config = {"grid": grid, "args": {"agent": agent, "experiment": experiment, "pours": pours,
+                                     "workers": workers, "out": out, "liquid_model": liquid_model,
+                                     "resume": resume}}  # fmt: skip
+    text = write_outputs(Path(out), rows, config, command, wall)
+    partial.unlink()
+    partial.with_name(partial.name + ".json").unlink(missing_ok=True)
+    print(text)
+    return rows

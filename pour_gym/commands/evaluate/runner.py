@@ -1,0 +1,191 @@
+"""Running pours: one pour to its end with an agent, a grid of them in a process pool.
+
+Every finished pour is appended to ``pours.partial.csv`` at once, with what made the run
+(agent, liquid model, grid) recorded beside it, so an interrupted run resumes and a resume with
+other arguments is refused.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import json
+import multiprocessing as mp
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+
+from pour_gym.commands.evaluate.grid import PourSpec
+from pour_gym.world.catalog import get_cup
+
+CSV_COLUMNS = (
+    "experiment", "condition", "liquid", "bottle", "cup", "initial_volume_ml",
+    "target_height_mm", "initial_cup_height_mm", "seed", "final_true_height_mm",
+    "error_mm", "abs_error_mm", "error_ml", "abs_error_ml", "spill_ml", "duration_s",
+    "success", "steps", "terminated",
+)  # fmt: skip
+
+
+def run_pour(spec: PourSpec, agent: str = "p-controller", liquid_model: str = "particles") -> dict:
+    """Run one pour to its end and score it against the settled ground truth.
+
+    Args:
+        spec: The pour.
+        agent: An agent spec (:func:`agents.loader.load_agent`).
+        liquid_model: ``"particles"`` or ``"flow"`` (see
+            :class:`~pour_gym.world.world.WorldConfig`).
+    """
+    import gymnasium as gym
+
+    import pour_gym  # noqa: F401  (registers Pour-v0)
+    from agents.loader import load_agent
+
+    policy = load_agent(agent)
+    env = gym.make(
+        "Pour-v0",
+        liquid=spec.liquid,
+        bottle=spec.bottle,
+        cup=spec.cup,
+        initial_volume_ml=spec.initial_volume_ml,
+        target_height_mm=spec.target_height_mm,
+        initial_cup_height_mm=spec.initial_cup_height_mm,
+        liquid_model=liquid_model,
+    )
+    obs, info = env.reset(seed=spec.seed)
+    state, start = None, np.array([True])
+    steps, terminated, truncated = 0, False, False
+    while not (terminated or truncated):
+        action, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
+        start = np.array([False])
+        obs, _, terminated, truncated, info = env.step(action)
+        steps += 1
+    dt = env.unwrapped.world.control_dt
+    env.close()
+    cup = get_cup(spec.cup)
+    final = info["true_height_mm"]
+    err = final - spec.target_height_mm
+    err_ml = float(cup.volume_ml(final) - cup.volume_ml(spec.target_height_mm))
+    return {
+        **asdict(spec),
+        "final_true_height_mm": round(final, 4),
+        "error_mm": round(err, 4),
+        "abs_error_mm": round(abs(err), 4),
+        "error_ml": round(err_ml, 4),
+        "abs_error_ml": round(abs(err_ml), 4),
+        "spill_ml": round(info["spilled_ml"], 4),
+        "duration_s": round(steps * dt, 2),
+        "success": bool(info["is_success"]),
+        "steps": steps,
+        "terminated": bool(terminated),
+    }
+
+
+def _worker(args):
+    return run_pour(*args)
+
+
+def _spec_key(row) -> tuple:
+    return tuple(str(row[k]) for k in ("experiment", "condition", "liquid", "seed"))
+
+
+def run_info(agent: str, liquid_model: str, grid: dict) -> dict:
+    """What makes a run's rows: the agent, the liquid model and the grid (by its hash)."""
+    text = json.dumps(grid, sort_keys=True, default=str)
+    return {"agent": agent, "liquid_model": liquid_model,
+            "grid_sha1": hashlib.sha1(text.encode()).hexdigest()}  # fmt: skip
+
+
+def _info_path(partial: Path) -> Path:
+    return partial.with_name(partial.name + ".json")
+
+
+def read_pours_csv(path: Path) -> list[dict]:
+    """Rows of a ``pours.csv`` (or of an interrupted run's ``pours.partial.csv``), parsed.
+
+    A row cut short (the run was killed while writing it) is left out.
+    """
+    if not path.exists():
+        return []
+    rows = []
+    with open(path, newline="") as fh:
+        for r in csv.DictReader(fh):
+            if None in r.values() or None in r:
+                continue
+            try:
+                for k, v in r.items():
+                    if k in ("experiment", "condition", "liquid", "bottle", "cup"):
+                        continue
+                    r[k] = v == "True" if v in ("True", "False") else float(v)
+                r["seed"], r["steps"] = int(r["seed"]), int(r["steps"])
+            except ValueError:
+                continue
+            rows.append(r)
+    return rows
+
+
+def write_rows(path: Path, rows: list[dict]) -> None:
+    with open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=CSV_COLUMNS)
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: r[k] for k in CSV_COLUMNS})
+
+
+def _results(jobs: list, workers: int):
+    """Rows of the jobs as they finish (local process pool)."""
+    if workers <= 1:
+        for j in jobs:
+            yield _worker(j)
+    elif jobs:
+        with mp.get_context("spawn").Pool(workers) as pool:
+            # Unordered: pours differ several-fold in length, keep both cores busy.
+            yield from pool.imap_unordered(_worker, jobs)
+
+
+def run_grid(specs: list[PourSpec], agent: str, workers: int, partial: Path | None = None,
+             liquid_model: str = "particles", info: dict | None = None) -> list[dict]:  # fmt: skip
+    """Run the pours; each finished row is appended to ``partial`` at once, so nothing is lost.
+
+    Rows already in ``partial`` (from an interrupted run with the same ``info``: agent, liquid
+    model, grid) are not rerun. Returns the rows in the order of ``specs``.
+
+    Raises:
+        ValueError: if ``partial`` was written by a run with another ``info``.
+    """
+    from tqdm import tqdm
+
+    info = info if info is not None else {"agent": agent, "liquid_model": liquid_model}
+    done = {}
+    if partial is not None:
+        partial.parent.mkdir(parents=True, exist_ok=True)
+        meta = _info_path(partial)
+        if partial.exists():
+            old = json.loads(meta.read_text()) if meta.exists() else None
+            if old != info:
+                diff = [k for k in info if (old or {}).get(k) != info[k]]
+                raise ValueError(
+                    f"{partial} was written by another run (its {', '.join(diff) or 'record'} "
+                    f"differs: {old}); resume with the same --agent, --liquid-model and grid, "
+                    "or choose another --out"
+                )
+            done = {_spec_key(r): r for r in read_pours_csv(partial)}
+        # Rewrite what survived, so a row cut short by a kill is not continued.
+        write_rows(partial, list(done.values()))
+        meta.write_text(json.dumps(info, indent=1) + "\n")
+    jobs = [(s, agent, liquid_model) for s in specs if _spec_key(asdict(s)) not in done]
+    fh = open(partial, "a", newline="") if partial is not None else None  # closed below
+    writer = csv.DictWriter(fh, fieldnames=CSV_COLUMNS) if fh is not None else None
+    bar = tqdm(total=len(specs), initial=len(specs) - len(jobs), desc="pours", unit="pour")
+    try:
+        for row in _results(jobs, workers):
+            done[_spec_key(row)] = row
+            if writer is not None:
+                writer.writerow({k: row[k] for k in CSV_COLUMNS})
+                fh.flush()
+            bar.update()
+    finally:
+        bar.close()
+        if fh is not None:
+            fh.close()
+    return [done[_spec_key(asdict(s))] for s in specs]

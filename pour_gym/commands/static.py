@@ -1,0 +1,76 @@
+"""``pour-gym static``: the paper's Table 1 (static error at 60 mm) in simulation."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pour_gym.sensing.camera import RGBDSensor
+from pour_gym.sensing.perception import LiquidHeightEstimator, eq1_factor
+from pour_gym.world.world import PourWorld
+
+#: Table 1 of Do & Burgard: (mean, std) in mm at 60 mm in the blue cup.
+PAPER_TABLE1 = {
+    "water (raw)": (18.64, 0.18),
+    "water": (58.77, 0.56),
+    "milk (raw)": (60.37, 0.12),
+}
+
+
+def static_error(
+    liquid: str, height_mm: float = 60.0, cup: str = "blue", frames: int = 200, seed: int = 0
+) -> dict:
+    """Fill the cup to ``height_mm``, settle, and measure ``frames`` frames.
+
+    Returns:
+        Dict with true height, raw and corrected mean/std (mm), the Eq. 1 factor and alpha.
+    """
+    world = PourWorld(liquid, "small_opening", cup)
+    world.reset(0.0, height_mm)
+    world.liquid.advance([world.bottle_pose()] * 240, world.config.pbf.substep)
+    rng = np.random.default_rng(seed)
+    sensor = RGBDSensor(world.scene, world.liquid_props)
+    props = world.liquid_props
+    est = LiquidHeightEstimator(props.refractive_index, props.transparent, world.cup.floor_z)
+    view = world.liquid.view()
+    est.find_cup(sensor.capture(view, rng, full=True), rng)
+    raw, corr, alpha = [], [], []
+    for _ in range(frames):
+        m = est.measure(sensor.capture(view, rng))
+        if m.detected:
+            raw.append(m.raw_mm)
+            corr.append(m.height_mm)
+            alpha.append(m.alpha_rad)
+    world.close()
+    a = float(np.mean(alpha)) if alpha else float("nan")
+    return {
+        "liquid": liquid,
+        "cup": cup,
+        "true_mm": float(world.liquid.true_cup_height_mm()),
+        "frames": frames,
+        "detected": len(raw),
+        "raw_mean": float(np.mean(raw)) if raw else float("nan"),
+        "raw_std": float(np.std(raw)) if raw else float("nan"),
+        "mean": float(np.mean(corr)) if corr else float("nan"),
+        "std": float(np.std(corr)) if corr else float("nan"),
+        "alpha_deg": float(np.degrees(a)),
+        "factor": eq1_factor(props.refractive_index, a) if props.transparent else 1.0,
+        "cup_radius_mm": est.cup.radius * 1e3,
+    }
+
+
+def print_table(results: list[dict]) -> None:
+    print(f"Static error, {results[0]['frames']} frames (simulation vs. Do & Burgard Table 1)")
+    print(f"{'measurement':<22}{'true mm':>9}{'sim mean +- std':>20}{'paper':>18}")
+    for r in results:
+        name = r["liquid"]
+        rows = [(f"{name} (raw)", r["raw_mean"], r["raw_std"])]
+        if r["factor"] != 1.0:
+            rows.append((name, r["mean"], r["std"]))
+        for label, m, s in rows:
+            paper = PAPER_TABLE1.get(label)
+            ptxt = f"{paper[0]:.2f} +- {paper[1]:.2f}" if paper else "-"
+            print(f"{label:<22}{r['true_mm']:>9.2f}{m:>12.2f} +- {s:<5.2f}{ptxt:>18}")
+    for r in results:
+        if r["factor"] != 1.0:
+            print(f"Eq. 1 magnification for {r['liquid']}: {r['factor']:.2f} "
+                  f"(alpha {r['alpha_deg']:.1f} deg; paper ~4.03)")  # fmt: skip

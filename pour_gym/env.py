@@ -1,0 +1,351 @@
+"""Pour-v0: pour a liquid from a wrist-held bottle into a cup to a target height."""
+
+from __future__ import annotations
+
+import warnings
+from collections import deque
+from contextlib import contextmanager
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from pour_gym.liquid.particles import PBFConfig
+from pour_gym.sensing.height import HeightReading, HeightSensing
+from pour_gym.task import REWARD_TERMS, TASK_KEYS, PourScore, Scoring, Task, sample_task
+from pour_gym.world.scene import WristConfig
+from pour_gym.world.world import PourWorld, WorldConfig
+
+#: (name, unit, low, high) of each observation entry.
+OBS_SPEC = (
+    ("estimated_height", "mm", -50.0, 200.0),
+    ("estimated_rate", "mm/s", -500.0, 500.0),
+    ("target_height", "mm", 0.0, 200.0),
+    ("remaining_height", "mm", -250.0, 250.0),
+    ("wrist_angle", "rad", -0.5, 3.0),
+    ("wrist_velocity", "rad/s", -5.0, 5.0),
+    ("measurement_valid", "0/1", 0.0, 1.0),
+    ("measurement_age", "s", 0.0, 60.0),
+    ("transparent", "0/1", 0.0, 1.0),
+)
+#: Index of each observation entry by name (``obs[OBS_INDEX["remaining_height"]]``).
+OBS_INDEX = {name: i for i, (name, *_rest) in enumerate(OBS_SPEC)}
+OBS_LOW = np.array([s[2] for s in OBS_SPEC], np.float32)
+OBS_HIGH = np.array([s[3] for s in OBS_SPEC], np.float32)
+DEPTH_SIZE = 64
+#: Default loop delays of the simulated robot, s (see the class docstring).
+SENSING_LATENCY_S = 0.0
+ACTUATION_LATENCY_S = 0.0
+
+
+class PourEnv(gym.Env):
+    """Pour a liquid from a bottle into a cup to a target height, seen by an RGB-D camera.
+
+    ## Description
+    A wrist holds a bottle beside a cup on a table (Do & Burgard, *Accurate Pouring with an
+    Autonomous Robot Using an RGB-D Camera*). The agent sets the wrist's angular velocity. The
+    liquid is a particle fluid (Position Based Fluids), or with ``liquid_model="flow"`` a
+    reduced-order model fitted to it. The agent does not see the liquid's true
+    height: it gets the height a simulated structured-light camera and the paper's perception
+    pipeline estimate, filtered by a Kalman filter. Transparent liquids refract, so the camera
+    sees them far lower than they are; Eq. 1 of the paper corrects that approximately.
+
+    ## Action Space
+    ``Box(-1, 1, (1,), float32)``: the wrist angular velocity as a fraction of
+    ``max_wrist_speed`` (default 1.0 rad/s). Positive tilts the bottle toward pouring. The
+    commanded speed ramps at most ``WristConfig.max_accel`` (5 rad/s^2); the joint stops at
+    0 rad (upright) and 2.4 rad.
+
+    ## Observation Space
+    ``Box(float32, (9,))`` of what the real robot knows:
+
+    | index | name               | unit  | low  | high | meaning                                  |
+    |-------|--------------------|-------|------|------|------------------------------------------|
+    | 0     | estimated_height   | mm    | -50  | 200  | Kalman-filtered liquid height in the cup |
+    | 1     | estimated_rate     | mm/s  | -500 | 500  | Kalman-filtered rate of that height      |
+    | 2     | target_height      | mm    | 0    | 200  | target height above the cup's floor      |
+    | 3     | remaining_height   | mm    | -250 | 250  | target minus estimated height            |
+    | 4     | wrist_angle        | rad   | -0.5 | 3.0  | 0 upright, positive toward pouring       |
+    | 5     | wrist_velocity     | rad/s | -5   | 5    | measured joint velocity                  |
+    | 6     | measurement_valid  | 0/1   | 0    | 1    | this frame yielded a height              |
+    | 7     | measurement_age    | s     | 0    | 60   | time since the last valid height         |
+    | 8     | transparent        | 0/1   | 0    | 1    | the liquid's optical class               |
+
+    With ``observe_depth=True`` the observation is a ``Dict`` with ``"state"`` (the above) and
+    ``"depth"``: the depth crop around the cup, nearest-resampled to 64x64, float32 metres
+    (0 = invalid).
+
+    ## Rewards
+    Dense; every term is in ``info``:
+
+    * ``reward_progress``: decrease of |true height - target| this step, per 10 mm;
+    * ``reward_spill``: -0.2 per ml newly spilled;
+    * ``reward_time``: -0.01 per step;
+    * ``reward_terminal``: when the pour ends, +10 (1 - |error| / (2 tolerance)) if positive,
+      and -10 on overflow or large spill.
+
+    The true height (cup volume through the cup's height function) is used only to score. The
+    constants live in :mod:`pour_gym.task` (``PourScore``).
+
+    ## Starting State
+    The bottle upright and at rest holding ``initial_volume_ml``; the cup holding
+    ``initial_cup_height_mm``. Unset task arguments are drawn per reset from the paper's ranges
+    (volume 200-500 ml, target 20-70 mm, volume >= target volume + 100 ml; liquid, bottle and cup
+    uniform over the catalogs) with the env's ``np_random``.
+
+    ## Episode End
+    Terminated when the pour is over (the bottle has poured, is back upright and no liquid is
+    in flight for 0.5 s, the state the paper measured with a ruler), on overflow (cup 98 % full)
+    or on a spill above ``max_spill_end_ml``. Truncated by the time limit of the registration
+    (600 steps = 60 s at 10 Hz). ``is_success``: terminated with |true - target| <=
+    ``success_tolerance_mm`` and spill <= ``max_spill_ml``.
+
+    ## Arguments
+    * ``liquid``: water | carbonated_water | olive_oil | milk | orange_juice | None (sampled).
+    * ``bottle``: small_opening | wide_opening | None. ``cup``: blue | text | patterned | None.
+    * ``initial_volume_ml``, ``target_height_mm``: float or None (sampled).
+    * ``initial_cup_height_mm``: pre-fill, mm (default 0; the paper's experiment: 10-30).
+    * ``control_hz``: control rate, Hz (default 10).
+    * ``render_mode``: None | "rgb_array" (the camera's full 640x480 colour view).
+    * ``max_wrist_speed``: rad/s at action 1 (default 1.0).
+    * ``success_tolerance_mm`` (5), ``max_spill_ml`` (5), ``max_spill_end_ml`` (50).
+    * ``sensor_dropout``: probability that a control step's frame yields no measurement; the
+      filter then only predicts (default 0).
+    * ``sensing_latency_s``: time from a frame's capture to its height reaching the agent, s,
+      rounded to whole control steps (camera, point cloud processing, filter); counted in
+      ``measurement_age``. ``actuation_latency_s``: time from an action to the wrist acting on
+      it, s, rounded to whole control steps (the arm's command path). 0 turns either off.
+    * ``observe_depth``: add the depth crop to the observation (default False).
+    * ``particle_spacing``: liquid resolution, m (default 0.005).
+    * ``liquid_model``: ``"particles"`` (default: Position Based Fluids, ~4 steps/s) or
+      ``"flow"`` (reduced-order tank-and-stream liquid fitted to the particles, for fast
+      training; see :mod:`pour_gym.liquid.flow`).
+
+    ``reset(seed=..., options={...})`` accepts the task keys (liquid, bottle, cup,
+    initial_volume_ml, target_height_mm, initial_cup_height_mm) for one episode.
+
+    ## Version History
+    * v0: first release; ``liquid_model`` added (default unchanged).
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(
+        self,
+        liquid: str | None = None,
+        bottle: str | None = None,
+        cup: str | None = None,
+        initial_volume_ml: float | None = None,
+        target_height_mm: float | None = None,
+        initial_cup_height_mm: float = 0.0,
+        control_hz: float = 10.0,
+        render_mode: str | None = None,
+        max_wrist_speed: float = 1.0,
+        success_tolerance_mm: float = 5.0,
+        max_spill_ml: float = 5.0,
+        max_spill_end_ml: float = 50.0,
+        sensor_dropout: float = 0.0,
+        observe_depth: bool = False,
+        particle_spacing: float = 0.005,
+        liquid_model: str = "particles",
+        sensing_latency_s: float = SENSING_LATENCY_S,
+        actuation_latency_s: float = ACTUATION_LATENCY_S,
+    ) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        if not 1.0 <= control_hz <= 60.0:
+            raise ValueError(f"control_hz must be in [1, 60] Hz, got {control_hz}")
+        if not 0.0 <= sensor_dropout < 1.0:
+            raise ValueError(f"sensor_dropout must be in [0, 1), got {sensor_dropout}")
+        if not 0.05 <= max_wrist_speed <= 3.0:
+            raise ValueError(f"max_wrist_speed must be in [0.05, 3] rad/s, got {max_wrist_speed}")
+        for name, val in (("sensing_latency_s", sensing_latency_s),
+                          ("actuation_latency_s", actuation_latency_s)):  # fmt: skip
+            if not 0.0 <= val <= 2.0:
+                raise ValueError(f"{name} must be in [0, 2] s, got {val}")
+        self.render_mode = render_mode
+        self._fixed = {
+            "liquid": liquid,
+            "bottle": bottle,
+            "cup": cup,
+            "initial_volume_ml": initial_volume_ml,
+            "target_height_mm": target_height_mm,
+            "initial_cup_height_mm": initial_cup_height_mm,
+        }
+        # Fail at construction on impossible fixed values, with the message validate() gives.
+        if all(v is not None for v in self._fixed.values()):
+            Task(**self._fixed).validate()
+        else:
+            sample_task(np.random.default_rng(0), self._fixed)
+        self.control_hz = float(control_hz)
+        self.max_wrist_speed = float(max_wrist_speed)
+        self.scoring = Scoring(
+            float(success_tolerance_mm), float(max_spill_ml), float(max_spill_end_ml)
+        )
+        self.sensor_dropout = float(sensor_dropout)
+        self.sensing_latency_s = float(sensing_latency_s)
+        self.actuation_latency_s = float(actuation_latency_s)
+        self.observe_depth = bool(observe_depth)
+        self._world_config = WorldConfig(
+            control_hz=self.control_hz,
+            pbf=PBFConfig(spacing=particle_spacing),
+            wrist=WristConfig(max_speed=max(1.0, self.max_wrist_speed)),
+            liquid_model=liquid_model,
+        )
+        self.liquid_model = liquid_model
+        dt = self._world_config.control_dt
+        self._sense_lag = int(round(self.sensing_latency_s / dt))
+        self._act_lag = int(round(self.actuation_latency_s / dt))
+        self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
+        state = spaces.Box(OBS_LOW, OBS_HIGH, dtype=np.float32)
+        if self.observe_depth:
+            depth = spaces.Box(0.0, 5.0, (DEPTH_SIZE, DEPTH_SIZE), np.float32)
+            self.observation_space = spaces.Dict({"state": state, "depth": depth})
+        else:
+            self.observation_space = state
+        self.world: PourWorld | None = None
+        self.sensing: HeightSensing | None = None
+        self.task: Task | None = None
+        self._world_key: tuple | None = None
+
+    # ------------------------------------------------------------------ gym API
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        options = dict(options or {})
+        unknown = set(options) - set(TASK_KEYS)
+        if unknown:
+            raise ValueError(
+                f"unknown options key(s) {sorted(unknown)}; valid: {', '.join(TASK_KEYS)}"
+            )
+        fixed = {**self._fixed, **{k: v for k, v in options.items() if v is not None}}
+        self.task = sample_task(self.np_random, fixed)
+        self._steps = 0
+        with self._context("reset"):
+            reading = self._reset_parts()
+        self._reading = reading
+        t = self.task
+        self._score = PourScore(t.target_height_mm, self.world.cup.capacity_ml, self.scoring)
+        vol = self.world.volumes()
+        terms = self._score.reset(self.world.true_height_mm(), vol.cup_ml, vol.spilled_ml)
+        return self._obs(reading), self._info(reading, terms, False)
+
+    def _reset_parts(self) -> HeightReading:
+        t = self.task
+        key = (t.liquid, t.bottle, t.cup)
+        if key != self._world_key:
+            if self.world is not None:
+                self.world.close()
+            self.world = PourWorld(t.liquid, t.bottle, t.cup, self._world_config)
+            self.sensing = HeightSensing(
+                self.world, dropout=self.sensor_dropout, latency_steps=self._sense_lag
+            )
+            self._world_key = key
+        self.world.reset(t.initial_volume_ml, t.initial_cup_height_mm)
+        self._actions = deque([0.0] * self._act_lag)
+        reading = self.sensing.reset(self.np_random)
+        if not self.sensing.cup_found:
+            warnings.warn(
+                f"Pour-v0: the cup was not found in {self.sensing.detect_tries} frames; the "
+                f"episode runs without measurements ({self._where()})",
+                RuntimeWarning,
+                stacklevel=3,
+            )
+        return reading
+
+    def _where(self) -> str:
+        return f"task {self.task}, reset seed {self.np_random_seed}, step {self._steps}"
+
+    @contextmanager
+    def _context(self, what: str):
+        """Re-raise an internal error with the task and the seed that reproduce it."""
+        try:
+            yield
+        except Exception as err:
+            raise RuntimeError(f"Pour-v0 {what} failed: {err!r} ({self._where()})") from err
+
+    def step(self, action):
+        if self.world is None:
+            raise RuntimeError("call reset() before step()")
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape not in ((1,), ()):
+            raise ValueError(f"action must have shape (1,), got {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"action must be finite, got {action}")
+        a = float(np.clip(a.reshape(-1)[0], -1.0, 1.0))
+        self._steps += 1
+        with self._context("step"):
+            world = self.world
+            # The wrist acts on the action given actuation_latency_s ago.
+            self._actions.append(a)
+            world.step(self._actions.popleft() * self.max_wrist_speed)
+            reading = self.sensing.step(self.np_random)
+            self._reading = reading
+            out = self._score.step(
+                world.true_height_mm(), world.volumes(), world.wrist_angle, world.control_dt
+            )
+            info = self._info(reading, out.terms, out.success)
+            obs = self._obs(reading)
+        return obs, out.reward, out.terminated, False, info
+
+    def render(self):
+        if self.render_mode != "rgb_array" or self.world is None:
+            return None
+        frame = self.sensing.sensor.capture(self.world.liquid.view(), np.random.default_rng(0),
+                                            full=True)  # fmt: skip
+        return frame.rgb
+
+    def close(self) -> None:
+        if self.world is not None:
+            self.world.close()
+            self.world = None
+            self.sensing = None
+            self._world_key = None
+
+    # ------------------------------------------------------------------ helpers
+    def _obs(self, r: HeightReading):
+        t = self.task
+        state = np.array(
+            [
+                r.estimated_mm,
+                r.rate_mm_s,
+                t.target_height_mm,
+                t.target_height_mm - r.estimated_mm,
+                self.world.wrist_angle,
+                self.world.wrist_velocity,
+                float(r.valid),
+                r.age_s,
+                float(self.world.liquid_props.transparent),
+            ]
+        )
+        state = np.clip(state, OBS_LOW, OBS_HIGH).astype(np.float32)
+        if not self.observe_depth:
+            return state
+        d = self.sensing.last_frame.depth
+        iy = (np.arange(DEPTH_SIZE) * d.shape[0] / DEPTH_SIZE).astype(int)
+        ix = (np.arange(DEPTH_SIZE) * d.shape[1] / DEPTH_SIZE).astype(int)
+        depth = np.clip(d[np.ix_(iy, ix)], 0.0, 5.0).astype(np.float32)
+        return {"state": state, "depth": depth}
+
+    def _info(self, r: HeightReading, terms: dict, success: bool) -> dict:
+        v = self.world.volumes()
+        t = self.task
+        return {
+            "true_height_mm": float(self.world.true_height_mm()),
+            "estimated_height_mm": float(r.estimated_mm),
+            "raw_height_mm": None if r.raw_mm is None else float(r.raw_mm),
+            "measured_height_mm": None if r.measured_mm is None else float(r.measured_mm),
+            "target_height_mm": float(t.target_height_mm),
+            "bottle_ml": v.bottle_ml,
+            "cup_ml": v.cup_ml,
+            "in_flight_ml": v.flight_ml,
+            "spilled_ml": v.spilled_ml,
+            "wrist_angle_rad": float(self.world.wrist_angle),
+            "liquid": t.liquid,
+            "bottle": t.bottle,
+            "cup": t.cup,
+            "initial_volume_ml": float(t.initial_volume_ml),
+            "initial_cup_height_mm": float(t.initial_cup_height_mm),
+            **{k: float(terms[k]) for k in REWARD_TERMS},
+            "is_success": success,
+        }

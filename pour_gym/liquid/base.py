@@ -1,0 +1,145 @@
+"""The liquid interface: what the world, the sensing and the tests may call on a liquid.
+
+A liquid model knows the bottle and the cup (their geometry and the cup's fixed pose), is reset
+with a volume in the upright bottle and optionally a pre-fill in the cup, and is advanced with
+the bottle's pose at the end of each substep. It reports volumes per region (bottle, in flight,
+cup, spilled) whose sum is the initial total at every step, the ground-truth height in the cup
+and what the depth camera sees of it (:class:`LiquidView`).
+
+:class:`LiquidModel` holds the outer code both models share (the fill check, the reset/advance
+guards, ground truth, payload mass, the camera's view); a model implements the ``_reset``,
+``_advance``, ``volumes``, ``positions``, ``regions``, ``cup_surface_mm`` and ``_stream``
+methods.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from pour_gym.task import check_fill
+from pour_gym.world.catalog import Liquid
+from pour_gym.world.geometry import Container
+from pour_gym.world.transforms import Pose
+
+
+@dataclass(frozen=True)
+class RegionVolumes:
+    """Liquid volume per region, ml. The four always add up to :attr:`total_ml`."""
+
+    bottle_ml: float
+    flight_ml: float
+    cup_ml: float
+    spilled_ml: float
+    total_ml: float
+
+
+@dataclass(frozen=True)
+class LiquidView:
+    """What the depth camera needs to know of the liquid at capture time.
+
+    Attributes:
+        surface_z: World height of the liquid surface in the cup, m, or None for an empty cup.
+        stream: (K, 3) world positions of liquid outside bottle and cup (the falling stream), m.
+        particle_radius: Radius of a stream particle, m.
+    """
+
+    surface_z: float | None
+    stream: np.ndarray
+    particle_radius: float
+
+
+class LiquidModel(ABC):
+    """A liquid poured from a bottle into a cup (the interface both models implement).
+
+    Args:
+        liquid: The liquid's properties.
+        bottle: Bottle geometry (moves with the wrist).
+        cup: Cup geometry.
+        cup_pose: The cup's fixed pose in the world frame.
+    """
+
+    def __init__(self, liquid: Liquid, bottle: Container, cup: Container, cup_pose: Pose) -> None:
+        self.liquid = liquid
+        self.bottle = bottle
+        self.cup = cup
+        self.cup_pose = cup_pose
+        self._bottle_pose: Pose | None = None
+
+    # ------------------------------------------------------------------ lifecycle
+    def reset(
+        self, bottle_pose: Pose, initial_volume_ml: float, initial_cup_height_mm: float = 0.0
+    ) -> None:
+        """Fill the upright bottle with ``initial_volume_ml`` and the cup to
+        ``initial_cup_height_mm``.
+
+        Raises:
+            ValueError: on a volume outside [0, bottle capacity] or a pre-fill outside
+                [0, cup inner height).
+        """
+        vol, pre = check_fill(self.bottle, self.cup, initial_volume_ml, initial_cup_height_mm)
+        self._bottle_pose = bottle_pose
+        self._reset(bottle_pose, vol, pre)
+
+    def advance(self, bottle_poses: Sequence[Pose], dt: float) -> None:
+        """Advance one substep of ``dt`` s per pose, each the bottle pose at its substep's end."""
+        if not bottle_poses:
+            return
+        if self._bottle_pose is None:
+            raise RuntimeError("reset() the liquid before stepping it")
+        self._advance(bottle_poses, dt)
+        self._bottle_pose = bottle_poses[-1]
+
+    @abstractmethod
+    def _reset(self, bottle_pose: Pose, volume_ml: float, cup_height_mm: float) -> None:
+        """Set the initial state (arguments already checked)."""
+
+    @abstractmethod
+    def _advance(self, bottle_poses: Sequence[Pose], dt: float) -> None:
+        """Advance the state through the poses."""
+
+    # ------------------------------------------------------------------ queries
+    @abstractmethod
+    def volumes(self) -> RegionVolumes:
+        """Volumes per region, ml; they sum to the initial total."""
+
+    @abstractmethod
+    def positions(self) -> np.ndarray:
+        """(N, 3) world positions of the model's particles or parcels, m (a copy)."""
+
+    @abstractmethod
+    def regions(self) -> np.ndarray:
+        """(N,) region per entry of :meth:`positions`: 0 bottle, 1 in flight, 2 cup, 3 spilled."""
+
+    @abstractmethod
+    def cup_surface_mm(self) -> float | None:
+        """Height of the model's own liquid surface in the cup above its floor, mm (None: dry)."""
+
+    @abstractmethod
+    def _stream(self) -> tuple[np.ndarray, float]:
+        """The falling stream as the camera sees it: (K, 3) world points, m, and their radius."""
+
+    def true_cup_height_mm(self) -> float:
+        """Ground-truth liquid height in the cup: its volume through the cup's height function."""
+        return float(self.cup.height_mm(self.volumes().cup_ml))
+
+    def bottle_liquid_mass(self) -> float:
+        """Mass of the liquid inside the bottle, kg."""
+        return self.volumes().bottle_ml * 1e-6 * self.liquid.density
+
+    def view(self) -> LiquidView:
+        """What the depth camera sees of this liquid: the surface in the cup and the stream.
+
+        The surface lies where the cup's liquid volume fills it (flat), for both models: PBF
+        compresses ~2 % under gravity, so the particle tops would read ~1.5 mm low at 60 mm.
+        """
+        cup_ml = self.volumes().cup_ml
+        z = None
+        if cup_ml > 0:
+            s = float(self.cup.height_mm(cup_ml)) * 1e-3
+            z = float(self.cup_pose.position[2] + self.cup.floor_z + s)
+        stream, radius = self._stream()
+        return LiquidView(z, stream, radius)

@@ -1,0 +1,361 @@
+"""The particle liquid.
+
+:class:`ParticleLiquid` is Position Based Fluids (Macklin & Mueller 2013) with analytic container
+walls; the kernels live in :mod:`pour_gym.liquid.pbf_kernels`.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from pour_gym.liquid import pbf_kernels as K
+from pour_gym.liquid.base import LiquidModel, RegionVolumes
+from pour_gym.world.catalog import Liquid
+from pour_gym.world.geometry import Container
+from pour_gym.world.transforms import Pose
+
+
+@dataclass(frozen=True)
+class PBFConfig:
+    """Numerical parameters of the particle liquid.
+
+    Attributes:
+        spacing: Rest particle spacing, m. 5 mm puts 5 particles across the 2.5 cm neck (its
+            free bore after the 2.5 mm particle radius is 20 mm wide), the coarsest resolution
+            at which water still streams through it; 400 ml is then 3200 particles.
+        kernel_scale: Kernel radius over spacing (about 20 neighbours at 1.8).
+        substep: Physics substep, s. At 1/120 s a 70 mm column is not held up by the solver
+            (it compresses and sprays); 1/240 s is stable.
+        iterations: Density-constraint iterations per substep.
+        relaxation: Constraint regularisation, relative to an interior particle's gradient norm.
+        omega: Under-relaxation of the Jacobi position corrections. 1.0 leaves the liquid
+            jittering at ~5 cm/s at rest; 0.7 brings that to ~3 mm/s.
+        artificial_viscosity: XSPH smoothing per substep added to the physical viscosity.
+        max_speed: Speed limit for stability, m/s (a 20 cm fall reaches 2 m/s).
+        cohesion: Lowest constraint value (<= 0); 0 is the unilateral constraint (no pull at
+            the free surface), negative values let the surface pull its neighbours.
+        artificial_pressure: Macklin & Mueller's s_corr strength k (0 disables).
+        wall_weight: Weight of the walls' density and viscosity contribution (1 = a wall acts
+            as a half-space of liquid at rest density).
+        wall_shear_scale: Factor k on the resolved wall shear tau = k mu u / (spacing / 2). At
+            k = 1 olive oil pours only ~1.2x slower than water (measured); the under-resolved
+            layer (4 particles across the neck) misses the viscous head loss that a
+            Bernoulli + Poiseuille estimate for the 2.5 cm neck puts at ~1.3x and more, so k is
+            calibrated to 3, which gives olive oil 1.4-1.6x the water pour time (water's wall
+            shear stays negligible).
+        settle_time: Simulated time the initial lattice settles at reset, s.
+    """
+
+    spacing: float = 0.005
+    kernel_scale: float = 1.8
+    substep: float = 1.0 / 240.0
+    iterations: int = 4
+    relaxation: float = 0.01
+    omega: float = 0.7
+    artificial_viscosity: float = 0.01
+    max_speed: float = 3.0
+    cohesion: float = 0.0
+    artificial_pressure: float = 0.0
+    wall_weight: float = 1.0
+    wall_shear_scale: float = 3.0
+    settle_time: float = 0.4
+
+    def __post_init__(self) -> None:
+        if not 0.002 <= self.spacing <= 0.02:
+            raise ValueError(f"spacing must be in [0.002, 0.02] m, got {self.spacing}")
+        if not 1.2 <= self.kernel_scale <= 3.0:
+            raise ValueError(f"kernel_scale must be in [1.2, 3.0], got {self.kernel_scale}")
+        if not 0 < self.substep <= 0.02:
+            raise ValueError(f"substep must be in (0, 0.02] s, got {self.substep}")
+        if self.iterations < 1:
+            raise ValueError(f"iterations must be >= 1, got {self.iterations}")
+        if not 0 < self.omega <= 1.5:
+            raise ValueError(f"omega must be in (0, 1.5], got {self.omega}")
+        if self.cohesion > 0:
+            raise ValueError(f"cohesion must be <= 0, got {self.cohesion}")
+
+
+def _pack_containers(bottle: Container, cup: Container):
+    conts = (bottle, cup)
+    kmax = max(len(c.profile_z) for c in conts)
+    seg_data = [c.wall_segments() for c in conts]
+    smax = max(len(s[0]) for s in seg_data)
+    prof_z = np.zeros((2, kmax))
+    prof_r = np.zeros((2, kmax))
+    nprof = np.zeros(2, np.int64)
+    segs = np.zeros((2, smax, 4))
+    segn = np.zeros((2, smax, 2))
+    segk = np.zeros((2, smax), np.int64)
+    nseg = np.zeros(2, np.int64)
+    scal = np.zeros((2, 5))
+    for c, (cont, (s, nrm, kind)) in enumerate(zip(conts, seg_data, strict=True)):
+        k = len(cont.profile_z)
+        prof_z[c, :k] = np.asarray(cont.profile_z) + cont.bottom_thickness
+        prof_r[c, :k] = cont.profile_r
+        nprof[c] = k
+        segs[c, : len(s)] = s
+        segn[c, : len(s)] = nrm
+        segk[c, : len(s)] = kind
+        nseg[c] = len(s)
+        inner = s[kind == 0]
+        drho, dz = inner[:, 2] - inner[:, 0], inner[:, 3] - inner[:, 1]
+        walls = np.abs(dz) > 1e-12
+        # cos of the steepest wall slope: normal distance >= radial clearance * this.
+        cos_min = float(np.min(np.abs(dz[walls]) / np.hypot(drho[walls], dz[walls])))
+        scal[c] = (cont.wall_thickness, cont.floor_z, cont.rim_z, cont.max_outer_radius, cos_min)
+    return prof_z, prof_r, nprof, scal, segs, segn, segk, nseg
+
+
+def lattice_in(container: Container, n: int, spacing: float) -> np.ndarray:
+    """The ``n`` lowest points of a cubic lattice filling a container's cavity (container frame).
+
+    Each layer holds as many points as its cross-section holds cells of spacing^2, so the layers
+    stack to the height the volume function gives; the outer ring is pulled in to keep half a
+    spacing from the wall (it relaxes while settling).
+
+    Raises:
+        ValueError: if the cavity holds fewer than ``n`` points below the rim.
+    """
+    if n == 0:
+        return np.zeros((0, 3))
+    rmax = max(container.profile_r)
+    m = int(np.ceil(rmax / spacing)) + 1
+    g = np.arange(-m, m + 1) * spacing
+    gx, gy = np.meshgrid(g, g, indexing="ij")
+    gx, gy = gx.ravel(), gy.ravel()
+    rho = np.hypot(gx, gy)
+    order = np.argsort(rho, kind="stable")
+    gx, gy, rho = gx[order], gy[order], rho[order]
+    pts = []
+    count = 0
+    h = 0.5 * spacing
+    while count < n and h <= container.inner_height - 0.5 * spacing + 1e-12:
+        r_wall = float(container.inner_radius(h))
+        take = min(int(round(np.pi * r_wall**2 / spacing**2)), len(rho), n - count)
+        r_max = float(
+            min(
+                container.inner_radius(max(h - 0.5 * spacing, 0.0)),
+                container.inner_radius(min(h + 0.5 * spacing, container.inner_height)),
+            )
+            - 0.5 * spacing
+        )
+        if take > 0 and r_max > 0:
+            lx, ly, lr = gx[:take], gy[:take], rho[:take]
+            scale = np.where(lr > r_max, r_max / np.maximum(lr, 1e-12), 1.0)
+            layer = np.stack([lx * scale, ly * scale, np.full(take, h + container.floor_z)], 1)
+            pts.append(layer)
+            count += take
+        h += spacing
+    if count < n:
+        raise ValueError(
+            f"{container.name}: {n} particles of {spacing * 1e3:.1f} mm do not fit below the "
+            f"rim (capacity {container.capacity_ml:.0f} ml)"
+        )
+    return np.concatenate(pts)
+
+
+_SETTLED: OrderedDict = OrderedDict()
+_SETTLED_MAX = 32
+
+
+def clear_settle_cache() -> None:
+    """Forget the settled initial states (the next reset of each fill settles anew)."""
+    _SETTLED.clear()
+
+
+class ParticleLiquid(LiquidModel):
+    """Position Based Fluids liquid poured from a bottle into a cup.
+
+    Args:
+        liquid: The liquid's properties (viscosity sets the viscous coupling).
+        bottle: Bottle geometry (moves with the wrist).
+        cup: Cup geometry.
+        cup_pose: The cup's fixed pose in the world frame.
+        config: Numerical parameters.
+    """
+
+    def __init__(
+        self,
+        liquid: Liquid,
+        bottle: Container,
+        cup: Container,
+        cup_pose: Pose,
+        config: PBFConfig | None = None,
+    ) -> None:
+        super().__init__(liquid, bottle, cup, cup_pose)
+        self.config = config or PBFConfig()
+        self._pack = _pack_containers(bottle, cup)
+        self._gravity = np.array([0.0, 0.0, -9.81])
+        self._domain = 1.0
+        self._numerics(self.config.spacing)
+        self.particle_volume_ml = self.config.spacing**3 * 1e6
+        self._set_state(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0, bool), np.zeros(0, np.int8))
+        self.initial_total_ml = 0.0
+
+    # ------------------------------------------------------------------ setup
+    def _numerics(self, spacing: float) -> None:
+        cfg = self.config
+        self._spacing = spacing
+        self.h = cfg.kernel_scale * spacing
+        self._rho0 = float(K.lattice_density(spacing, self.h))
+        # Constraint-gradient norm of an interior lattice particle: the scale of lambda.
+        m = int(np.ceil(cfg.kernel_scale)) + 1
+        g = np.arange(-m, m + 1) * spacing
+        d = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3)
+        r = np.linalg.norm(d, axis=1)
+        sel = (r > 0) & (r < self.h)
+        grad = 45.0 / (np.pi * self.h**6) * (self.h - r[sel]) ** 2 / self._rho0
+        self._g0 = float(np.sum(grad**2))
+        self._eps = cfg.relaxation * self._g0
+        # Physical viscosity through the kernel Laplacian: dv = nu lap(v) dt, with
+        # sum_j W_ij / rho0 (v_j - v_i) ~ (sigma^2 / 2) lap(v), sigma^2 the kernel's per-axis
+        # second moment over the lattice neighbours.
+        w = 315.0 / (64.0 * np.pi * self.h**9) * (self.h**2 - r[sel] ** 2) ** 3 / self._rho0
+        sigma2 = float(np.sum(w * d[sel, 0] ** 2))
+        nu = self.liquid.viscosity / self.liquid.density
+        self._visc = float(min(0.5, cfg.artificial_viscosity + 2.0 * nu * cfg.substep / sigma2))
+        # Wall shear on the first layer, half a spacing from the wall: tau = k mu u / rp acting
+        # on a spacing^2 face of a spacing^3 particle, so du = k nu dt u / (rp spacing).
+        self._wall_visc = float(
+            min(
+                0.5,
+                cfg.artificial_viscosity
+                + cfg.wall_shear_scale * nu * cfg.substep / (0.5 * spacing * spacing),
+            )
+        )
+
+    def _reset(self, bottle_pose: Pose, vol: float, pre: float) -> None:
+        # The initial lattice settles for settle_time; settled states are cached per fill.
+        cfg = self.config
+        n_b = int(round(vol * 1e-6 / cfg.spacing**3))
+        # The particle volume is chosen so that the bottle holds exactly the requested volume.
+        spacing = (vol * 1e-6 / n_b) ** (1 / 3) if n_b else cfg.spacing
+        self._numerics(spacing)
+        self.particle_volume_ml = spacing**3 * 1e6
+        n_c = int(round(float(self.cup.volume_ml(pre)) / self.particle_volume_ml))
+        key = (
+            self.liquid,
+            self.bottle,
+            self.cup,
+            cfg,
+            round(vol, 9),
+            n_c,
+            tuple(np.round(bottle_pose.position, 9)),
+            tuple(np.round(bottle_pose.rotation, 9).ravel()),
+            tuple(np.round(self.cup_pose.position, 9)),
+        )
+        self._bottle_pose = bottle_pose
+        if key in _SETTLED:
+            x, v, active, region = _SETTLED[key]
+            _SETTLED.move_to_end(key)
+            self._set_state(x.copy(), v.copy(), active.copy(), region.copy())
+        else:
+            xb = bottle_pose.apply(lattice_in(self.bottle, n_b, spacing))
+            xc = self.cup_pose.apply(lattice_in(self.cup, n_c, spacing))
+            x = np.concatenate([xb, xc])
+            n = len(x)
+            self._set_state(x, np.zeros((n, 3)), np.ones(n, bool), np.zeros(n, np.int8))
+            steps = int(round(cfg.settle_time / cfg.substep))
+            if steps and n:
+                self.advance([bottle_pose] * steps, cfg.substep)
+            state = (self._x.copy(), self._v.copy(), self._active.copy(), self._region.copy())
+            _SETTLED[key] = state
+            while len(_SETTLED) > _SETTLED_MAX:
+                _SETTLED.popitem(last=False)
+        self.initial_total_ml = self.n * self.particle_volume_ml
+
+    def _set_state(self, x, v, active, region) -> None:
+        self.n = len(x)
+        self._x = np.ascontiguousarray(x, float)
+        self._v = np.ascontiguousarray(v, float)
+        self._active = active
+        self._region = region
+        n = max(self.n, 1)
+        self._scratch = (
+            np.zeros((n, 3)),
+            np.zeros((n, K.MAX_NEIGHBOURS), np.int64),
+            np.zeros(n, np.int64),
+            np.zeros((n, 2), np.int64),
+            np.full(n, 1e30),
+            np.zeros((n, 3)),
+            np.full(n, -1, np.int64),
+            np.zeros(n),
+            np.zeros((n, 3)),
+        )
+        if self._bottle_pose is not None and self.n:
+            Rs, ts = self._poses([self._bottle_pose])
+            pz, pr, npf, scal = self._pack[:4]
+            K._classify(self._x, self._active, self._region, Rs[0], ts[0], pz, pr, npf, scal,
+                        0.5 * self._spacing, self._domain)  # fmt: skip
+
+    def _poses(self, bottle_poses: Sequence[Pose]) -> tuple[np.ndarray, np.ndarray]:
+        k = len(bottle_poses)
+        Rs = np.empty((k, 2, 3, 3))
+        ts = np.empty((k, 2, 3))
+        for j, bp in enumerate(bottle_poses):
+            Rs[j, 0] = bp.rotation
+            ts[j, 0] = bp.position
+        Rs[:, 1] = self.cup_pose.rotation
+        ts[:, 1] = self.cup_pose.position
+        return Rs, ts
+
+    # ------------------------------------------------------------------ stepping
+    def _advance(self, bottle_poses: Sequence[Pose], dt: float) -> None:
+        if self.n:
+            Rs, ts = self._poses([self._bottle_pose, *bottle_poses])
+            cfg = self.config
+            K.advance(
+                self._x, self._v, self._active, self._region, Rs, ts, float(dt), self._gravity,
+                self.h, self._spacing, self._rho0, self._eps, cfg.iterations, self._visc,
+                cfg.max_speed, self._domain, cfg.cohesion, cfg.artificial_pressure / self._g0,
+                cfg.omega, cfg.wall_weight, self._wall_visc, *self._pack, *self._scratch,
+            )  # fmt: skip
+
+    # ------------------------------------------------------------------ queries
+    def positions(self) -> np.ndarray:
+        """(N, 3) particle positions in the world frame, m (a copy)."""
+        return self._x.copy()
+
+    def regions(self) -> np.ndarray:
+        """(N,) region per particle: 0 bottle, 1 in flight, 2 cup, 3 spilled (a copy)."""
+        return self._region.copy()
+
+    def volumes(self) -> RegionVolumes:
+        """Volumes per region, ml; they sum to the initial total exactly (counts of equal parts)."""
+        counts = np.bincount(self._region, minlength=4)
+        v = self.particle_volume_ml
+        return RegionVolumes(
+            bottle_ml=float(counts[0] * v),
+            flight_ml=float(counts[1] * v),
+            cup_ml=float(counts[2] * v),
+            spilled_ml=float(counts[3] * v),
+            total_ml=float(self.n * v),
+        )
+
+    def cup_surface_mm(self) -> float | None:
+        """Height of the particle surface in the cup above its floor, mm, or None when dry.
+
+        The surface is the median, over lattice columns away from the wall (inside 70 % of the
+        bottom radius), of each column's highest particle top (centre + half a spacing).
+        """
+        sel = self._region == K.REGION_CUP
+        if not np.any(sel):
+            return None
+        local = self.cup_pose.inverse_apply(self._x[sel])
+        core = np.hypot(local[:, 0], local[:, 1]) < 0.7 * self.cup.bottom_radius
+        if core.sum() < 3:
+            return None
+        h = local[core, 2] - self.cup.floor_z
+        ij = np.floor(local[core, :2] / (1.5 * self._spacing)).astype(np.int64)
+        keys = ij[:, 0] * 100003 + ij[:, 1]
+        order = np.lexsort((h, keys))
+        keys, h = keys[order], h[order]
+        last = np.r_[keys[1:] != keys[:-1], True]
+        return float((np.median(h[last]) + 0.5 * self._spacing) * 1e3)
+
+    def _stream(self) -> tuple[np.ndarray, float]:
+        return self._x[self._region == K.REGION_FLIGHT], 0.5 * self._spacing

@@ -1,0 +1,454 @@
+"""A structured-light RGB-D camera (Xtion Pro / Kinect v1) that sees liquids as the device does.
+
+PyBullet's TinyRenderer draws the rigid scene; this module turns its depth buffer into what the
+device reports, and composites the liquid:
+
+* every depth goes through the device's triangulation: disparity = f b / z, Gaussian disparity
+  noise (axial sigma_z(z, theta) of Nguyen, Izadi & Lovell 2012, spatially correlated over 4x4
+  px blocks as the device's correlation window makes it), quantisation to 1/8 px, and lateral
+  noise (the sample position jitters by sigma_L(theta) px);
+* pixels at grazing angles (> 80 deg), in the projector's shadow, at depth edges or out of
+  range are invalid, reported as depth 0 (as the OpenNI driver reports them);
+* an opaque liquid (milk, orange juice) returns its surface;
+* a transparent liquid (water, carbonated water, olive oil) is ray traced: the camera ray is
+  refracted at the surface (Snell) and meets the cup bottom or wall at P; the projector ray that
+  lights P through the surface is found by Fermat's principle (Newton's method on
+  sin a = n sin b); the device triangulates the two straight rays it believes in, so the
+  bottom appears far higher than it is and the liquid far lower. Eq. 1 of Do & Burgard is
+  *not* used here;
+* the falling stream is splatted as points for opaque liquids; a transparent stream scatters the
+  projected pattern and leaves its pixels invalid. Carbonated water is treated as water: bubbles
+  are not modelled.
+
+Camera frame: x right, y down, z forward (optical axis). The projector sits ``baseline`` metres
+along the camera's +x. The world frame is the table frame of :mod:`pour_gym.world.scene`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pour_gym.liquid.base import LiquidView
+from pour_gym.world.catalog import Liquid
+from pour_gym.world.geometry import Container
+from pour_gym.world.scene import CAMERA_POSITION, Scene
+
+
+@dataclass(frozen=True)
+class CameraConfig:
+    """The depth camera and its placement.
+
+    Attributes:
+        width, height: Full image size, px.
+        focal_px: Focal length, px (Xtion Pro / Kinect v1 depth camera: ~570).
+        baseline: Projector-camera baseline, m.
+        subpixel: Disparity resolution, px (the device refines to 1/8 px).
+        z_min, z_max: Valid depth range, m.
+        position: Camera centre in the world frame, m (25 cm from the cup bottom horizontally,
+            75 cm above it, as in the paper).
+        target: Point the optical axis goes through, m (the cup bottom centre).
+        grazing_deg: Surfaces seen at more than this angle from their normal are invalid, deg.
+        edge_jump: Depth jump between neighbours that marks an edge (both invalid), m.
+        noise_block: Side of the blocks over which disparity noise is correlated, px.
+        crop_margin: Margin around the cup's projected outline in the per-step crop, px.
+        noise: False turns off all noise (ideal triangulation with quantisation only).
+    """
+
+    width: int = 640
+    height: int = 480
+    focal_px: float = 570.3
+    baseline: float = 0.075
+    subpixel: float = 0.125
+    z_min: float = 0.45
+    z_max: float = 3.5
+    position: tuple[float, float, float] = CAMERA_POSITION
+    target: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    grazing_deg: float = 80.0
+    edge_jump: float = 0.04
+    noise_block: int = 4
+    crop_margin: int = 6
+    noise: bool = True
+
+    @property
+    def cx(self) -> float:
+        return (self.width - 1) / 2.0
+
+    @property
+    def cy(self) -> float:
+        return (self.height - 1) / 2.0
+
+    def rotation(self) -> np.ndarray:
+        """Camera-to-world rotation, columns (right, down, forward)."""
+        f = np.asarray(self.target, float) - np.asarray(self.position, float)
+        f /= np.linalg.norm(f)
+        r = np.cross(f, [0.0, 0.0, 1.0])
+        r /= np.linalg.norm(r)
+        d = np.cross(f, r)
+        return np.stack([r, d, f], axis=1)
+
+
+@dataclass(frozen=True)
+class Window:
+    """A pixel window of the full image: columns u0..u0+width-1, rows v0..v0+height-1."""
+
+    u0: int
+    v0: int
+    width: int
+    height: int
+
+
+@dataclass
+class DepthFrame:
+    """One capture.
+
+    Attributes:
+        rgb: (H, W, 3) uint8 colour image.
+        depth: (H, W) float32 metric depth along the optical axis, m; 0 where invalid.
+        window: Where the image lies in the full 640x480 frame.
+        focal_px, cx, cy: Intrinsics of the full frame, px.
+        rotation: (3, 3) camera-to-world rotation. position: (3,) camera centre, m.
+    """
+
+    rgb: np.ndarray
+    depth: np.ndarray
+    window: Window
+    focal_px: float
+    cx: float
+    cy: float
+    rotation: np.ndarray
+    position: np.ndarray
+
+    @property
+    def valid(self) -> np.ndarray:
+        return self.depth > 0
+
+    def points_camera(self) -> np.ndarray:
+        """(M, 3) valid points in the camera frame, m."""
+        v, u = np.nonzero(self.valid)
+        z = self.depth[v, u].astype(np.float64)
+        uu = u + self.window.u0
+        vv = v + self.window.v0
+        return np.stack(
+            [(uu - self.cx) * z / self.focal_px, (vv - self.cy) * z / self.focal_px, z], 1
+        )
+
+    def points_world(self) -> np.ndarray:
+        """(M, 3) valid points in the world (table) frame, m."""
+        return self.points_camera() @ self.rotation.T + self.position
+
+
+def sigma_axial(z: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """Axial depth noise of a Kinect v1, m (Nguyen, Izadi & Lovell 2012), z in m, theta in rad."""
+    th = np.minimum(theta, np.radians(89.0))
+    s = 0.0012 + 0.0019 * (z - 0.4) ** 2
+    return s + np.where(
+        th > np.radians(60), 0.0001 * th**2 / (np.sqrt(z) * (np.pi / 2 - th) ** 2), 0.0
+    )
+
+
+def sigma_lateral(theta: np.ndarray) -> np.ndarray:
+    """Lateral noise, px (Nguyen, Izadi & Lovell 2012)."""
+    th = np.minimum(theta, np.radians(89.0))
+    return 0.8 + 0.035 * th / (np.pi / 2 - th)
+
+
+#: Renders of the rigid scene at rest, by (bottle, cup, camera, clip planes, window, wrist angle).
+_RENDERS: dict = {}
+_RENDERS_MAX = 48
+
+
+class RGBDSensor:
+    """Simulated structured-light RGB-D camera over a :class:`~pour_gym.world.scene.Scene`.
+
+    Args:
+        scene: The rigid scene (rendered with TinyRenderer).
+        liquid: The liquid's optical properties.
+        config: Camera parameters and placement.
+        near, far: Render clip planes, m.
+    """
+
+    def __init__(
+        self,
+        scene: Scene,
+        liquid: Liquid,
+        config: CameraConfig | None = None,
+        near: float = 0.3,
+        far: float = 2.0,
+    ) -> None:
+        self.scene = scene
+        self.cup: Container = scene.cup
+        self.liquid = liquid
+        self.config = config or CameraConfig()
+        self.near, self.far = near, far
+        cfg = self.config
+        self.R = cfg.rotation()
+        self.C = np.asarray(cfg.position, float)
+        self.projector = self.C + cfg.baseline * self.R[:, 0]
+        up = -self.R[:, 1]
+        self._view = scene.view_matrix(self.C, self.C + self.R[:, 2], up)
+        self.crop = self._cup_window()
+        self._trace_cache = None
+        self._rays: dict = {}
+
+    # ------------------------------------------------------------------ geometry
+    def project(self, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """World points to full-frame pixel coordinates (u, v) and depth z, m."""
+        cam = (pts - self.C) @ self.R
+        z = cam[:, 2]
+        f = self.config.focal_px
+        return cam[:, 0] * f / z + self.config.cx, cam[:, 1] * f / z + self.config.cy, z
+
+    def _cup_window(self) -> Window:
+        cup = self.cup
+        ang = np.linspace(0, 2 * np.pi, 64, endpoint=False)
+        r = cup.max_outer_radius
+        pts = [np.stack([r * np.cos(ang), r * np.sin(ang), np.full_like(ang, z)], 1)
+               for z in (0.0, cup.rim_z)]  # fmt: skip
+        u, v, _ = self.project(self.scene.cup_pose.apply(np.concatenate(pts)))
+        m = self.config.crop_margin
+        u0 = max(0, int(np.floor(u.min())) - m)
+        v0 = max(0, int(np.floor(v.min())) - m)
+        u1 = min(self.config.width, int(np.ceil(u.max())) + m + 1)
+        v1 = min(self.config.height, int(np.ceil(v.max())) + m + 1)
+        return Window(u0, v0, u1 - u0, v1 - v0)
+
+    def _pixel_rays(self, win: Window) -> np.ndarray:
+        """(H, W, 3) world directions (unnormalised, unit forward component) of the pixels."""
+        cfg = self.config
+        uu, vv = np.meshgrid(np.arange(win.u0, win.u0 + win.width),
+                             np.arange(win.v0, win.v0 + win.height))  # fmt: skip
+        d = np.stack([(uu - cfg.cx) / cfg.focal_px, (vv - cfg.cy) / cfg.focal_px,
+                      np.ones_like(uu, float)], -1)  # fmt: skip
+        return d @ self.R.T
+
+    # ------------------------------------------------------------------ capture
+    def capture(self, view: LiquidView, rng: np.random.Generator, full: bool = False) -> DepthFrame:
+        """Capture one RGB-D frame.
+
+        Args:
+            view: The liquid's surface and stream.
+            rng: Random generator for the noise (hand down the env's ``np_random``).
+            full: The full 640x480 frame instead of the crop around the cup.
+        """
+        cfg = self.config
+        win = Window(0, 0, cfg.width, cfg.height) if full else self.crop
+        n, f = self.near, self.far
+        fx = cfg.focal_px
+        left = (win.u0 - 0.5 - cfg.cx) / fx * n
+        right = (win.u0 + win.width - 0.5 - cfg.cx) / fx * n
+        top = (cfg.cy - (win.v0 - 0.5)) / fx * n
+        bottom = (cfg.cy - (win.v0 + win.height - 0.5)) / fx * n
+        if win not in self._rays:
+            self._rays[win] = self._pixel_rays(win)
+        rays = self._rays[win]  # forward component 1: point = C + z * ray
+        # The rigid scene moves only with the wrist: while it rests (every reset, the bottle
+        # upright), the render and its normals are reused; the noise below is drawn afresh.
+        key = (self.scene.bottle, self.cup, cfg, n, f, win, round(self.scene.wrist_angle(), 9))
+        if key not in _RENDERS:
+            proj = self.scene.projection_matrix(left, right, bottom, top, n, f)
+            rgb, buf, seg = self.scene.render(win.width, win.height, self._view, proj)
+            z = (f * n / (f - (f - n) * buf.astype(np.float64))).astype(np.float64)
+            z[seg < 0] = np.inf
+            _RENDERS[key] = (rgb, z, self._normals(z, rays))
+            while len(_RENDERS) > _RENDERS_MAX:  # oldest first
+                del _RENDERS[next(iter(_RENDERS))]
+        rgb, z, normal = (a.copy() for a in _RENDERS[key])
+        disp_extra = np.zeros_like(z)  # disparity override for refracted pixels (px), 0 = none
+        invalid = ~np.isfinite(z)
+
+        if view.surface_z is not None:
+            zs = view.surface_z
+            t = (zs - self.C[2]) / rays[..., 2]  # camera depth of the surface along each ray
+            hit = self.C + t[..., None] * rays
+            local = self.scene.cup_pose.inverse_apply(hit.reshape(-1, 3)).reshape(hit.shape)
+            rho = np.hypot(local[..., 0], local[..., 1])
+            r_in = self.cup.inner_radius(zs - self.scene.cup_pose.position[2] - self.cup.floor_z)
+            on = (t > 0) & (t < z - 1e-4) & (rho < r_in)
+            if self.liquid.transparent:
+                # The trace depends only on the surface height and the pixels: reuse it while
+                # the surface rests.
+                key = (round(zs, 7), win, on.tobytes())
+                if self._trace_cache is not None and self._trace_cache[0] == key:
+                    disp, nz = self._trace_cache[1]
+                else:
+                    disp, nz = self._trace_transparent(rays[on], zs)
+                    self._trace_cache = (key, (disp, nz))
+                disp_extra[on] = disp
+                normal[on] = nz
+                rgb[on] = (0.7 * rgb[on] + 0.3 * 255 * np.asarray(self.liquid.color)).astype(
+                    np.uint8
+                )
+            else:
+                z[on] = t[on]
+                normal[on] = (0.0, 0.0, 1.0)
+                rgb[on] = (255 * np.asarray(self.liquid.color)).astype(np.uint8)
+        if len(view.stream):
+            self._splat_stream(view, win, z, normal, rgb, invalid, disp_extra)
+
+        depth = self._device(z, rays, normal, disp_extra, invalid, rng)
+        return DepthFrame(rgb, depth.astype(np.float32), win, cfg.focal_px, cfg.cx, cfg.cy,
+                          self.R, self.C)  # fmt: skip
+
+    def _normals(self, z: np.ndarray, rays: np.ndarray) -> np.ndarray:
+        pts = self.C + np.where(np.isfinite(z), z, 0.0)[..., None] * rays
+        du = np.zeros_like(pts)
+        dv = np.zeros_like(pts)
+        du[:, 1:-1] = pts[:, 2:] - pts[:, :-2]
+        dv[1:-1] = pts[2:] - pts[:-2]
+        nrm = np.cross(du, dv)
+        ln = np.linalg.norm(nrm, axis=-1, keepdims=True)
+        nrm = np.where(ln > 0, nrm / np.maximum(ln, 1e-12), np.array([0.0, 0.0, 1.0]))
+        # Face the camera.
+        flip = np.sum(nrm * rays, axis=-1) > 0
+        nrm[flip] *= -1
+        return nrm
+
+    def _trace_transparent(self, rays: np.ndarray, zs: float) -> tuple[np.ndarray, np.ndarray]:
+        """Disparity (px) the device measures for camera rays entering a transparent liquid.
+
+        Returns the disparities and the normals of the surfaces the refracted rays reach.
+        """
+        cfg = self.config
+        n_l = self.liquid.refractive_index
+        d = rays / np.linalg.norm(rays, axis=-1, keepdims=True)
+        t = (zs - self.C[2]) / d[:, 2]
+        S = self.C + t[:, None] * d
+        # Snell at the horizontal surface, normal +z.
+        eta = 1.0 / n_l
+        cos_i = -d[:, 2]
+        sin2_t = eta**2 * (1.0 - cos_i**2)
+        dt = eta * d + (eta * cos_i - np.sqrt(1.0 - sin2_t))[:, None] * np.array([0.0, 0.0, 1.0])
+        # Meet the floor, or the wall if it comes first.
+        cp = self.scene.cup_pose.position
+        floor = cp[2] + self.cup.floor_z
+        s_floor = (floor - S[:, 2]) / dt[:, 2]
+        P = S + s_floor[:, None] * dt
+        nrm = np.tile([0.0, 0.0, 1.0], (len(P), 1))
+        rho_f = np.hypot(P[:, 0] - cp[0], P[:, 1] - cp[1])
+        wall = rho_f > self.cup.bottom_radius
+        if np.any(wall):
+            lo = np.zeros(wall.sum())
+            hi = s_floor[wall].copy()
+            Sw, dw = S[wall], dt[wall]
+            for _ in range(18):  # 2^-18 of a <= 10 cm segment: sub-micrometre
+                mid = 0.5 * (lo + hi)
+                q = Sw + mid[:, None] * dw
+                out = np.hypot(q[:, 0] - cp[0], q[:, 1] - cp[1]) > self.cup.inner_radius(
+                    q[:, 2] - floor
+                )
+                hi = np.where(out, mid, hi)
+                lo = np.where(out, lo, mid)
+            P[wall] = Sw + hi[:, None] * dw
+            radial = P[wall, :2] - cp[:2]
+            nrm[wall, :2] = -radial / np.linalg.norm(radial, axis=1, keepdims=True)
+            nrm[wall, 2] = 0.0
+        # Projector ray to P through the surface (Fermat): in the vertical plane through the
+        # projector and P, find the crossing x with x / |(x, H1)| = n (D - x) / |(D - x, H2)|.
+        proj = self.projector
+        H1 = proj[2] - zs
+        H2 = np.maximum(zs - P[:, 2], 0.0)
+        hvec = P[:, :2] - proj[:2]
+        D = np.linalg.norm(hvec, axis=1)
+        # g(x) = sin(a) - n sin(b) rises monotonically in x: Newton from the straight-line
+        # crossing, kept inside [0, D] (converges to ~1e-9 m in a few steps).
+        H2s = np.maximum(H2, 1e-9)
+        x = D * H1 / (H1 + H2s)
+        for _ in range(6):
+            r1 = np.hypot(x, H1)
+            r2 = np.hypot(D - x, H2s)
+            g = x / r1 - n_l * (D - x) / r2
+            dg = H1**2 / r1**3 + n_l * H2s**2 / r2**3
+            x = np.clip(x - g / dg, 0.0, D)
+        Sp = np.empty_like(P)
+        Sp[:, :2] = proj[:2] + (x / np.maximum(D, 1e-12))[:, None] * hvec
+        Sp[:, 2] = zs
+        dp = Sp - proj
+        r, fwd = self.R[:, 0], self.R[:, 2]
+        xc = (d @ r) / (d @ fwd)
+        xp = (dp @ r) / (dp @ fwd)
+        return cfg.focal_px * (xc - xp), nrm
+
+    def _splat_stream(self, view, win, z, normal, rgb, invalid, disp_extra) -> None:
+        u, v, zz = self.project(view.stream)
+        rad = np.maximum(1, np.round(view.particle_radius * self.config.focal_px / zz)).astype(int)
+        ui = np.round(u).astype(int) - win.u0
+        vi = np.round(v).astype(int) - win.v0
+        for du in (-1, 0, 1):
+            for dv in (-1, 0, 1):
+                uu, vv = ui + du, vi + dv
+                ok = (uu >= 0) & (uu < win.width) & (vv >= 0) & (vv < win.height)
+                ok &= (np.abs(du) <= rad) & (np.abs(dv) <= rad)
+                uu, vv, zk = uu[ok], vv[ok], zz[ok]
+                front = zk < z[vv, uu]
+                uu, vv, zk = uu[front], vv[front], zk[front]
+                if self.liquid.transparent:
+                    invalid[vv, uu] = True
+                else:
+                    z[vv, uu] = zk
+                    normal[vv, uu] = -self.R[:, 2]
+                    disp_extra[vv, uu] = 0.0
+                    rgb[vv, uu] = (255 * np.asarray(self.liquid.color)).astype(np.uint8)
+
+    def _device(self, z, rays, normal, disp_extra, invalid, rng) -> np.ndarray:
+        """Triangulate as the device: disparity, noise, quantisation, invalid pixels."""
+        cfg = self.config
+        fb = cfg.focal_px * cfg.baseline
+        finite = np.isfinite(z) & (z > 0)
+        zf = np.where(finite, z, 1.0)
+        disp = np.where(disp_extra > 0, disp_extra, fb / zf)
+        d_unit = rays / np.linalg.norm(rays, axis=-1, keepdims=True)
+        theta = np.arccos(np.clip(-np.sum(normal * d_unit, axis=-1), -1.0, 1.0))
+        z_app = fb / np.maximum(disp, 1e-6)
+        # Shadows are geometry: computed on the noise-free disparity.
+        shadow = self._shadow(disp, finite)
+        h, w = z.shape
+        if cfg.noise:
+            sig_d = sigma_axial(z_app, theta) * fb / z_app**2
+            b = cfg.noise_block
+            block = rng.standard_normal(((h + b - 1) // b, (w + b - 1) // b))
+            block = np.repeat(np.repeat(block, b, 0), b, 1)[:h, :w]
+            white = rng.standard_normal((h, w))
+            disp = disp + sig_d * (0.8 * block + 0.6 * white)
+            # Lateral noise: each pixel reports a neighbour's measurement.
+            sl = sigma_lateral(theta)
+            du = np.clip(np.round(rng.standard_normal((h, w)) * sl * 0.5), -1, 1).astype(int)
+            dv = np.clip(np.round(rng.standard_normal((h, w)) * sl * 0.5), -1, 1).astype(int)
+            vv = np.clip(np.arange(h)[:, None] + dv, 0, h - 1)
+            uu = np.clip(np.arange(w)[None, :] + du, 0, w - 1)
+            disp = disp[vv, uu]
+            theta = theta[vv, uu]
+            finite = finite[vv, uu]
+            invalid = invalid[vv, uu]
+            shadow = shadow[vv, uu]
+        disp_q = np.round(disp / cfg.subpixel) * cfg.subpixel
+        depth = fb / np.maximum(disp_q, 1e-6)
+        bad = invalid | ~finite | (theta > np.radians(cfg.grazing_deg))
+        bad |= (depth < cfg.z_min) | (depth > cfg.z_max)
+        bad |= shadow
+        bad |= self._edges(np.where(finite, fb / np.maximum(disp_q, 1e-6), np.inf))
+        return np.where(bad, 0.0, depth)
+
+    @staticmethod
+    def _shadow(disp: np.ndarray, finite: np.ndarray) -> np.ndarray:
+        # The projector sits to the camera's right: a point's projector column is u - disparity.
+        # Scanning right to left, a point whose projector column lies beyond the smallest one
+        # seen to its right is hidden from the projector by that nearer surface.
+        h, w = disp.shape
+        up = np.arange(w)[None, :] - np.where(finite, disp, -1e9)
+        run = np.minimum.accumulate(up[:, ::-1], axis=1)[:, ::-1]
+        prev = np.concatenate([run[:, 1:], np.full((h, 1), np.inf)], axis=1)
+        return up > prev + 1.0
+
+    def _edges(self, depth: np.ndarray) -> np.ndarray:
+        jump = self.config.edge_jump
+        d = np.where(np.isfinite(depth), depth, 1e3)
+        e = np.zeros(d.shape, bool)
+        dh = np.abs(np.diff(d, axis=1)) > jump
+        dv = np.abs(np.diff(d, axis=0)) > jump
+        e[:, 1:] |= dh
+        e[:, :-1] |= dh
+        e[1:] |= dv
+        e[:-1] |= dv
+        return e

@@ -1,0 +1,135 @@
+"""The height observation: camera -> perception -> Kalman filter, as one step per control step."""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from pour_gym.sensing.camera import CameraConfig, DepthFrame, RGBDSensor
+from pour_gym.sensing.kalman import HeightFilter, KalmanParams, load_params
+from pour_gym.sensing.perception import (
+    CupNotFound,
+    LiquidHeightEstimator,
+    Measurement,
+    PerceptionConfig,
+)
+from pour_gym.world.world import PourWorld
+
+
+@dataclass(frozen=True)
+class HeightReading:
+    """The sensing result of one control step.
+
+    Attributes:
+        raw_mm: h_r of this frame, mm, or None when nothing was detected.
+        measured_mm: After Eq. 1 (= raw for opaque liquids), mm, or None.
+        estimated_mm: Kalman-filtered height, mm.
+        rate_mm_s: Kalman-filtered rate, mm/s.
+        valid: Whether this frame gave a measurement.
+        age_s: Time since the last measurement, s (0 when this frame gave one).
+    """
+
+    raw_mm: float | None
+    measured_mm: float | None
+    estimated_mm: float
+    rate_mm_s: float
+    valid: bool
+    age_s: float
+
+
+class HeightSensing:
+    """Camera, pipeline and filter over a :class:`~pour_gym.world.world.PourWorld`.
+
+    Args:
+        world: The physical world.
+        camera: Camera parameters.
+        perception: Pipeline parameters.
+        kalman: Filter parameters (default: the fitted ones for the liquid's optical class).
+        dropout: Probability that a control step's frame yields no measurement (the filter then
+            predicts only). The detection of the cup at reset is not subject to it.
+        latency_steps: Control steps between a frame's capture and its reading reaching the
+            agent (camera, point cloud processing, filter; 0 = none).
+        detect_tries: Full frames (fresh noise each) tried at reset before giving up on the
+            cup, as a robot would look again.
+    """
+
+    def __init__(
+        self,
+        world: PourWorld,
+        camera: CameraConfig | None = None,
+        perception: PerceptionConfig | None = None,
+        kalman: KalmanParams | None = None,
+        dropout: float = 0.0,
+        latency_steps: int = 0,
+        detect_tries: int = 5,
+    ) -> None:
+        if not 0.0 <= dropout < 1.0:
+            raise ValueError(f"dropout must be in [0, 1), got {dropout}")
+        if latency_steps < 0 or detect_tries < 1:
+            raise ValueError("latency_steps must be >= 0 and detect_tries >= 1")
+        self.world = world
+        liq = world.liquid_props
+        self.sensor = RGBDSensor(world.scene, liq, camera)
+        self.estimator = LiquidHeightEstimator(
+            liq.refractive_index, liq.transparent, world.cup.floor_z, perception
+        )
+        self.filter = HeightFilter(kalman or load_params(liq.transparent), world.control_dt)
+        self.dropout = float(dropout)
+        self.latency_steps = int(latency_steps)
+        self.detect_tries = int(detect_tries)
+        self.last_frame: DepthFrame | None = None
+        self.cup_found = False
+        self.age_s = 0.0
+        self._pending: deque[HeightReading] = deque()
+
+    def reset(self, rng: np.random.Generator) -> HeightReading:
+        """Find the cup in a full frame (looking again up to ``detect_tries`` times) and start
+        the filter; returns the first reading.
+
+        If the cup is not found, :attr:`cup_found` is False and every reading of the episode
+        says "no measurement".
+        """
+        self.filter.reset(0.0)
+        self.age_s = 0.0
+        self._pending.clear()
+        self.cup_found = False
+        for _ in range(self.detect_tries):
+            frame = self.sensor.capture(self.world.liquid.view(), rng, full=True)
+            try:
+                self.estimator.find_cup(frame, rng)
+            except CupNotFound:
+                continue
+            self.cup_found = True
+            break
+        else:
+            self.estimator.cup = None
+        return self._read(self.estimator.measure(frame), frame)
+
+    def step(self, rng: np.random.Generator) -> HeightReading:
+        """Capture the crop around the cup, measure, filter; returns the reading that reaches
+        the agent now (the one captured ``latency_steps`` steps ago)."""
+        frame = self.sensor.capture(self.world.liquid.view(), rng)
+        m = self.estimator.measure(frame)
+        if self.dropout and rng.random() < self.dropout:
+            m = Measurement(None, None, m.alpha_rad, 0)
+        return self._read(m, frame)
+
+    def _read(self, m: Measurement, frame: DepthFrame) -> HeightReading:
+        self.last_frame = frame
+        h, rate = self.filter.step(m.height_mm)
+        if m.detected:
+            self.age_s = 0.0
+        else:
+            self.age_s += self.world.control_dt
+        self._pending.append(HeightReading(m.raw_mm, m.height_mm, h, rate, m.detected, self.age_s))
+        if len(self._pending) > self.latency_steps:
+            r = self._pending.popleft()
+        else:
+            # Nothing has arrived yet: no measurement, nothing estimated.
+            r = HeightReading(None, None, 0.0, 0.0, False, 0.0)
+        # The age the agent sees counts from the capture of the last valid frame.
+        lag = self.latency_steps * self.world.control_dt
+        return HeightReading(r.raw_mm, r.measured_mm, r.estimated_mm, r.rate_mm_s, r.valid,
+                             r.age_s + lag)  # fmt: skip

@@ -1,0 +1,308 @@
+"""The rigid scene in PyBullet: table, cup, and a bottle held by a gripper on a wrist joint.
+
+This is the only module of pour_gym that imports pybullet. It runs in ``p.DIRECT`` mode (no
+display) with its own physics client, so several scenes can live in one process.
+
+World frame: table top at z = 0, origin at the centre of the cup's outer bottom, x pointing away
+from the camera, z up. The wrist axis is parallel to x, on the cup's +y side; a positive wrist
+angle tilts the bottle's mouth toward the cup (-y). The camera of the paper sits 25 cm from the
+cup bottom horizontally and 75 cm above it (:attr:`Scene.camera_position`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pybullet as p
+
+from pour_gym.world.geometry import Container
+from pour_gym.world.transforms import Pose, rot_x
+
+
+@dataclass(frozen=True)
+class WristConfig:
+    """The wrist joint and where it holds the bottle.
+
+    Attributes:
+        pivot: World position of the wrist axis (parallel to x), m. Chosen so that between 60 and
+            120 deg of tilt the mouth of a 20 cm bottle stays above the cup's opening, and the
+            bottle clears the rim.
+        grasp_height: Height on the bottle's axis, above its outer bottom, where the wrist axis
+            crosses it, m.
+        max_speed: Largest wrist speed, rad/s.
+        max_accel: Largest change of the commanded speed, rad/s^2.
+        max_torque: Motor torque limit, N m.
+        lower_limit: Joint lower limit, rad (0 = upright).
+        upper_limit: Joint upper limit, rad (beyond horizontal).
+    """
+
+    pivot: tuple[float, float, float] = (0.0, 0.14, 0.17)
+    grasp_height: float = 0.090
+    max_speed: float = 1.0
+    max_accel: float = 5.0
+    max_torque: float = 10.0
+    lower_limit: float = 0.0
+    upper_limit: float = 2.4
+
+
+#: Camera position of the paper's setup in the world frame, m: 25 cm from the cup bottom
+#: horizontally and 75 cm above it. Used by the sensor.
+CAMERA_POSITION = (-0.25, 0.0, 0.75)
+
+
+class Scene:
+    """PyBullet world with a static cup and a wrist-held bottle.
+
+    Args:
+        bottle: Bottle geometry.
+        cup: Cup geometry.
+        wrist: Wrist joint parameters.
+        substep: PyBullet time step, s (the liquid's substep).
+    """
+
+    camera_position = CAMERA_POSITION
+
+    def __init__(
+        self,
+        bottle: Container,
+        cup: Container,
+        wrist: WristConfig | None = None,
+        substep: float = 1.0 / 240.0,
+    ) -> None:
+        self.bottle = bottle
+        self.cup = cup
+        self.wrist = wrist or WristConfig()
+        self.substep = float(substep)
+        self.cup_pose = Pose.identity()
+        self._cid = p.connect(p.DIRECT)
+        self._closed = False
+        c = self._cid
+        p.resetSimulation(physicsClientId=c)
+        p.setGravity(0, 0, -9.81, physicsClientId=c)
+        p.setTimeStep(self.substep, physicsClientId=c)
+        self._build()
+        self._v_cmd = 0.0
+        self.payload_kg = 0.0
+
+    # ------------------------------------------------------------------ construction
+    def _mesh_visual(self, cont: Container) -> int:
+        verts, idx = cont.mesh()
+        return p.createVisualShape(
+            p.GEOM_MESH,
+            vertices=verts.tolist(),
+            indices=idx.tolist(),
+            rgbaColor=list(cont.color),
+            physicsClientId=self._cid,
+        )
+
+    def _build(self) -> None:
+        c = self._cid
+        half = (0.5, 0.5, 0.02)
+        table_vis = p.createVisualShape(
+            p.GEOM_BOX, halfExtents=half, rgbaColor=[0.55, 0.42, 0.3, 1], physicsClientId=c
+        )
+        table_col = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=c)
+        self.table_id = p.createMultiBody(
+            0, table_col, table_vis, basePosition=[0.1, 0.1, -half[2]], physicsClientId=c
+        )
+        self.cup_id = p.createMultiBody(
+            0, -1, self._mesh_visual(self.cup), basePosition=[0, 0, 0], physicsClientId=c
+        )
+        w = self.wrist
+        b = self.bottle
+        g = w.grasp_height
+        r_out = b.max_outer_radius
+        finger_half = (0.01, 0.006, 0.025)
+        gripper_vis = p.createVisualShapeArray(
+            shapeTypes=[p.GEOM_BOX, p.GEOM_BOX, p.GEOM_BOX],
+            halfExtents=[list(finger_half), list(finger_half), [0.03, 0.012, 0.012]],
+            rgbaColors=[[0.3, 0.3, 0.3, 1], [0.3, 0.3, 0.3, 1], [0.2, 0.2, 0.2, 1]],
+            visualFramePositions=[
+                [0, r_out + finger_half[1], 0],
+                [0, -(r_out + finger_half[1]), 0],
+                [r_out + 0.03, 0, 0],
+            ],
+            physicsClientId=c,
+        )
+        bottle_vis = p.createVisualShape(
+            p.GEOM_MESH,
+            vertices=b.mesh()[0].tolist(),
+            indices=b.mesh()[1].tolist(),
+            rgbaColor=list(b.color),
+            visualFramePosition=[0, 0, -g],
+            physicsClientId=c,
+        )
+        mount_vis = p.createVisualShape(
+            p.GEOM_CYLINDER,
+            radius=0.02,
+            length=0.12,
+            rgbaColor=[0.15, 0.15, 0.15, 1],
+            visualFrameOrientation=p.getQuaternionFromEuler([0, np.pi / 2, 0]),
+            physicsClientId=c,
+        )
+        # Moving links need some collision shape for PyBullet to give them inertia; small
+        # spheres at the pivot, filtered out of all contacts.
+        link_col = p.createCollisionShape(p.GEOM_SPHERE, radius=0.005, physicsClientId=c)
+        com = (0.0, 0.0, -g + 0.5 * b.rim_z)
+        arm = r_out + 0.1
+        # Link 0: the bottle on the revolute wrist; link 1: the gripper, fixed to it.
+        self.wrist_id = p.createMultiBody(
+            baseMass=0,
+            baseCollisionShapeIndex=-1,
+            baseVisualShapeIndex=mount_vis,
+            basePosition=[w.pivot[0] + arm, w.pivot[1], w.pivot[2]],
+            linkMasses=[b.empty_mass, 0.05],
+            linkCollisionShapeIndices=[link_col, link_col],
+            linkVisualShapeIndices=[bottle_vis, gripper_vis],
+            linkPositions=[[-arm, 0, 0], [0, 0, 0]],
+            linkOrientations=[[0, 0, 0, 1], [0, 0, 0, 1]],
+            linkInertialFramePositions=[list(com), [0, 0, 0]],
+            linkInertialFrameOrientations=[[0, 0, 0, 1], [0, 0, 0, 1]],
+            linkParentIndices=[0, 1],
+            linkJointTypes=[p.JOINT_REVOLUTE, p.JOINT_FIXED],
+            linkJointAxis=[[1, 0, 0], [0, 0, 1]],
+            physicsClientId=c,
+        )
+        p.changeDynamics(
+            self.wrist_id,
+            0,
+            jointLowerLimit=w.lower_limit,
+            jointUpperLimit=w.upper_limit,
+            linearDamping=0.0,
+            angularDamping=0.0,
+            jointDamping=0.0,
+            physicsClientId=c,
+        )
+        for link in (0, 1):
+            p.setCollisionFilterGroupMask(self.wrist_id, link, 0, 0, physicsClientId=c)
+
+    # ------------------------------------------------------------------ state
+    def reset(self, angle: float = 0.0) -> Pose:
+        """Put the wrist at ``angle`` rad, at rest, bottle empty. Returns the bottle pose."""
+        p.resetJointState(self.wrist_id, 0, float(angle), 0.0, physicsClientId=self._cid)
+        self._v_cmd = 0.0
+        self.set_payload(0.0)
+        p.setJointMotorControl2(
+            self.wrist_id,
+            0,
+            p.VELOCITY_CONTROL,
+            targetVelocity=0.0,
+            force=self.wrist.max_torque,
+            physicsClientId=self._cid,
+        )
+        return self.bottle_pose()
+
+    def set_payload(self, mass_kg: float) -> None:
+        """Set the liquid mass carried by the bottle, kg (the link mass follows its contents)."""
+        self.payload_kg = max(0.0, float(mass_kg))
+        p.changeDynamics(
+            self.wrist_id,
+            0,
+            mass=self.bottle.empty_mass + self.payload_kg,
+            physicsClientId=self._cid,
+        )
+
+    def wrist_angle(self) -> float:
+        """Wrist angle, rad (0 upright, positive toward pouring)."""
+        return float(p.getJointState(self.wrist_id, 0, physicsClientId=self._cid)[0])
+
+    def wrist_velocity(self) -> float:
+        """Wrist angular velocity, rad/s."""
+        return float(p.getJointState(self.wrist_id, 0, physicsClientId=self._cid)[1])
+
+    def bottle_pose_at(self, angle: float) -> Pose:
+        """Pose of the bottle frame (outer bottom centre, axis +z) at a wrist angle."""
+        rot = rot_x(angle)
+        pos = np.asarray(self.wrist.pivot) + rot @ np.array([0.0, 0.0, -self.wrist.grasp_height])
+        return Pose(pos, rot)
+
+    def bottle_pose(self) -> Pose:
+        """Current pose of the bottle frame in the world."""
+        return self.bottle_pose_at(self.wrist_angle())
+
+    # ------------------------------------------------------------------ stepping
+    def step(self, target_velocity: float, n_substeps: int) -> list[Pose]:
+        """Drive the wrist toward ``target_velocity`` (rad/s) for ``n_substeps`` substeps.
+
+        The commanded speed is clipped to the wrist's maximum, ramps at most ``max_accel``, and is
+        zeroed at a joint limit when it would push past it.
+
+        Returns:
+            The bottle pose at the end of each substep.
+        """
+        w = self.wrist
+        target = float(np.clip(target_velocity, -w.max_speed, w.max_speed))
+        poses = []
+        dv = w.max_accel * self.substep
+        for _ in range(n_substeps):
+            self._v_cmd += float(np.clip(target - self._v_cmd, -dv, dv))
+            angle = self.wrist_angle()
+            cmd = self._v_cmd
+            if (angle >= w.upper_limit and cmd > 0) or (angle <= w.lower_limit and cmd < 0):
+                cmd = 0.0
+                self._v_cmd = 0.0
+            p.setJointMotorControl2(
+                self.wrist_id,
+                0,
+                p.VELOCITY_CONTROL,
+                targetVelocity=cmd,
+                force=w.max_torque,
+                physicsClientId=self._cid,
+            )
+            p.stepSimulation(physicsClientId=self._cid)
+            poses.append(self.bottle_pose())
+        return poses
+
+    # ------------------------------------------------------------------ images
+    def render(
+        self,
+        width: int,
+        height: int,
+        view: list[float],
+        projection: list[float],
+        light_direction: tuple[float, float, float] = (0.3, -0.5, 1.0),
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Render the rigid scene with TinyRenderer.
+
+        Returns:
+            rgb: (H, W, 3) uint8. depth: (H, W) float32 non-linear depth buffer in [0, 1].
+            seg: (H, W) int32 body unique ids (-1 background).
+        """
+        _, _, rgba, depth, seg = p.getCameraImage(
+            width,
+            height,
+            viewMatrix=view,
+            projectionMatrix=projection,
+            renderer=p.ER_TINY_RENDERER,
+            lightDirection=list(light_direction),
+            shadow=0,
+            physicsClientId=self._cid,
+        )
+        rgb = np.asarray(rgba, np.uint8).reshape(height, width, 4)[:, :, :3]
+        depth = np.asarray(depth, np.float32).reshape(height, width)
+        seg = np.asarray(seg, np.int32).reshape(height, width)
+        return rgb, depth, seg
+
+    @staticmethod
+    def view_matrix(eye, target, up) -> list[float]:
+        return list(p.computeViewMatrix(list(eye), list(target), list(up)))
+
+    @staticmethod
+    def projection_matrix(left, right, bottom, top, near, far) -> list[float]:
+        return list(p.computeProjectionMatrix(left, right, bottom, top, near, far))
+
+    def close(self) -> None:
+        """Disconnect the physics client; safe to call twice."""
+        if not self._closed:
+            self._closed = True
+            try:
+                p.disconnect(physicsClientId=self._cid)
+            except p.error:
+                pass
+
+    def __del__(self) -> None:
+        try:
+            self.close()
+        except Exception:
+            pass

@@ -1,0 +1,39 @@
+"""Shared, cached physics runs for the tests: each scripted pour is simulated once per session."""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+
+from pour_gym.commands.pours import tilt_hold_back
+from pour_gym.world.world import PourWorld
+
+
+@functools.cache
+def scripted_pour(liquid: str, bottle: str, volume_ml: float, angle_deg: float, hold_s: float,
+                  settle_s: float = 2.5, cup: str = "blue"):  # fmt: skip
+    """Records of a tilt-hold-back pour (see :func:`pour_gym.commands.pours.tilt_hold_back`)."""
+    world = PourWorld(liquid, bottle, cup)
+    world.reset(volume_ml)
+    recs = tilt_hold_back(world, np.radians(angle_deg), hold_s, settle_s=settle_s)
+    final = world.liquid.positions(), world.liquid.regions()
+    world.close()
+    return recs, final
+
+
+@functools.cache
+def onset_angle(volume_ml: float, bottle: str = "small_opening") -> float:
+    """Wrist angle (deg) at which liquid first leaves the bottle under a slow 0.15 rad/s tilt."""
+    world = PourWorld("water", bottle, "blue")
+    world.reset(volume_ml)
+    while world.wrist_angle < np.radians(55):
+        world.step(1.0)
+    try:
+        while world.wrist_angle < np.radians(120):
+            world.step(0.15)
+            if world.volumes().bottle_ml < volume_ml - 1.0:
+                return float(np.degrees(world.wrist_angle))
+        return float("nan")
+    finally:
+        world.close()

@@ -1,0 +1,192 @@
+"""The evaluation command: the grid, the runner (resume, workers), the report."""
+
+import csv
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from pour_gym.commands.evaluate import (
+    CSV_COLUMNS,
+    compare,
+    expand,
+    load_grid,
+    main,
+    report,
+    validate_grid,
+    write_outputs,
+)
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def test_packaged_grid_is_the_one_in_configs():
+    packaged = REPO / "pour_gym" / "data" / "experiments.yml"
+    assert packaged.read_text() == (REPO / "configs" / "experiments.yml").read_text()
+    assert load_grid() == load_grid(REPO / "configs" / "experiments.yml")
+
+
+def test_grid_validation():
+    grid = load_grid()
+    with pytest.raises(ValueError, match="unknown experiment.*valid: liquids"):
+        expand(grid, ["liquidz"])
+    bad = yaml.safe_load(yaml.safe_dump(grid))
+    bad["experiments"]["liquids"]["conditions"] = ["water", "honey"]
+    with pytest.raises(ValueError, match="unknown liquid 'honey'; valid: carbonated_water"):
+        validate_grid(bad)
+    bad = yaml.safe_load(yaml.safe_dump(grid))
+    bad["experiments"]["initial_volume"]["conditions"] = [350, "lots"]
+    with pytest.raises(ValueError, match="initial_volume_ml must be a number"):
+        validate_grid(bad)
+    bad = yaml.safe_load(yaml.safe_dump(grid))
+    bad["experiments"]["cups"]["vary"] = "colour"
+    with pytest.raises(ValueError, match="vary must be one of"):
+        validate_grid(bad)
+
+
+def test_grid_is_the_papers_and_fixed():
+    grid = load_grid()
+    specs = expand(grid)
+    assert len(specs) == 290
+    assert specs == expand(grid)  # same draws every run
+    counts = {}
+    for s in specs:
+        counts[s.experiment] = counts.get(s.experiment, 0) + 1
+    assert counts == {"liquids": 50, "initial_volume": 80, "target_height": 80,
+                      "bottle_opening": 20, "cups": 40, "prefilled": 20}  # fmt: skip
+    for s in specs:
+        from pour_gym import get_cup
+
+        cup = get_cup(s.cup)
+        need = cup.volume_ml(s.target_height_mm) - cup.volume_ml(s.initial_cup_height_mm)
+        assert s.initial_volume_ml >= need + 100.0
+        if s.initial_cup_height_mm > 0:
+            assert s.target_height_mm >= s.initial_cup_height_mm + 10.0
+    # A subset draws the same pours as the full grid.
+    assert expand(grid, ["cups"]) == [s for s in specs if s.experiment == "cups"]
+
+
+def _cli(*args):
+    cmd = [sys.executable, "-m", "pour_gym.commands.cli", *map(str, args)]
+    return subprocess.run(cmd, capture_output=True, text=True)
+
+
+def _evaluate(tmp_path, name, *extra):
+    out = tmp_path / name
+    r = _cli("evaluate", "--experiment", "liquids", "--pours", "1", "--out", out, *extra)
+    assert r.returncode == 0, r.stderr
+    with open(out / "pours.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    return out, rows
+
+
+@pytest.mark.slow
+def test_evaluate_end_to_end_and_repeatable(tmp_path):
+    out, rows = _evaluate(tmp_path, "a", "--workers", "2")
+    assert len(rows) == 5
+    assert tuple(rows[0]) == CSV_COLUMNS
+    for f in ("summary.md", "config.yml", "command.txt", "fig_liquids.png"):
+        assert (out / f).exists()
+    _, again = _evaluate(tmp_path, "b", "--workers", "2")
+    assert rows == again
+
+
+def test_evaluate_flow_cli_same_rows_with_one_and_two_workers(tmp_path):
+    out, rows = _evaluate(tmp_path, "one", "--liquid-model", "flow", "--workers", "1")
+    assert len(rows) == 5 and tuple(rows[0]) == CSV_COLUMNS
+    assert {r["liquid"] for r in rows} == {"water", "carbonated_water", "olive_oil", "milk",
+                                           "orange_juice"}  # fmt: skip
+    for f in ("summary.md", "config.yml", "command.txt", "fig_liquids.png"):
+        assert (out / f).exists()
+    _, two = _evaluate(tmp_path, "two", "--liquid-model", "flow", "--workers", "2")
+    assert two == rows
+    # The duration is steps x the control period.
+    for r in rows:
+        assert float(r["duration_s"]) == pytest.approx(int(r["steps"]) * 0.1, abs=0.006)
+
+
+@pytest.mark.parametrize(
+    "args, match",
+    [
+        (["--pours", "0"], "--pours must be in \\[1, 10\\]"),
+        (["--pours", "11"], "--pours must be in \\[1, 10\\]"),
+        (["--agent", "p-controller:foo=1"], "bad p-controller option 'foo=1'; valid"),
+        (["--agent", "nope"], "unknown agent 'nope'; valid: p-controller"),
+        (["--experiment", "nope"], "unknown experiment"),
+        (["--liquid-model", "goo"], "invalid choice"),
+    ],
+)
+def test_evaluate_bad_input_is_one_line_exit_2(tmp_path, args, match):
+    import re
+
+    r = _cli("evaluate", "--liquid-model", "flow", "--out", tmp_path / "x", *args)
+    assert r.returncode == 2, r.stderr
+    assert re.search(match, r.stderr), r.stderr
+    assert "Traceback" not in r.stderr
+
+
+def test_report_rebuilds_summary_and_figures(tmp_path):
+
+    specs = expand(load_grid(), ["liquids", "cups"], 2)
+    rng = np.random.default_rng(0)
+    rows = []
+    for s in specs:
+        err = float(rng.normal(1.0, 2.0))
+        rows.append({**s.__dict__, "final_true_height_mm": s.target_height_mm + err,
+                     "error_mm": err, "abs_error_mm": abs(err), "error_ml": 5 * err,
+                     "abs_error_ml": abs(5 * err), "spill_ml": 0.0, "duration_s": 12.0,
+                     "success": abs(err) <= 5, "steps": 120, "terminated": True})  # fmt: skip
+    cfg = {"args": {"agent": "p-controller", "workers": 1, "liquid_model": "flow"}}
+    first = write_outputs(tmp_path, rows, cfg, "pour-gym evaluate ...", 61.0)
+    for f in ("pours.csv", "summary.md", "fig_liquids.png", "fig_cups.png", "fig_all.png"):
+        assert (tmp_path / f).stat().st_size > 0, f
+    (tmp_path / "summary.md").unlink()
+    again = report(tmp_path)
+    assert again == first  # the CSV alone gives back the same report
+    line = next(x for x in again.splitlines() if "| cups | water | text |" in x)
+    assert float(line.split("|")[5]) == pytest.approx(
+        np.mean([r["abs_error_mm"] for r in rows if r["condition"] == "text"
+                 and r["liquid"] == "water"]), abs=0.005)  # fmt: skip
+    # Against a run whose every pour ends 2 mm higher: the table shows the shift.
+    other = tmp_path / "shifted"
+    shifted = [{**r, "error_mm": r["error_mm"] + 2.0,
+                "abs_error_mm": abs(r["error_mm"] + 2.0)} for r in rows]  # fmt: skip
+    write_outputs(other, shifted, cfg, "pour-gym evaluate ...", 61.0)
+    side = compare(tmp_path, other)
+    assert "| cups | water | text | 2/2 |" in side
+    summary_line = side.splitlines()[-1]
+    sa = float(summary_line.split("mean signed A ")[1].split(",")[0])
+    sb = float(summary_line.split(", B ")[-1].split(" mm")[0])
+    assert sb - sa == pytest.approx(2.0, abs=0.011)
+    bad = _cli("report", tmp_path / "no")
+    assert bad.returncode == 2 and "pours.csv not found" in bad.stderr
+
+
+def test_interrupted_run_resumes_to_the_same_rows(tmp_path):
+    """Finished pours survive an interruption, even one in the middle of writing a row; --resume
+    runs only the rest; a resume with another agent or liquid model is refused."""
+    full = main("p-controller", "liquids", 1, 1, str(tmp_path / "a"), liquid_model="flow")
+    assert len(full) == 5 and not (tmp_path / "a" / "pours.partial.csv").exists()
+    lines = (tmp_path / "a" / "pours.csv").read_text().splitlines(keepends=True)
+    from pour_gym.commands.evaluate.runner import run_info
+
+    info = run_info("p-controller", "flow", load_grid())
+    b = tmp_path / "b"
+    b.mkdir()
+    # Interrupted after two pours, while writing the third (cut mid-row).
+    (b / "pours.partial.csv").write_text("".join(lines[:3]) + lines[3][:20])
+    (b / "pours.partial.csv.json").write_text(json.dumps(info))
+    with pytest.raises(FileExistsError, match="--resume"):
+        main("p-controller", "liquids", 1, 1, str(b), liquid_model="flow")
+    with pytest.raises(ValueError, match="written by another run.*agent"):
+        main("p-controller:kh=0.9", "liquids", 1, 1, str(b), resume=True, liquid_model="flow")
+    with pytest.raises(ValueError, match="written by another run.*liquid_model"):
+        main("p-controller", "liquids", 1, 1, str(b), resume=True, liquid_model="particles")
+    resumed = main("p-controller", "liquids", 1, 1, str(b), resume=True, liquid_model="flow")
+    assert (b / "pours.csv").read_text() == "".join(lines)
+    assert [r["error_mm"] for r in resumed] == [r["error_mm"] for r in full]
+    assert "resumed" in (b / "summary.md").read_text()
