@@ -4,6 +4,8 @@ Specs:
 
 * ``p-controller[:key=value,...]``: the paper's controller
   (:class:`~agents.p_controller.PController`), options override its gains;
+* ``p-controller-lead[:key=value,...]``: our anticipating cascade
+  (:class:`~agents.p_controller.LeadController`);
 * ``ppo``: the shipped PPO policy (``agents/ppo/Pour-v0.zip`` with its normalisation statistics);
 * ``ppo:PATH``: any stable-baselines3 PPO zip, or an rl-zoo3 log folder (its ``Pour-v0.zip`` or
   ``best_model.zip`` and ``Pour-v0/vecnormalize.pkl``).
@@ -21,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 SHIPPED_PPO = Path(__file__).resolve().parent / "ppo" / "Pour-v0.zip"
-AGENTS = ("p-controller", "ppo", "ppo:PATH")
+AGENTS = ("p-controller", "p-controller-lead", "ppo", "ppo:PATH")
 
 
 class SB3Agent:
@@ -96,27 +98,27 @@ def load_agent(spec: str):
         ValueError: on an unknown agent or option, naming the valid ones.
         FileNotFoundError: if a PPO path does not exist.
     """
-    from agents.p_controller import PController
+    from agents.p_controller import LeadController, PController
 
     name, _, opts = spec.partition(":")
-    if name == "p-controller":
-        fields = [f.name for f in dataclasses.fields(PController)]
+    baselines = {"p-controller": PController, "p-controller-lead": LeadController}
+    if name in baselines:
+        cls = baselines[name]
+        fields = [f.name for f in dataclasses.fields(cls)]
         kw = {}
         for item in filter(None, opts.split(",")):
             key, eq, value = item.partition("=")
             key = key.strip()
             if not eq or key not in fields:
                 raise ValueError(
-                    f"bad p-controller option {item!r}; valid: key=value with key one of "
+                    f"bad {name} option {item!r}; valid: key=value with key one of "
                     f"{', '.join(fields)}"
                 )
             try:
                 kw[key] = float(value)
             except ValueError:
-                raise ValueError(
-                    f"p-controller option {key} must be a number, got {value!r}"
-                ) from None
-        return PController(**kw)
+                raise ValueError(f"{name} option {key} must be a number, got {value!r}") from None
+        return cls(**kw)
     if name == "ppo":
         return load_sb3(opts if opts else SHIPPED_PPO)
     raise ValueError(f"unknown agent {spec!r}; valid: {', '.join(AGENTS)}")

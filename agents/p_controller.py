@@ -1,20 +1,24 @@
-"""The paper's controller (Do & Burgard, Sec. 3.3): proportional control of the wrist velocity on
-the remaining height, with the paper's policies around it.
+"""The baseline controllers for Pour-v0.
 
-The proportional law is written as a cascade, because the wrist velocity drives the *flow*, not
-the height: the remaining height sets a desired rise rate (``kh`` x remaining, capped at
-``max_rate_mm_s``), and the wrist velocity is proportional to the rate error (``kv`` x (desired
-- filtered rate)). Far from the target the bottle tilts on until the liquid rises fast; near it
-the bottle turns back so the flow dies down as the height arrives. Around it:
+:class:`PController` is the paper's (Do & Burgard, Sec. 3.3): proportional control of the wrist
+on the remaining height. The wrist velocity drives the *flow*, not the height, and the paper's
+controller "reduces the amount poured as the liquid height approaches the target height", so the
+proportional law is written as a cascade: the remaining height sets a desired rise rate
+(``kh`` x remaining, capped at ``max_rate_mm_s``) and the wrist velocity is proportional to the
+rate error (``kv`` x (desired - filtered rate)); far from the target the bottle tilts on, near
+it it turns back so the flow dies down. The paper's policies around it:
 
 * no liquid detected yet -> tilt slowly (``search_speed``);
-* no fresh measurement -> hold the angle;
-* target reached -> rotate back to the start at full speed. "Reached" anticipates the liquid
-  still on its way (the flow delay the paper blames for over-pouring): remaining <=
-  ``stop_margin_mm`` + ``lead_s`` x the filtered rise rate.
+* no fresh measurement -> hold the angle, for at most ``hold_timeout_s``; then tilt slowly again
+  (ours: a spurious reading followed by invalid frames must not freeze the episode);
+* target reached (remaining <= 0) -> rotate the bottle back to its start at full speed.
 
-Same call shape as a stable-baselines3 model, so the evaluator treats both alike. The defaults
-are the tuned values in ``agents/p_controller.yml`` (``pour-gym tune``).
+:class:`LeadController` (``PController.anticipating()``, ``--agent p-controller-lead``) is ours,
+not the paper's: the same law, with a stop that anticipates the liquid still on its way
+(remaining <= ``stop_margin_mm`` + ``lead_s`` x the filtered rise rate).
+
+Both have the call shape of a stable-baselines3 model, so the evaluator treats all agents alike.
+Their defaults are the tuned values in ``agents/p_controller.yml`` (``pour-gym tune``).
 """
 
 from __future__ import annotations
@@ -25,46 +29,40 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from pour_gym.env import OBS_INDEX as OBS
+
 TUNED_FILE = Path(__file__).with_name("p_controller.yml")
 
 
-def _tuned() -> dict:
+def _tuned(kind: str) -> dict:
     if TUNED_FILE.exists():
-        return yaml.safe_load(TUNED_FILE.read_text())["gains"]
+        return (yaml.safe_load(TUNED_FILE.read_text()) or {}).get(kind, {}).get("gains", {})
     return {}
 
 
-@dataclass
-class PController:
-    """P-controller baseline for Pour-v0 (actions are fractions of the maximum wrist speed).
+class _Baseline:
+    """The policies around a control law, and the SB3-like ``predict``."""
 
-    Attributes:
-        kh: Desired rise rate per mm of remaining height, 1/s.
-        kv: Wrist speed per mm/s of rate error, fraction of max speed per (mm/s).
-        max_rate_mm_s: Cap on the desired rise rate, mm/s.
-        search_speed: Wrist speed before any liquid is detected, fraction of max speed.
-        stop_margin_mm: Rotate back once the remaining height is at most this (plus the lead), mm.
-        lead_s: Anticipation of the stop, s of the current rise rate.
-    """
+    search_speed: float
+    hold_timeout_s: float
 
-    kh: float = _tuned().get("kh", 0.5)
-    kv: float = _tuned().get("kv", 0.03)
-    max_rate_mm_s: float = _tuned().get("max_rate_mm_s", 15.0)
-    search_speed: float = _tuned().get("search_speed", 0.15)
-    stop_margin_mm: float = _tuned().get("stop_margin_mm", 1.0)
-    lead_s: float = _tuned().get("lead_s", 0.3)
+    def _law(self, est: float, rate: float, remaining: float) -> float:
+        raise NotImplementedError
+
+    def _reached(self, rate: float, remaining: float) -> bool:
+        raise NotImplementedError
 
     def _act(self, o: np.ndarray, done: bool) -> tuple[float, bool]:
-        est, rate, remaining, valid, age = o[0], o[1], o[3], o[6] > 0.5, o[7]
-        stop = self.stop_margin_mm + self.lead_s * max(rate, 0.0)
-        if done or (remaining <= stop and (valid or est > 0)):
+        est, rate = o[OBS["estimated_height"]], o[OBS["estimated_rate"]]
+        remaining = o[OBS["remaining_height"]]
+        valid, age = o[OBS["measurement_valid"]] > 0.5, o[OBS["measurement_age"]]
+        if done or (self._reached(rate, remaining) and (valid or est > 0)):
             return -1.0, True
         if est <= 0.0 and not valid:
             return self.search_speed, False
         if not valid or age > 0:
-            return 0.0, False
-        desired = min(self.kh * remaining, self.max_rate_mm_s)
-        return float(np.clip(self.kv * (desired - rate), -1.0, 1.0)), False
+            return (0.0 if age < self.hold_timeout_s else self.search_speed), False
+        return float(np.clip(self._law(est, rate, remaining), -1.0, 1.0)), False
 
     def predict(self, observation, state=None, episode_start=None, deterministic=True):
         """Action(s) for observation(s): (9,) -> (1,), (n, 9) -> (n, 1); Dict obs use "state".
@@ -83,3 +81,62 @@ class PController:
         for i, o in enumerate(obs):
             actions[i, 0], done[i] = self._act(o, bool(done[i]))
         return (actions[0] if single else actions), done
+
+
+@dataclass
+class PController(_Baseline):
+    """The paper's P-controller (actions are fractions of the maximum wrist speed).
+
+    Attributes:
+        kh: Desired rise rate per mm of remaining height, 1/s.
+        kv: Wrist speed per mm/s of rate error, fraction of max speed per (mm/s).
+        max_rate_mm_s: Cap on the desired rise rate, mm/s.
+        search_speed: Wrist speed before any liquid is detected, fraction of max speed.
+        hold_timeout_s: Longest hold without a fresh measurement before searching again, s.
+    """
+
+    kh: float = _tuned("paper").get("kh", 0.6)
+    kv: float = _tuned("paper").get("kv", 0.02)
+    max_rate_mm_s: float = _tuned("paper").get("max_rate_mm_s", 15.0)
+    search_speed: float = _tuned("paper").get("search_speed", 0.15)
+    hold_timeout_s: float = _tuned("paper").get("hold_timeout_s", 2.0)
+
+    def _law(self, est, rate, remaining):
+        return self.kv * (min(self.kh * remaining, self.max_rate_mm_s) - rate)
+
+    def _reached(self, rate, remaining):
+        return remaining <= 0.0
+
+    @staticmethod
+    def anticipating(**gains) -> LeadController:
+        """Our anticipating cascade (not the paper's), with its tuned gains."""
+        return LeadController(**gains)
+
+
+@dataclass
+class LeadController(_Baseline):
+    """The anticipating cascade (ours; see the module docstring).
+
+    Attributes:
+        kh: Desired rise rate per mm of remaining height, 1/s.
+        kv: Wrist speed per mm/s of rate error, fraction of max speed per (mm/s).
+        max_rate_mm_s: Cap on the desired rise rate, mm/s.
+        search_speed: Wrist speed before any liquid is detected, fraction of max speed.
+        stop_margin_mm: Rotate back once the remaining height is at most this (plus the lead), mm.
+        lead_s: Anticipation of the stop, s of the current rise rate.
+        hold_timeout_s: Longest hold without a fresh measurement before searching again, s.
+    """
+
+    kh: float = _tuned("lead").get("kh", 0.6)
+    kv: float = _tuned("lead").get("kv", 0.02)
+    max_rate_mm_s: float = _tuned("lead").get("max_rate_mm_s", 15.0)
+    search_speed: float = _tuned("lead").get("search_speed", 0.15)
+    stop_margin_mm: float = _tuned("lead").get("stop_margin_mm", 1.0)
+    lead_s: float = _tuned("lead").get("lead_s", 0.3)
+    hold_timeout_s: float = _tuned("lead").get("hold_timeout_s", 2.0)
+
+    def _law(self, est, rate, remaining):
+        return self.kv * (min(self.kh * remaining, self.max_rate_mm_s) - rate)
+
+    def _reached(self, rate, remaining):
+        return remaining <= self.stop_margin_mm + self.lead_s * max(rate, 0.0)

@@ -1,53 +1,86 @@
-gains:
-  kh: 0.6
-  kv: 0.02
-  max_rate_mm_s: 15.0
-  search_speed: 0.15
-  stop_margin_mm: 1.0
-  lead_s: 0.3
-score_mm: 0.9323
-command: pour-gym tune
-grid:
-  kh:
-  - 0.3
-  - 0.6
-  kv:
-  - 0.02
-  - 0.05
-  max_rate_mm_s:
-  - 15.0
-  search_speed:
-  - 0.15
-  stop_margin_mm:
-  - 1.0
-  lead_s:
-  - 0.3
-  - 0.6
-conditions:
-- experiment: tune
-  condition: w
-  liquid: water
-  bottle: small_opening
-  cup: blue
-  initial_volume_ml: 375.0
-  target_height_mm: 45.0
-  initial_cup_height_mm: 0.0
-  seed: 101
-- experiment: tune
-  condition: m
-  liquid: milk
-  bottle: small_opening
-  cup: blue
-  initial_volume_ml: 325.0
-  target_height_mm: 35.0
-  initial_cup_height_mm: 0.0
-  seed: 102
-- experiment: tune
-  condition: mt
-  liquid: milk
-  bottle: small_opening
-  cup: text
-  initial_volume_ml: 275.0
-  target_height_mm: 55.0
-  initial_cup_height_mm: 0.0
-  seed: 103
+# Tuned gains of the baselines (see pour_gym/commands/tune.py); the env's default loop delays.
+paper:
+  gains:
+    kh: 0.3
+    kv: 0.01
+    max_rate_mm_s: 15.0
+    search_speed: 0.15
+    hold_timeout_s: 2.0
+  score_mm: 4.942
+  opaque_signed_mm: 1.605
+  command: pour-gym tune --calibrate-latency --workers 2 --out runs/latency.yml (the
+    gains tuned at the chosen latency)
+lead:
+  gains:
+    kh: 0.3
+    kv: 0.02
+    max_rate_mm_s: 15.0
+    search_speed: 0.15
+    stop_margin_mm: 1.0
+    lead_s: 0.3
+    hold_timeout_s: 2.0
+  score_mm: 1.8644
+  mean_signed_mm: 0.7465
+  command: pour-gym tune --agent p-controller-lead --liquid-model flow --workers 2
+    --out runs/p_controller_tuned.yml
+  grid:
+    kh:
+    - 0.3
+    - 0.6
+    kv:
+    - 0.02
+    - 0.05
+    lead_s:
+    - 0.3
+    - 0.6
+  conditions:
+  - - water
+    - small_opening
+    - blue
+    - 375.0
+    - 45.0
+  - - milk
+    - small_opening
+    - text
+    - 275.0
+    - 55.0
+  - - olive_oil
+    - wide_opening
+    - patterned
+    - 425.0
+    - 35.0
+  - - orange_juice
+    - small_opening
+    - patterned
+    - 325.0
+    - 25.0
+  - - carbonated_water
+    - wide_opening
+    - text
+    - 475.0
+    - 65.0
+  - - milk
+    - wide_opening
+    - blue
+    - 425.0
+    - 35.0
+  - - water
+    - small_opening
+    - patterned
+    - 375.0
+    - 45.0
+  - - milk
+    - small_opening
+    - blue
+    - 325.0
+    - 35.0
+  - - water
+    - wide_opening
+    - text
+    - 225.0
+    - 25.0
+  - - orange_juice
+    - wide_opening
+    - blue
+    - 475.0
+    - 55.0

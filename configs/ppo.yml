@@ -5,7 +5,7 @@
 Pour-v0:
   policy: "MlpPolicy"
   n_envs: 2
-  n_timesteps: !!float 3e5
+  n_timesteps: !!float 1e6
   normalize: "dict(norm_obs=True, norm_reward=False)"
   env_kwargs:
     liquid_model: flow

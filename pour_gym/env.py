@@ -34,9 +34,11 @@ OBS_INDEX = {name: i for i, (name, *_rest) in enumerate(OBS_SPEC)}
 OBS_LOW = np.array([s[2] for s in OBS_SPEC], np.float32)
 OBS_HIGH = np.array([s[3] for s in OBS_SPEC], np.float32)
 DEPTH_SIZE = 64
-#: Default loop delays of the simulated robot, s (see the class docstring).
-SENSING_LATENCY_S = 0.0
-ACTUATION_LATENCY_S = 0.0
+#: Default loop delays of the simulated robot, s (see the class docstring): calibrated by
+#: ``pour-gym tune --calibrate-latency`` (``pour_gym/data/latency.yml``) so that the paper's
+#: controller, tuned at them off the grid, over-pours opaque liquids by about the paper's 2 mm.
+SENSING_LATENCY_S = 0.2
+ACTUATION_LATENCY_S = 0.1
 
 
 class PourEnv(gym.Env):
@@ -116,6 +118,8 @@ class PourEnv(gym.Env):
       rounded to whole control steps (camera, point cloud processing, filter); counted in
       ``measurement_age``. ``actuation_latency_s``: time from an action to the wrist acting on
       it, s, rounded to whole control steps (the arm's command path). 0 turns either off.
+      Defaults 0.2 s and 0.1 s: the paper's robot, calibrated so that the paper's controller
+      over-pours opaque liquids by about the paper's 2 mm (``pour_gym/data/latency.yml``).
     * ``observe_depth``: add the depth crop to the observation (default False).
     * ``particle_spacing``: liquid resolution, m (default 0.005).
     * ``liquid_model``: ``"particles"`` (default: Position Based Fluids, ~4 steps/s) or
@@ -126,7 +130,10 @@ class PourEnv(gym.Env):
     initial_volume_ml, target_height_mm, initial_cup_height_mm) for one episode.
 
     ## Version History
-    * v0: first release; ``liquid_model`` added (default unchanged).
+    * v0: first release; ``liquid_model`` added (default unchanged); loop delays
+      (``sensing_latency_s`` 0.2 s, ``actuation_latency_s`` 0.1 s) on by default; a cup the
+      camera cannot find no longer raises (the episode runs without measurements, with a
+      warning).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}

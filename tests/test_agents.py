@@ -12,13 +12,16 @@ def _obs(est=0.0, rate=0.0, target=40.0, angle=0.5, valid=1.0, age=0.0):
     return np.array([est, rate, target, target - est, angle, 0.0, valid, age, 0.0], np.float32)
 
 
-def test_policy_rules_and_call_shape():
-    pc = PController()
+@pytest.mark.parametrize("pc", [PController(), PController.anticipating()],
+                         ids=["paper", "lead"])  # fmt: skip
+def test_policy_rules_and_call_shape(pc):
     a, s = pc.predict(_obs(valid=0.0, age=0.5))
     assert a.shape == (1,) and a[0] == pytest.approx(pc.search_speed)  # nothing seen: slow
     a, s = pc.predict(_obs(est=10.0, rate=5.0, valid=0.0, age=0.2))
     assert a[0] == 0.0  # no fresh measurement: hold
-    a, s = pc.predict(_obs(est=39.0, rate=5.0))
+    a, s = pc.predict(_obs(est=6.0, rate=0.0, valid=0.0, age=pc.hold_timeout_s + 0.1))
+    assert a[0] == pytest.approx(pc.search_speed)  # held too long: search again
+    a, s = pc.predict(_obs(est=40.5, rate=5.0))  # past the target: both stop
     assert a[0] == -1.0 and s[0]  # target reached: back to the start, latched
     a, s = pc.predict(_obs(est=20.0, rate=5.0), state=s)
     assert a[0] == -1.0
@@ -70,3 +73,10 @@ def test_agent_specs_and_bad_ones(tmp_path):
     junk.write_text("not a model")
     with pytest.raises(ValueError, match="is not a stable-baselines3 PPO zip"):
         load_agent(f"ppo:{junk}")
+
+
+def test_only_the_lead_controller_anticipates():
+    paper, lead = PController(), PController.anticipating()
+    near = _obs(est=38.5, rate=10.0)  # 1.5 mm to go, rising 10 mm/s
+    assert paper.predict(near)[0][0] != -1.0  # the paper's pours on until it sees the target
+    assert lead.predict(near)[0][0] == -1.0  # ours stops early by 1 mm + 0.3 s x rate

@@ -167,3 +167,39 @@ def test_bad_step_and_reset_input():
     with pytest.raises(ValueError, match="unknown options key.*valid: liquid"):
         env.reset(options={"colour": "red"})
     env.close()
+
+
+def _open_loop(seed, steps=60, **kwargs):
+    task = {"liquid": "milk", "bottle": "small_opening", "cup": "blue",
+            "initial_volume_ml": 400.0, "target_height_mm": 50.0}  # fmt: skip
+    env = gym.make("Pour-v0", liquid_model="flow", **task, **kwargs)
+    obs, info = env.reset(seed=seed)
+    out = [(obs.copy(), info)]
+    for k in range(steps):
+        obs, _, _, _, info = env.step(np.array([0.6 if k < 35 else -1.0], np.float32))
+        out.append((obs.copy(), info))
+    env.close()
+    return out
+
+
+def test_latency_zero_is_no_delay_and_delays_shift_the_readings():
+    from pour_gym.env import OBS_INDEX
+
+    none = _open_loop(4, sensing_latency_s=0.0, actuation_latency_s=0.0)
+    late = _open_loop(4, sensing_latency_s=0.3, actuation_latency_s=0.0)
+    lag = 3  # 0.3 s at 10 Hz
+    measured = [i["measured_height_mm"] for _, i in none]
+    assert sum(m is not None for m in measured) > 10  # the pour was seen
+    for k in range(lag, len(late)):
+        # The height seen at step k is the one produced at step k - 3 (same physics: the
+        # actions are open loop, the noise the same draws).
+        assert late[k][1]["measured_height_mm"] == measured[k - lag]
+        assert late[k][1]["true_height_mm"] == none[k][1]["true_height_mm"]
+        age = late[k][0][OBS_INDEX["measurement_age"]]
+        assert age == pytest.approx(none[k - lag][0][OBS_INDEX["measurement_age"]] + 0.3, abs=1e-5)
+    # The actuation delay shifts the wrist by its steps.
+    act = _open_loop(4, sensing_latency_s=0.0, actuation_latency_s=0.2)
+    ang = [o[OBS_INDEX["wrist_angle"]] for o, _ in none]
+    ang2 = [o[OBS_INDEX["wrist_angle"]] for o, _ in act]
+    assert ang2[2] == 0.0 and ang2[3] > 0.0
+    assert np.allclose(ang2[2:40], ang[:38], atol=1e-6)

@@ -191,3 +191,22 @@ def test_fit_flow_recovers_known_constants(tmp_path):
     assert best.discharge == pytest.approx(truth.discharge, rel=0.05)
     assert best.viscous_drag == pytest.approx(truth.viscous_drag, rel=0.2)
     assert max(rms.values()) < 1.0  # ml
+
+
+@pytest.mark.parametrize(
+    "liquid, bottle, cup, volume, angle",
+    [("water", "small_opening", "blue", 400.0, 100.0), ("olive_oil", "wide_opening", "text",
+                                                        300.0, 95.0)],
+)  # fmt: skip
+def test_compiled_step_is_the_reference_step(liquid, bottle, cup, volume, angle):
+    curves = []
+    for compiled in (True, False):
+        cfg = WorldConfig(liquid_model="flow", flow=FlowConfig.fitted(compiled=compiled))
+        world = PourWorld(liquid, bottle, cup, cfg)
+        world.reset(volume)
+        recs = tilt_hold_back(world, np.radians(angle), 2.0)
+        curves.append(np.array([r.volumes.cup_ml for r in recs]))
+        world.close()
+    a, b = curves
+    assert len(a) == len(b) and a[-1] > 50.0
+    assert np.max(np.abs(a - b)) <= 0.01 * a[-1]

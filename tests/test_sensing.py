@@ -187,3 +187,46 @@ def test_kalman_parameters_fitted_per_class():
     f = HeightFilter(o, 0.1)
     assert f.step(None) == (0.0, 0.0)
     assert f.step(10.0) == (10.0, 0.0)
+
+
+@pytest.mark.parametrize("cup", ["blue", "text", "patterned"])
+@pytest.mark.parametrize("liquid", ["water", "milk"])
+def test_ray_caster_agrees_with_tinyrenderer(cup, liquid):
+    """The fast crop (analytic ray caster + compiled device model) against TinyRenderer + the
+    numpy device model, noise off, bottle upright and over the cup."""
+    from pour_gym.world.world import WorldConfig
+
+    world = PourWorld(liquid, "small_opening", cup, WorldConfig(liquid_model="flow"))
+    world.reset(400.0, 30.0)
+    fast = RGBDSensor(world.scene, world.liquid_props, CameraConfig(noise=False))
+    ref = RGBDSensor(world.scene, world.liquid_props,
+                     CameraConfig(noise=False, renderer="tinyrenderer"))  # fmt: skip
+    seen_bottle = False
+    for angle in (0.0, 1.4, 1.8, 2.2):
+        world.scene.reset(angle)
+        view = world.liquid.view()
+        a = fast.capture(view, np.random.default_rng(0)).depth
+        b = ref.capture(view, np.random.default_rng(0)).depth
+        assert np.mean((a > 0) != (b > 0)) < 0.02
+        both = (a > 0) & (b > 0)
+        diff = np.abs(a[both] - b[both])
+        # Within 1 mm, but for pixels whose sub-millimetre difference (mesh facets) crosses a
+        # 1/8 px disparity step: those differ by exactly one step (< 2 mm here).
+        assert np.mean(diff <= 1e-3) > 0.95
+        assert diff.max() < 2.0e-3
+        if angle == 0.0:
+            upright = b
+        else:  # the bottle is in the crop: it changes what is seen
+            seen_bottle |= bool(np.mean(b != upright) > 0.01)
+    world.close()
+    assert seen_bottle
+
+
+def test_compiled_device_model_is_the_numpy_one_on_a_full_frame():
+    world = _settled("water", "blue", 40.0)
+    a = RGBDSensor(world.scene, world.liquid_props)
+    b = RGBDSensor(world.scene, world.liquid_props, CameraConfig(renderer="tinyrenderer"))
+    view = world.liquid.view()
+    fa = a.capture(view, np.random.default_rng(3), full=True)
+    fb = b.capture(view, np.random.default_rng(3), full=True)
+    assert np.mean(fa.depth == fb.depth) > 0.999

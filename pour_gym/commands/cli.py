@@ -58,7 +58,13 @@ def _train(args: argparse.Namespace) -> int:
 def _tune(args: argparse.Namespace) -> int:
     from pour_gym.commands.tune import main as tune_main
 
-    tune_main(workers=args.workers, out=args.out)
+    if args.calibrate_latency:
+        from pour_gym.commands.tune import calibrate_latency
+
+        calibrate_latency(workers=args.workers, out=args.out, liquid_model=args.liquid_model)
+        return 0
+    tune_main(agent=args.agent, workers=args.workers, out=args.out,
+              liquid_model=args.liquid_model)  # fmt: skip
     return 0
 
 
@@ -120,7 +126,8 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument(
         "--agent",
         default="p-controller",
-        help="p-controller[:key=value,...], ppo (the shipped policy) or ppo:PATH",
+        help="p-controller[:key=value,...], p-controller-lead[:...], ppo (the shipped policy) "
+        "or ppo:PATH",
     )
     e.add_argument(
         "--experiment", default="all", help="experiment name(s), comma-separated, or all"
@@ -156,8 +163,13 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--tensorboard", action="store_true", help="also log to OUT/tensorboard")
     tr.set_defaults(func=_train)
     t = sub.add_parser("tune", help="tune the P-controller's gains off the evaluation grid")
+    t.add_argument("--agent", default="p-controller", help="p-controller or p-controller-lead")
+    t.add_argument("--liquid-model", default="flow", choices=["particles", "flow"])
     t.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="processes")
     t.add_argument("--out", default="p_controller.yml", help="where to write the gains")
+    t.add_argument("--calibrate-latency", action="store_true",
+                   help="choose the sensing latency at which the tuned paper controller "
+                   "over-pours opaque liquids by the paper's 2 mm")  # fmt: skip
     t.set_defaults(func=_tune)
     return parser
 

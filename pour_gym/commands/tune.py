@@ -1,9 +1,10 @@
-"""``pour-gym tune``: tune the P-controller's gains on conditions outside the evaluation grid.
+"""``pour-gym tune``: tune a baseline controller's gains on conditions outside the grid.
 
-Runs every gain combination of ``GRID`` on the pours of ``CONDITIONS`` (volumes and targets off
-the grid's steps, other seeds), scores each by mean absolute error + spill, and writes the best
-to ``--out`` (default ``p_controller.yml`` in the working directory); copying it over
-``agents/p_controller.yml`` makes the gains the default.
+Runs every gain combination of the agent's grid (:data:`GRIDS`) on the pours of
+:data:`CONDITIONS` (all three cups, both bottles, all five liquids; volumes and targets between
+the grid's values, other seeds), scores each by mean absolute error + 0.5 x spill, and writes the
+best to ``--out`` (default ``p_controller.yml`` in the working directory) under the agent's
+section; copying it over ``agents/p_controller.yml`` makes the gains the default.
 """
 
 from __future__ import annotations
@@ -18,46 +19,121 @@ from tqdm import tqdm
 
 from pour_gym.commands.evaluate import PourSpec, run_pour
 
-GRID = {
-    "kh": [0.3, 0.6],
-    "kv": [0.02, 0.05],
-    "max_rate_mm_s": [15.0],
-    "search_speed": [0.15],
-    "stop_margin_mm": [1.0],
-    "lead_s": [0.3, 0.6],
-}
-CONDITIONS = [
-    PourSpec("tune", "w", "water", "small_opening", "blue", 375.0, 45.0, 0.0, 101),
-    PourSpec("tune", "m", "milk", "small_opening", "blue", 325.0, 35.0, 0.0, 102),
-    PourSpec("tune", "mt", "milk", "small_opening", "text", 275.0, 55.0, 0.0, 103),
+#: Gain grids per agent spec, and the section of p_controller.yml they fill.
+GRIDS = {
+    "p-controller": ("paper", {"kh": [0.3, 0.6, 1.2], "kv": [0.01, 0.02, 0.05]}),
+    "p-controller-lead": ("lead", {"kh": [0.3, 0.6], "kv": [0.02, 0.05],
+                                   "lead_s": [0.3, 0.6]}),
+}  # fmt: skip
+#: (liquid, bottle, cup, initial volume ml, target mm): off the grid's 50 ml / 10 mm steps.
+_CONDS = [
+    ("water", "small_opening", "blue", 375.0, 45.0),
+    ("milk", "small_opening", "text", 275.0, 55.0),
+    ("olive_oil", "wide_opening", "patterned", 425.0, 35.0),
+    ("orange_juice", "small_opening", "patterned", 325.0, 25.0),
+    ("carbonated_water", "wide_opening", "text", 475.0, 65.0),
+    ("milk", "wide_opening", "blue", 425.0, 35.0),
+    ("water", "small_opening", "patterned", 375.0, 45.0),
+    ("milk", "small_opening", "blue", 325.0, 35.0),
+    ("water", "wide_opening", "text", 225.0, 25.0),
+    ("orange_juice", "wide_opening", "blue", 475.0, 55.0),
 ]
+CONDITIONS = [PourSpec("tune", f"{liq}/{b}/{c}", liq, b, c, v, t, 0.0, 101 + i)
+              for i, (liq, b, c, v, t) in enumerate(_CONDS)]  # fmt: skip
 
 
 def _job(args):
-    gains, spec = args
-    agent = "p-controller:" + ",".join(f"{k}={v}" for k, v in gains.items())
-    return gains, run_pour(spec, agent)
+    agent, gains, spec, liquid_model, env_kwargs = args
+    spec_str = agent + ":" + ",".join(f"{k}={v}" for k, v in gains.items())
+    return gains, spec, run_pour(spec, spec_str, liquid_model, env_kwargs)
 
 
-def main(workers: int = 2, out: str = "p_controller.yml") -> dict:
-    """Tune, print the best five, write the best gains to ``out``; returns them."""
-    combos = [dict(zip(GRID, vals, strict=True)) for vals in itertools.product(*GRID.values())]
-    jobs = [(g, s) for g in combos for s in CONDITIONS]
+def _tune(agent, grid, workers, liquid_model, env_kwargs=None, desc="tuning"):
+    """Score every gain combination; returns ranked [(gains tuple, scores)], signed errors by
+    gains and by (gains, liquid opaque?)."""
+    from pour_gym.world.catalog import get_liquid
+
+    combos = [dict(zip(grid, vals, strict=True)) for vals in itertools.product(*grid.values())]
+    jobs = [(agent, g, s, liquid_model, env_kwargs) for g in combos for s in CONDITIONS]
     scores: dict = {}
     signed: dict = {}
     with mp.get_context("spawn").Pool(workers) as pool:
-        for gains, row in tqdm(pool.imap(_job, jobs), total=len(jobs), desc="tuning"):
-            scores.setdefault(tuple(gains.items()), []).append(
-                row["abs_error_mm"] + 0.5 * row["spill_ml"]
+        for gains, spec, row in tqdm(pool.imap_unordered(_job, jobs), total=len(jobs),
+                                     desc=desc):  # fmt: skip
+            key = tuple(gains.items())
+            scores.setdefault(key, []).append(row["abs_error_mm"] + 0.5 * row["spill_ml"])
+            opaque = not get_liquid(spec.liquid).transparent
+            signed.setdefault((key, "all"), []).append(row["error_mm"])
+            signed.setdefault((key, "opaque" if opaque else "transparent"), []).append(
+                row["error_mm"]
             )
-            signed.setdefault(tuple(gains.items()), []).append(row["error_mm"])
     ranked = sorted(scores.items(), key=lambda kv: np.mean(kv[1]))
-    for g, s in ranked[:5]:
-        print(dict(g), f"score {np.mean(s):.2f}", "signed errors mm", np.round(signed[g], 2))
+    return ranked, {k: float(np.mean(v)) for k, v in signed.items()}
+
+
+def main(agent: str = "p-controller", workers: int = 2, out: str = "p_controller.yml",
+         liquid_model: str = "flow") -> dict:  # fmt: skip
+    """Tune, print the best five, write the best gains to ``out``; returns them.
+
+    Raises:
+        ValueError: on an agent without a grid.
+    """
+    if agent not in GRIDS:
+        raise ValueError(f"cannot tune {agent!r}; valid: {', '.join(GRIDS)}")
+    section, grid = GRIDS[agent]
+    ranked, signed = _tune(agent, grid, workers, liquid_model)
+    for g, sc in ranked[:5]:
+        print(dict(g), f"score {np.mean(sc):.2f}", f"mean signed {signed[(g, 'all')]:+.2f} mm")
     best = dict(ranked[0][0])
-    data = {"gains": best, "score_mm": float(np.mean(ranked[0][1])),
-            "command": "pour-gym tune", "grid": GRID,
-            "conditions": [s.__dict__ for s in CONDITIONS]}  # fmt: skip
-    Path(out).write_text(yaml.safe_dump(data, sort_keys=False))
-    print(f"wrote {out}: {best}; to make the gains the default: cp {out} agents/p_controller.yml")
+    path = Path(out)
+    data = yaml.safe_load(path.read_text()) if path.exists() else {}
+    data = data or {}
+    data[section] = {"gains": best, "score_mm": round(float(np.mean(ranked[0][1])), 4),
+                     "mean_signed_mm": round(signed[(ranked[0][0], "all")], 4),
+                     "command": f"pour-gym tune --agent {agent} --liquid-model {liquid_model}",
+                     "grid": grid, "conditions": [list(c) for c in _CONDS]}  # fmt: skip
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    print(
+        f"wrote {out} [{section}]: {best}; to make the gains the default: "
+        f"cp {out} agents/p_controller.yml"
+    )
     return best
+
+
+#: Sensing latencies tried by :func:`calibrate_latency`, s; the actuation latency is one
+#: control period (the arm's command path).
+SENSING_LATENCIES_S = (0.0, 0.1, 0.2, 0.3, 0.4, 0.5)
+ACTUATION_LATENCY_S = 0.1
+#: The paper's over-pour of opaque liquids (Sec. 4.1: "this delay accounts for only around
+#: 2 mm additional liquid").
+PAPER_OPAQUE_OVERPOUR_MM = 2.0
+
+
+def calibrate_latency(workers: int = 2, out: str = "latency.yml",
+                      liquid_model: str = "flow") -> dict:  # fmt: skip
+    """Choose the sensing latency at which the paper's controller, tuned at that latency on the
+    tuning conditions, over-pours opaque liquids by the paper's ~2 mm; write the table.
+
+    Every candidate latency gets its own gains (the paper tuned its controller on its robot),
+    so the latency is calibrated against the paper's number, never against the grid.
+    """
+    section, grid = GRIDS["p-controller"]
+    rows = []
+    for lat in SENSING_LATENCIES_S:
+        kw = {"sensing_latency_s": lat, "actuation_latency_s": ACTUATION_LATENCY_S}
+        ranked, signed = _tune("p-controller", grid, workers, liquid_model, kw,
+                               desc=f"latency {lat:.1f} s")  # fmt: skip
+        best = ranked[0][0]
+        rows.append({"sensing_latency_s": lat, "actuation_latency_s": ACTUATION_LATENCY_S,
+                     "gains": dict(best), "score_mm": round(float(np.mean(ranked[0][1])), 3),
+                     "opaque_signed_mm": round(signed[(best, "opaque")], 3),
+                     "transparent_signed_mm": round(signed[(best, "transparent")], 3)})  # fmt: skip
+        print(rows[-1])
+    chosen = min(rows, key=lambda r: abs(r["opaque_signed_mm"] - PAPER_OPAQUE_OVERPOUR_MM))
+    command = f"pour-gym tune --calibrate-latency --liquid-model {liquid_model}"
+    data = {"chosen": chosen, "candidates": rows, "target_opaque_signed_mm":
+            PAPER_OPAQUE_OVERPOUR_MM, "conditions": [list(c) for c in _CONDS],
+            "command": command}  # fmt: skip
+    Path(out).write_text(yaml.safe_dump(data, sort_keys=False))
+    print(f"wrote {out}: chosen {chosen}")
+    return chosen

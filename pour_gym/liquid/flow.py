@@ -37,6 +37,7 @@ from importlib import resources
 import numpy as np
 import yaml
 
+from pour_gym.liquid import flow_kernels as K
 from pour_gym.liquid.base import LiquidModel, RegionVolumes
 from pour_gym.world.catalog import Liquid
 from pour_gym.world.geometry import Container
@@ -61,6 +62,8 @@ class FlowConfig:
         table_levels: Level samples per tilt.
         slices: Axial slices of the bottle cavity in the table.
         quadrature: Points across the opening in the outflow integral.
+        compiled: Advance with the compiled kernel (:mod:`pour_gym.liquid.flow_kernels`);
+            False runs the numpy reference of the same model.
     """
 
     discharge: float = 0.6
@@ -70,6 +73,7 @@ class FlowConfig:
     table_levels: int = 300
     slices: int = 400
     quadrature: int = 24
+    compiled: bool = True
 
     def __post_init__(self) -> None:
         if not 0 < self.discharge <= 2:
@@ -156,6 +160,15 @@ class FlowLiquid(LiquidModel):
         self._phi = 1.0 / (1.0 + cfg.viscous_drag * max(nu / NU_WATER - 1.0, 0.0))
         # Midpoint nodes across the opening, as fractions of the wetted chord range.
         self._u = (np.arange(cfg.quadrature) + 0.5) / cfg.quadrature
+        thetas, levels, vols = self._table
+        hs, hvols = cup._volume_table
+        cp = np.asarray(cup_pose.position, float)
+        self._consts = (
+            bottle.opening_radius, bottle.rim_z, cfg.discharge * self._phi, cfg.lag_s, self._u,
+            float(thetas[1] - thetas[0]), levels, vols, cp, cup.rim_z, cup.opening_radius,
+            cup.floor_z, np.asarray(cup.profile_z, float), np.asarray(cup.profile_r, float),
+            hs, hvols, cup.capacity_ml, STREAM_RADIUS,
+        )  # fmt: skip
         self._clear(0.0, 0.0)
 
     def _clear(self, bottle_ml: float, cup_ml: float) -> None:
@@ -169,6 +182,7 @@ class FlowLiquid(LiquidModel):
         self._vol = np.zeros(0)
         self._fate = np.zeros(0, np.int8)  # 0 undecided, 1 to the cup, 2 spilled
         self._lip_prev: np.ndarray | None = None
+        self._buf = (np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), np.zeros(0, np.int8))
 
     @property
     def n(self) -> int:
@@ -226,8 +240,27 @@ class FlowLiquid(LiquidModel):
 
     # ------------------------------------------------------------------ stepping
     def _advance(self, bottle_poses: Sequence[Pose], dt: float) -> None:
-        for pose in bottle_poses:
-            self._substep(pose, dt)
+        if not self.config.compiled:
+            for pose in bottle_poses:
+                self._substep(pose, dt)
+            return
+        k, n = len(bottle_poses), len(self._vol)
+        if len(self._buf[2]) < n + k:
+            cap = 2 * (n + k) + 64
+            P, V, VOL, FATE = (np.zeros((cap, 3)), np.zeros((cap, 3)), np.zeros(cap),
+                               np.zeros(cap, np.int8))  # fmt: skip
+            P[:n], V[:n], VOL[:n], FATE[:n] = self._p, self._v, self._vol, self._fate
+            self._buf = (P, V, VOL, FATE)
+        P, V, VOL, FATE = self._buf
+        Rs = np.array([p.rotation for p in bottle_poses])
+        ts = np.array([p.position for p in bottle_poses])
+        has_prev = self._lip_prev is not None
+        st = np.array([self.bottle_ml, self.cup_ml, self.spilled_ml, self.head, float(has_prev)])
+        lip_prev = self._lip_prev.copy() if has_prev else np.zeros(3)
+        n = K.advance(Rs, ts, float(dt), st, lip_prev, P, V, VOL, FATE, n, *self._consts)
+        self.bottle_ml, self.cup_ml, self.spilled_ml, self.head = (float(x) for x in st[:4])
+        self._lip_prev = lip_prev
+        self._p, self._v, self._vol, self._fate = P[:n], V[:n], VOL[:n], FATE[:n]
 
     def _substep(self, pose: Pose, dt: float) -> None:
         cfg = self.config

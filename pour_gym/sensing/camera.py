@@ -31,9 +31,19 @@ from dataclasses import dataclass
 import numpy as np
 
 from pour_gym.liquid.base import LiquidView
+from pour_gym.sensing import raycast
 from pour_gym.world.catalog import Liquid
 from pour_gym.world.geometry import Container
-from pour_gym.world.scene import CAMERA_POSITION, Scene
+from pour_gym.world.scene import (
+    CAMERA_POSITION,
+    LIGHT_DIRECTION,
+    TABLE_HALF_EXTENTS,
+    TABLE_RGBA,
+    TABLE_TOP_CENTER,
+    Scene,
+)
+
+RENDERERS = ("raycast", "tinyrenderer")
 
 
 @dataclass(frozen=True)
@@ -54,6 +64,9 @@ class CameraConfig:
         noise_block: Side of the blocks over which disparity noise is correlated, px.
         crop_margin: Margin around the cup's projected outline in the per-step crop, px.
         noise: False turns off all noise (ideal triangulation with quantisation only).
+        renderer: How the per-step crop is drawn: ``"raycast"`` (analytic ray caster of the
+            cup, bottle and table, :mod:`pour_gym.sensing.raycast`) or ``"tinyrenderer"``
+            (PyBullet's). Full frames (reset, ``render()``) always use TinyRenderer.
     """
 
     width: int = 640
@@ -70,6 +83,11 @@ class CameraConfig:
     noise_block: int = 4
     crop_margin: int = 6
     noise: bool = True
+    renderer: str = "raycast"
+
+    def __post_init__(self) -> None:
+        if self.renderer not in RENDERERS:
+            raise ValueError(f"unknown renderer {self.renderer!r}; valid: {', '.join(RENDERERS)}")
 
     @property
     def cx(self) -> float:
@@ -154,6 +172,13 @@ def sigma_lateral(theta: np.ndarray) -> np.ndarray:
     return 0.8 + 0.035 * th / (np.pi / 2 - th)
 
 
+#: The table top (the plane z = 0) as the scene builds it: x, y bounds, m.
+_TABLE_LO = np.array(TABLE_TOP_CENTER) - np.array(TABLE_HALF_EXTENTS[:2])
+_TABLE_HI = np.array(TABLE_TOP_CENTER) + np.array(TABLE_HALF_EXTENTS[:2])
+#: Where TinyRenderer samples pixel (u, v) of our frustum: at (u - 0.5, v + 0.5) px (it
+#: rasterises at integer pixel corners and flips the rows). The ray caster casts the same rays,
+#: so that both renderers give the device model the same depths.
+_TINY_SAMPLE = (-0.5, 0.5)
 #: Renders of the rigid scene at rest, by (bottle, cup, camera, clip planes, window, wrist angle).
 _RENDERS: dict = {}
 _RENDERS_MAX = 48
@@ -189,6 +214,16 @@ class RGBDSensor:
         up = -self.R[:, 1]
         self._view = scene.view_matrix(self.C, self.C + self.R[:, 2], up)
         self.crop = self._cup_window()
+        # The revolved bodies of the ray caster: the cup, then the bottle.
+        bodies = (self.cup, scene.bottle)
+        secs = [c.wall_segments()[0] for c in bodies]
+        self._segs = np.zeros((2, max(len(x) for x in secs), 4))
+        for k, x in enumerate(secs):
+            self._segs[k, : len(x)] = x
+        self._nseg = np.array([len(x) for x in secs], np.int64)
+        self._bound = np.array([[c.max_outer_radius, 0.0, c.rim_z] for c in bodies])
+        colors = [(0, 0, 0), TABLE_RGBA[:3], self.cup.color[:3], scene.bottle.color[:3]]
+        self._colors = 255.0 * np.array(colors)  # by body id + 1 (none, table, cup, bottle)
         self._trace_cache = None
         self._rays: dict = {}
 
@@ -214,11 +249,12 @@ class RGBDSensor:
         v1 = min(self.config.height, int(np.ceil(v.max())) + m + 1)
         return Window(u0, v0, u1 - u0, v1 - v0)
 
-    def _pixel_rays(self, win: Window) -> np.ndarray:
-        """(H, W, 3) world directions (unnormalised, unit forward component) of the pixels."""
+    def _pixel_rays(self, win: Window, du: float = 0.0, dv: float = 0.0) -> np.ndarray:
+        """(H, W, 3) world directions (unnormalised, unit forward component) of the pixels,
+        through their centres shifted by (du, dv) px."""
         cfg = self.config
-        uu, vv = np.meshgrid(np.arange(win.u0, win.u0 + win.width),
-                             np.arange(win.v0, win.v0 + win.height))  # fmt: skip
+        uu, vv = np.meshgrid(np.arange(win.u0, win.u0 + win.width) + du,
+                             np.arange(win.v0, win.v0 + win.height) + dv)  # fmt: skip
         d = np.stack([(uu - cfg.cx) / cfg.focal_px, (vv - cfg.cy) / cfg.focal_px,
                       np.ones_like(uu, float)], -1)  # fmt: skip
         return d @ self.R.T
@@ -243,18 +279,23 @@ class RGBDSensor:
         if win not in self._rays:
             self._rays[win] = self._pixel_rays(win)
         rays = self._rays[win]  # forward component 1: point = C + z * ray
-        # The rigid scene moves only with the wrist: while it rests (every reset, the bottle
-        # upright), the render and its normals are reused; the noise below is drawn afresh.
-        key = (self.scene.bottle, self.cup, cfg, n, f, win, round(self.scene.wrist_angle(), 9))
-        if key not in _RENDERS:
-            proj = self.scene.projection_matrix(left, right, bottom, top, n, f)
-            rgb, buf, seg = self.scene.render(win.width, win.height, self._view, proj)
-            z = (f * n / (f - (f - n) * buf.astype(np.float64))).astype(np.float64)
-            z[seg < 0] = np.inf
-            _RENDERS[key] = (rgb, z, self._normals(z, rays))
-            while len(_RENDERS) > _RENDERS_MAX:  # oldest first
-                del _RENDERS[next(iter(_RENDERS))]
-        rgb, z, normal = (a.copy() for a in _RENDERS[key])
+        if not full and cfg.renderer == "raycast":
+            if ("cast", win) not in self._rays:
+                self._rays[("cast", win)] = self._pixel_rays(win, *_TINY_SAMPLE)
+            rgb, z, normal = self._cast(win, self._rays[("cast", win)], rays)
+        else:
+            # The rigid scene moves only with the wrist: while it rests (every reset, the bottle
+            # upright), the render and its normals are reused; the noise is drawn afresh.
+            key = (self.scene.bottle, self.cup, cfg, n, f, win, round(self.scene.wrist_angle(), 9))
+            if key not in _RENDERS:
+                proj = self.scene.projection_matrix(left, right, bottom, top, n, f)
+                rgb, buf, seg = self.scene.render(win.width, win.height, self._view, proj)
+                z = (f * n / (f - (f - n) * buf.astype(np.float64))).astype(np.float64)
+                z[seg < 0] = np.inf
+                _RENDERS[key] = (rgb, z, self._normals(z, rays))
+                while len(_RENDERS) > _RENDERS_MAX:  # oldest first
+                    del _RENDERS[next(iter(_RENDERS))]
+            rgb, z, normal = (a.copy() for a in _RENDERS[key])
         disp_extra = np.zeros_like(z)  # disparity override for refracted pixels (px), 0 = none
         invalid = ~np.isfinite(z)
 
@@ -290,6 +331,28 @@ class RGBDSensor:
         depth = self._device(z, rays, normal, disp_extra, invalid, rng)
         return DepthFrame(rgb, depth.astype(np.float32), win, cfg.focal_px, cfg.cx, cfg.cy,
                           self.R, self.C)  # fmt: skip
+
+    def _cast(self, win: Window, cast_rays: np.ndarray, rays: np.ndarray):
+        """The rigid scene by the analytic ray caster (:mod:`pour_gym.sensing.raycast`):
+        colour (flat, Lambert-shaded), depth along the optical axis and normals.
+
+        ``cast_rays`` are the rays TinyRenderer samples (see ``_TINY_SAMPLE``), ``rays`` the
+        pixel-centre rays the rest of the capture uses with either renderer's depths.
+        """
+        bp = self.scene.bottle_pose()
+        cp = self.scene.cup_pose
+        rot = np.stack([cp.rotation, bp.rotation])
+        pos = np.stack([cp.position, bp.position])
+        z = np.empty((win.height, win.width))
+        body = np.empty((win.height, win.width), np.int64)
+        raycast.cast(self.C, cast_rays, _TABLE_LO, _TABLE_HI, self._segs, self._nseg, rot, pos,
+                     self._bound, z, body)  # fmt: skip
+        normal = np.empty((win.height, win.width, 3))
+        raycast.normals(self.C, z, rays, normal)
+        light = np.array(LIGHT_DIRECTION) / np.linalg.norm(LIGHT_DIRECTION)
+        shade = 0.45 + 0.55 * np.clip(normal @ light, 0.0, 1.0)
+        rgb = (self._colors[body + 1] * shade[..., None]).astype(np.uint8)
+        return rgb, z, normal
 
     def _normals(self, z: np.ndarray, rays: np.ndarray) -> np.ndarray:
         pts = self.C + np.where(np.isfinite(z), z, 0.0)[..., None] * rays
@@ -392,8 +455,28 @@ class RGBDSensor:
                     rgb[vv, uu] = (255 * np.asarray(self.liquid.color)).astype(np.uint8)
 
     def _device(self, z, rays, normal, disp_extra, invalid, rng) -> np.ndarray:
-        """Triangulate as the device: disparity, noise, quantisation, invalid pixels."""
+        """Triangulate as the device: disparity, noise, quantisation, invalid pixels.
+
+        The compiled kernel (:func:`pour_gym.sensing.raycast.device`) by default; the numpy
+        version below with ``CameraConfig(renderer="tinyrenderer")``, the reference the tests
+        hold the kernel to.
+        """
         cfg = self.config
+        if cfg.renderer == "raycast":
+            h, w = z.shape
+            b = cfg.noise_block
+            if cfg.noise:  # the same draws, in the same order, as the numpy version
+                block = rng.standard_normal(((h + b - 1) // b, (w + b - 1) // b))
+                white = rng.standard_normal((h, w))
+                ndu = rng.standard_normal((h, w))
+                ndv = rng.standard_normal((h, w))
+            else:
+                block = np.zeros((1, 1))
+                white = ndu = ndv = np.zeros((1, 1))
+            return raycast.device(z, rays, normal, disp_extra, invalid,
+                                  cfg.focal_px * cfg.baseline, cfg.subpixel,
+                                  float(np.radians(cfg.grazing_deg)), cfg.z_min, cfg.z_max,
+                                  cfg.edge_jump, cfg.noise, block, b, white, ndu, ndv)  # fmt: skip
         fb = cfg.focal_px * cfg.baseline
         finite = np.isfinite(z) & (z > 0)
         zf = np.where(finite, z, 1.0)

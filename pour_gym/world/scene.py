@@ -49,6 +49,12 @@ class WristConfig:
 #: Camera position of the paper's setup in the world frame, m: 25 cm from the cup bottom
 #: horizontally and 75 cm above it. Used by the sensor.
 CAMERA_POSITION = (-0.25, 0.0, 0.75)
+#: The table: a box whose top is the plane z = 0 (centre of the top, half extents, m; colour).
+TABLE_TOP_CENTER = (0.1, 0.1)
+TABLE_HALF_EXTENTS = (0.5, 0.5, 0.02)
+TABLE_RGBA = (0.55, 0.42, 0.3, 1.0)
+#: Direction toward the light of the rendered images (world frame).
+LIGHT_DIRECTION = (0.3, -0.5, 1.0)
 
 
 class Scene:
@@ -98,13 +104,13 @@ class Scene:
 
     def _build(self) -> None:
         c = self._cid
-        half = (0.5, 0.5, 0.02)
+        half = TABLE_HALF_EXTENTS
         table_vis = p.createVisualShape(
-            p.GEOM_BOX, halfExtents=half, rgbaColor=[0.55, 0.42, 0.3, 1], physicsClientId=c
+            p.GEOM_BOX, halfExtents=half, rgbaColor=list(TABLE_RGBA), physicsClientId=c
         )
         table_col = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=c)
         self.table_id = p.createMultiBody(
-            0, table_col, table_vis, basePosition=[0.1, 0.1, -half[2]], physicsClientId=c
+            0, table_col, table_vis, basePosition=[*TABLE_TOP_CENTER, -half[2]], physicsClientId=c
         )
         self.cup_id = p.createMultiBody(
             0, -1, self._mesh_visual(self.cup), basePosition=[0, 0, 0], physicsClientId=c
@@ -261,7 +267,7 @@ class Scene:
         height: int,
         view: list[float],
         projection: list[float],
-        light_direction: tuple[float, float, float] = (0.3, -0.5, 1.0),
+        light_direction: tuple[float, float, float] = LIGHT_DIRECTION,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Render the rigid scene with TinyRenderer.
 

@@ -27,7 +27,8 @@ CSV_COLUMNS = (
 )  # fmt: skip
 
 
-def run_pour(spec: PourSpec, agent: str = "p-controller", liquid_model: str = "particles") -> dict:
+def run_pour(spec: PourSpec, agent: str = "p-controller", liquid_model: str = "particles",
+             env_kwargs: dict | None = None) -> dict:  # fmt: skip
     """Run one pour to its end and score it against the settled ground truth.
 
     Args:
@@ -35,6 +36,7 @@ def run_pour(spec: PourSpec, agent: str = "p-controller", liquid_model: str = "p
         agent: An agent spec (:func:`agents.loader.load_agent`).
         liquid_model: ``"particles"`` or ``"flow"`` (see
             :class:`~pour_gym.world.world.WorldConfig`).
+        env_kwargs: Further ``Pour-v0`` arguments (e.g. the latencies).
     """
     import gymnasium as gym
 
@@ -51,6 +53,7 @@ def run_pour(spec: PourSpec, agent: str = "p-controller", liquid_model: str = "p
         target_height_mm=spec.target_height_mm,
         initial_cup_height_mm=spec.initial_cup_height_mm,
         liquid_model=liquid_model,
+        **(env_kwargs or {}),
     )
     obs, info = env.reset(seed=spec.seed)
     state, start = None, np.array([True])

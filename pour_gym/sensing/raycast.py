@@ -1,0 +1,256 @@
+"""Compiled kernels of the fast camera path: an analytic ray caster of the rigid scene and the
+structured-light device model.
+
+The scene seen in the per-step crop around the cup is the table plane and two surfaces of
+revolution (the cup and the bottle), each the revolved wall cross-section of
+:meth:`~pour_gym.world.geometry.Container.wall_segments` -- the same profile the mesh that
+TinyRenderer draws is made from. A ray meets a revolved segment where a quadratic in the ray
+parameter vanishes (a cone, or a plane for a horizontal segment), so a crop is cast in a fraction
+of the time TinyRenderer needs to raster the meshes; ``tests/test_sensing.py`` holds the two to
+the same depths and invalid masks.
+
+Speed tricks live only here: numba, one pass per pixel, bounding-cylinder culling per body, and
+the device model's per-pixel work fused into one loop. The random numbers come from the caller
+(the env's ``np_random``), so the noise draws are the same as the numpy path's.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+BODY_NONE, BODY_TABLE = -1, 0
+
+
+@njit(cache=True)
+def _hit_revolved(ox, oy, oz, dx, dy, dz, segs, nseg, t_best):
+    """Nearest ray parameter > 0 (below ``t_best``) on a revolved (rho, z) polygon, body frame.
+
+    Returns (t, index of the segment hit or -1).
+    """
+    best, which = t_best, -1
+    for s in range(nseg):
+        r0, z0, r1, z1 = segs[s, 0], segs[s, 1], segs[s, 2], segs[s, 3]
+        if abs(z1 - z0) < 1e-12:
+            # A horizontal annulus (floor, rim, bottom) at height z0.
+            if abs(dz) < 1e-12:
+                continue
+            t = (z0 - oz) / dz
+            if t <= 1e-6 or t >= best:
+                continue
+            px, py = ox + t * dx, oy + t * dy
+            rho = math.sqrt(px * px + py * py)
+            if min(r0, r1) - 1e-9 <= rho <= max(r0, r1) + 1e-9:
+                best, which = t, s
+            continue
+        # A cone rho = a + k z between z0 and z1: (ox + t dx)^2 + (oy + t dy)^2 = (a + k z)^2.
+        k = (r1 - r0) / (z1 - z0)
+        a = r0 - k * z0
+        m = a + k * oz
+        qa = dx * dx + dy * dy - k * k * dz * dz
+        qb = 2.0 * (ox * dx + oy * dy - k * dz * m)
+        qc = ox * ox + oy * oy - m * m
+        zlo, zhi = min(z0, z1), max(z0, z1)
+        if abs(qa) < 1e-14:
+            if abs(qb) < 1e-14:
+                continue
+            roots = (-qc / qb, -1.0)
+        else:
+            disc = qb * qb - 4.0 * qa * qc
+            if disc < 0.0:
+                continue
+            sq = math.sqrt(disc)
+            roots = ((-qb - sq) / (2.0 * qa), (-qb + sq) / (2.0 * qa))
+        for t in roots:
+            if t <= 1e-6 or t >= best:
+                continue
+            z = oz + t * dz
+            if z < zlo - 1e-9 or z > zhi + 1e-9 or a + k * z < 0.0:
+                continue
+            best, which = t, s
+    return best, which
+
+
+@njit(cache=True)
+def cast(C, rays, table_lo, table_hi, segs, nseg, rot, pos, bound, out_z, out_body):
+    """Cast every pixel's ray into the scene.
+
+    Args:
+        C: (3,) camera centre, world, m.
+        rays: (H, W, 3) world ray directions with unit forward component (point = C + z ray).
+        table_lo, table_hi: (2,) x, y bounds of the table top (the plane z = 0), m.
+        segs: (B, S, 4) wall cross-sections (rho0, z0, rho1, z1) of the B revolved bodies.
+        nseg: (B,) segments per body. rot: (B, 3, 3) body-to-world rotations. pos: (B, 3).
+        bound: (B, 3) bounding cylinder per body: radius, z min, z max (body frame), m.
+        out_z: (H, W) depth along the optical axis, m (inf: nothing).
+        out_body: (H, W) 0 table, 1 + b for body b, -1 nothing.
+    """
+    h, w = out_z.shape
+    nb = segs.shape[0]
+    for i in range(h):
+        for j in range(w):
+            dxw, dyw, dzw = rays[i, j, 0], rays[i, j, 1], rays[i, j, 2]
+            best = np.inf
+            body = BODY_NONE
+            if dzw < 0.0:
+                t = -C[2] / dzw
+                px, py = C[0] + t * dxw, C[1] + t * dyw
+                if table_lo[0] <= px <= table_hi[0] and table_lo[1] <= py <= table_hi[1]:
+                    best, body = t, BODY_TABLE
+            for b in range(nb):
+                R = rot[b]
+                # Ray in the body frame: o = R^T (C - pos), d = R^T ray.
+                ex, ey, ez = C[0] - pos[b, 0], C[1] - pos[b, 1], C[2] - pos[b, 2]
+                ox = R[0, 0] * ex + R[1, 0] * ey + R[2, 0] * ez
+                oy = R[0, 1] * ex + R[1, 1] * ey + R[2, 1] * ez
+                oz = R[0, 2] * ex + R[1, 2] * ey + R[2, 2] * ez
+                dx = R[0, 0] * dxw + R[1, 0] * dyw + R[2, 0] * dzw
+                dy = R[0, 1] * dxw + R[1, 1] * dyw + R[2, 1] * dzw
+                dz = R[0, 2] * dxw + R[1, 2] * dyw + R[2, 2] * dzw
+                # Cull on the bounding cylinder: skip bodies whose cylinder the ray misses, or
+                # crosses wholly above or below the body.
+                qa = dx * dx + dy * dy
+                if qa > 1e-14:
+                    qb = ox * dx + oy * dy
+                    disc = qb * qb - qa * (ox * ox + oy * oy - bound[b, 0] * bound[b, 0])
+                    if disc < 0.0:
+                        continue
+                    sq = math.sqrt(disc)
+                    za, zb = oz + dz * (-qb - sq) / qa, oz + dz * (-qb + sq) / qa
+                    if max(za, zb) < bound[b, 1] or min(za, zb) > bound[b, 2]:
+                        continue
+                t, s = _hit_revolved(ox, oy, oz, dx, dy, dz, segs[b], nseg[b], best)
+                if s < 0:
+                    continue
+                best, body = t, 1 + b
+            out_z[i, j] = best
+            out_body[i, j] = body
+
+
+@njit(cache=True)
+def normals(C, z, rays, out):
+    """Surface normals from the depth map by central differences, facing the camera (the same
+    rule as the numpy path, so both paths grade grazing angles alike)."""
+    h, w = z.shape
+    for i in range(h):
+        for j in range(w):
+            if 0 < j < w - 1 and 0 < i < h - 1:
+                za = z[i, j + 1] if np.isfinite(z[i, j + 1]) else 0.0
+                zb = z[i, j - 1] if np.isfinite(z[i, j - 1]) else 0.0
+                zc = z[i + 1, j] if np.isfinite(z[i + 1, j]) else 0.0
+                zd = z[i - 1, j] if np.isfinite(z[i - 1, j]) else 0.0
+                ux = za * rays[i, j + 1, 0] - zb * rays[i, j - 1, 0]
+                uy = za * rays[i, j + 1, 1] - zb * rays[i, j - 1, 1]
+                uz = za * rays[i, j + 1, 2] - zb * rays[i, j - 1, 2]
+                vx = zc * rays[i + 1, j, 0] - zd * rays[i - 1, j, 0]
+                vy = zc * rays[i + 1, j, 1] - zd * rays[i - 1, j, 1]
+                vz = zc * rays[i + 1, j, 2] - zd * rays[i - 1, j, 2]
+                nx, ny, nz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
+                ln = math.sqrt(nx * nx + ny * ny + nz * nz)
+            else:
+                ln = 0.0
+            if ln > 0.0:
+                nx, ny, nz = nx / ln, ny / ln, nz / ln
+            else:
+                nx, ny, nz = 0.0, 0.0, 1.0
+            if nx * rays[i, j, 0] + ny * rays[i, j, 1] + nz * rays[i, j, 2] > 0.0:
+                nx, ny, nz = -nx, -ny, -nz
+            out[i, j, 0], out[i, j, 1], out[i, j, 2] = nx, ny, nz
+
+
+@njit(cache=True)
+def _sigma_axial(z, th):
+    # Nguyen, Izadi & Lovell (2012), as camera.sigma_axial.
+    th = min(th, math.radians(89.0))
+    s = 0.0012 + 0.0019 * (z - 0.4) ** 2
+    if th > math.radians(60.0):
+        s += 0.0001 * th * th / (math.sqrt(z) * (math.pi / 2 - th) ** 2)
+    return s
+
+
+@njit(cache=True)
+def _sigma_lateral(th):
+    th = min(th, math.radians(89.0))
+    return 0.8 + 0.035 * th / (math.pi / 2 - th)
+
+
+@njit(cache=True)
+def device(z, rays, normal, disp_extra, invalid, fb, subpixel, grazing, z_min, z_max, edge_jump,
+           noise, block, nb, white, ndu, ndv):  # fmt: skip
+    """The structured-light device on a frame: the numpy path of ``RGBDSensor._device`` in one
+    compiled pass (same formulas, same random numbers, drawn by the caller).
+
+    Args:
+        z: (H, W) depth along the optical axis, m (inf: nothing). rays: (H, W, 3) pixel rays.
+        normal: (H, W, 3) surface normals. disp_extra: (H, W) disparity of refracted pixels, px
+            (0: none). invalid: (H, W) pixels invalid before the device (transparent stream).
+        fb: focal length x baseline, px m. subpixel: disparity step, px. grazing: rad.
+        z_min, z_max: valid range, m. edge_jump: depth jump of an edge, m.
+        noise: whether to add noise. block: (H / nb, W / nb) standard normals of the correlated
+            noise, nb its block size; white, ndu, ndv: (H, W) standard normals (white disparity
+            noise and the lateral jitter in u and v).
+
+    Returns:
+        (H, W) reported depth, m (0 = invalid).
+    """
+    h, w = z.shape
+    disp = np.empty((h, w))
+    theta = np.empty((h, w))
+    finite = np.empty((h, w), np.bool_)
+    for i in range(h):
+        for j in range(w):
+            f = np.isfinite(z[i, j]) and z[i, j] > 0.0
+            finite[i, j] = f
+            disp[i, j] = (
+                disp_extra[i, j] if disp_extra[i, j] > 0.0 else fb / (z[i, j] if f else 1.0)
+            )
+            rx, ry, rz = rays[i, j, 0], rays[i, j, 1], rays[i, j, 2]
+            ln = math.sqrt(rx * rx + ry * ry + rz * rz)
+            c = -(normal[i, j, 0] * rx + normal[i, j, 1] * ry + normal[i, j, 2] * rz) / ln
+            theta[i, j] = math.acos(min(1.0, max(-1.0, c)))
+    # Shadows are geometry, on the noise-free disparity: the projector sits to the camera's
+    # right, a point's projector column is u - disparity; scanning right to left, a point whose
+    # projector column lies beyond the smallest one seen to its right is hidden.
+    shadow = np.zeros((h, w), np.bool_)
+    for i in range(h):
+        run = np.inf
+        for j in range(w - 1, -1, -1):
+            up = j - (disp[i, j] if finite[i, j] else -1e9)
+            shadow[i, j] = up > run + 1.0
+            run = min(run, up)
+    out = np.empty((h, w))
+    edge_d = np.empty((h, w))
+    for i in range(h):
+        for j in range(w):
+            ii, jj = i, j
+            if noise:
+                # Lateral noise: the pixel reports a neighbour's (noisy) measurement.
+                sl = _sigma_lateral(theta[i, j])
+                du = min(1.0, max(-1.0, np.round(ndu[i, j] * sl * 0.5)))
+                dv = min(1.0, max(-1.0, np.round(ndv[i, j] * sl * 0.5)))
+                ii = min(h - 1, max(0, i + int(dv)))
+                jj = min(w - 1, max(0, j + int(du)))
+            d = disp[ii, jj]
+            if noise:
+                za = fb / max(d, 1e-6)
+                sig = _sigma_axial(za, theta[ii, jj]) * fb / (za * za)
+                d += sig * (0.8 * block[ii // nb, jj // nb] + 0.6 * white[ii, jj])
+            dq = np.round(d / subpixel) * subpixel
+            depth = fb / max(dq, 1e-6)
+            bad = invalid[ii, jj] or not finite[ii, jj] or theta[ii, jj] > grazing
+            bad = bad or depth < z_min or depth > z_max or shadow[ii, jj]
+            out[i, j] = 0.0 if bad else depth
+            edge_d[i, j] = depth if finite[ii, jj] else 1e3
+    # Depth edges: neighbours whose depths (1e3 where nothing) jump by more than edge_jump.
+    res = out.copy()
+    for i in range(h):
+        for j in range(w):
+            if j + 1 < w and abs(edge_d[i, j] - edge_d[i, j + 1]) > edge_jump:
+                res[i, j] = 0.0
+                res[i, j + 1] = 0.0
+            if i + 1 < h and abs(edge_d[i, j] - edge_d[i + 1, j]) > edge_jump:
+                res[i, j] = 0.0
+                res[i + 1, j] = 0.0
+    return res

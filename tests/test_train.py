@@ -1,0 +1,109 @@
+"""Training: pour-gym train writes a usable run, resumes, is seeded; rl-zoo3 reads our config."""
+
+import importlib.util
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from agents.train import EVAL_TASKS, load_config, ppo_kwargs, train
+
+REPO = Path(__file__).resolve().parent.parent
+CONFIG = REPO / "configs" / "ppo.yml"
+# One evaluation task keeps the tiny runs quick.
+ONE_TASK = EVAL_TASKS[:1]
+
+
+def _small_config(tmp_path) -> Path:
+    cfg = yaml.safe_load(CONFIG.read_text())
+    cfg["Pour-v0"].update({"n_steps": 256, "batch_size": 64, "n_epochs": 2})
+    path = tmp_path / "ppo.yml"
+    path.write_text(yaml.safe_dump(cfg))
+    return path
+
+
+def test_config_is_zoo_format_and_parses():
+    cfg = load_config(CONFIG)
+    assert cfg["env_kwargs"]["liquid_model"] == "flow"
+    kw = ppo_kwargs(cfg)
+    assert "n_envs" not in kw and "normalize" not in kw
+    assert kw["policy_kwargs"]["net_arch"] == [64, 64]
+
+
+def test_eval_tasks_are_valid_and_off_the_grid():
+    from pour_gym.task import PAPER_TARGETS_MM, PAPER_VOLUMES_ML, Task
+
+    for liquid, bottle, cup, vol, tgt, _ in EVAL_TASKS:
+        Task(liquid, bottle, cup, vol, tgt).validate()
+        assert vol not in PAPER_VOLUMES_ML or tgt not in PAPER_TARGETS_MM
+
+
+def test_train_writes_a_run_resumes_and_is_seeded(tmp_path):
+    from stable_baselines3 import PPO
+
+    cfg = _small_config(tmp_path)
+    out = tmp_path / "run"
+    train(cfg, out, timesteps=256, workers=1, seed=3, eval_tasks=ONE_TASK)
+    for f in ("model.zip", "vecnormalize.pkl", "config.yml", "command.txt", "progress.csv",
+              "learning_curve.png", "checkpoints/latest.json"):  # fmt: skip
+        assert (out / f).stat().st_size > 0, f
+    rows = (out / "progress.csv").read_text().splitlines()
+    assert rows[0].startswith("timesteps,wall_s,eval_mean_abs_error_mm,eval_spill_ml")
+    model = PPO.load(out / "model.zip", device="cpu")
+    action, _ = model.predict(np.zeros(9, np.float32), deterministic=True)
+    assert action.shape == (1,)
+    # Same seed, same steps: identical parameters.
+    out2 = tmp_path / "run2"
+    train(cfg, out2, timesteps=256, workers=1, seed=3, eval_tasks=ONE_TASK)
+    p1 = PPO.load(out / "model.zip", device="cpu").policy.state_dict()
+    p2 = PPO.load(out2 / "model.zip", device="cpu").policy.state_dict()
+    assert all(np.array_equal(p1[k].numpy(), p2[k].numpy()) for k in p1)
+    # Resume continues from the checkpoint's timestep count.
+    resumed = train(cfg, out, timesteps=512, workers=1, seed=3, resume=True, eval_tasks=ONE_TASK)
+    assert resumed.num_timesteps == 512
+    assert len((out / "progress.csv").read_text().splitlines()) == 3
+
+
+def test_train_bad_input(tmp_path):
+    with pytest.raises(ValueError, match="unknown algo 'dqn'; valid: ppo"):
+        train(CONFIG, tmp_path / "a", algo="dqn")
+    bad = tmp_path / "bad.yml"
+    bad.write_text(yaml.safe_dump({"Pour-v0": {"policy": "MlpPolicy"}}))
+    with pytest.raises(ValueError, match="lacks n_timesteps, n_envs"):
+        train(bad, tmp_path / "b")
+    bad.write_text(yaml.safe_dump({"CartPole-v1": {}}))
+    with pytest.raises(ValueError, match="no 'Pour-v0' entry"):
+        train(bad, tmp_path / "c")
+    (tmp_path / "d").mkdir()
+    (tmp_path / "d" / "model.zip").write_text("x")
+    with pytest.raises(FileExistsError, match="holds another run"):
+        train(CONFIG, tmp_path / "d")
+    with pytest.raises(FileNotFoundError, match="no checkpoint"):
+        train(CONFIG, tmp_path / "e", resume=True)
+    r = subprocess.run([sys.executable, "-m", "pour_gym.commands.cli", "train", "--algo", "sac",
+                        "--out", str(tmp_path / "f")], capture_output=True, text=True)  # fmt: skip
+    assert r.returncode == 2 and "unknown algo 'sac'" in r.stderr and "Traceback" not in r.stderr
+
+
+@pytest.mark.skipif(importlib.util.find_spec("rl_zoo3") is None, reason="rl_zoo3 not installed")
+def test_rl_zoo3_trains_with_the_repo_config(tmp_path):
+    cfg = yaml.safe_load(CONFIG.read_text())
+    cfg["Pour-v0"].update({"n_envs": 1, "n_steps": 128, "batch_size": 64, "n_epochs": 1})
+    conf = tmp_path / "ppo.yml"
+    conf.write_text(yaml.safe_dump(cfg))
+    cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "Pour-v0",
+           "--gym-packages", "pour_gym", "--conf-file", str(conf), "-n", "256",
+           "--log-folder", str(tmp_path / "logs"), "--eval-freq", "-1", "--seed", "0"]  # fmt: skip
+    r = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr[-3000:]
+    run = next((tmp_path / "logs" / "ppo").glob("Pour-v0_*"))
+    assert (run / "Pour-v0.zip").exists() and (run / "Pour-v0" / "vecnormalize.pkl").exists()
+    # Our loader takes the zoo's log folder.
+    from agents.loader import load_agent
+
+    agent = load_agent(f"ppo:{run}")
+    action, _ = agent.predict(np.zeros(9, np.float32))
+    assert action.shape == (1,)
