@@ -5,7 +5,7 @@
 Pour-v0:
   policy: "MlpPolicy"
   n_envs: 2
-  n_timesteps: !!float 1e6
+  n_timesteps: !!float 8e5
   normalize: "dict(norm_obs=True, norm_reward=False)"
   env_kwargs:
     liquid_model: flow
@@ -17,4 +17,4 @@ Pour-v0:
   learning_rate: !!float 3e-4
   clip_range: 0.2
   ent_coef: 0.0
-  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-1.0)"
+  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=0.0)"

@@ -15,6 +15,7 @@ from pour_gym.liquid.particles import PBFConfig
 from pour_gym.sensing.height import HeightReading, HeightSensing
 from pour_gym.task import REWARD_TERMS, TASK_KEYS, PourScore, Scoring, Task, sample_task
 from pour_gym.world.scene import WristConfig
+from pour_gym.world.view import SideView
 from pour_gym.world.world import PourWorld, WorldConfig
 
 #: (name, unit, low, high) of each observation entry.
@@ -34,6 +35,7 @@ OBS_INDEX = {name: i for i, (name, *_rest) in enumerate(OBS_SPEC)}
 OBS_LOW = np.array([s[2] for s in OBS_SPEC], np.float32)
 OBS_HIGH = np.array([s[3] for s in OBS_SPEC], np.float32)
 DEPTH_SIZE = 64
+RENDER_VIEWS = ("side", "camera")
 #: Default loop delays of the simulated robot, s (see the class docstring): calibrated by
 #: ``pour-gym tune --calibrate-latency`` (``pour_gym/data/latency.yml``) so that the paper's
 #: controller, tuned at them off the grid, over-pours opaque liquids by about the paper's 2 mm.
@@ -109,7 +111,8 @@ class PourEnv(gym.Env):
     * ``initial_volume_ml``, ``target_height_mm``: float or None (sampled).
     * ``initial_cup_height_mm``: pre-fill, mm (default 0; the paper's experiment: 10-30).
     * ``control_hz``: control rate, Hz (default 10).
-    * ``render_mode``: None | "rgb_array" (the camera's full 640x480 colour view).
+    * ``render_mode``: None | "rgb_array". ``render_view``: "side" (default: the scene from the
+      side with the liquid drawn, 320x320) | "camera" (the RGB-D camera's 640x480 colour view).
     * ``max_wrist_speed``: rad/s at action 1 (default 1.0).
     * ``success_tolerance_mm`` (5), ``max_spill_ml`` (5), ``max_spill_end_ml`` (50).
     * ``sensor_dropout``: probability that a control step's frame yields no measurement; the
@@ -158,9 +161,14 @@ class PourEnv(gym.Env):
         liquid_model: str = "particles",
         sensing_latency_s: float = SENSING_LATENCY_S,
         actuation_latency_s: float = ACTUATION_LATENCY_S,
+        render_view: str = "side",
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        if render_view not in RENDER_VIEWS:
+            raise ValueError(
+                f"render_view must be one of {', '.join(RENDER_VIEWS)}, got {render_view!r}"
+            )
         if not 1.0 <= control_hz <= 60.0:
             raise ValueError(f"control_hz must be in [1, 60] Hz, got {control_hz}")
         if not 0.0 <= sensor_dropout < 1.0:
@@ -172,6 +180,8 @@ class PourEnv(gym.Env):
             if not 0.0 <= val <= 2.0:
                 raise ValueError(f"{name} must be in [0, 2] s, got {val}")
         self.render_mode = render_mode
+        self.render_view = render_view
+        self._side: SideView | None = None
         self._fixed = {
             "liquid": liquid,
             "bottle": bottle,
@@ -298,6 +308,10 @@ class PourEnv(gym.Env):
     def render(self):
         if self.render_mode != "rgb_array" or self.world is None:
             return None
+        if self.render_view == "side":
+            if self._side is None or self._side.world is not self.world:
+                self._side = SideView(self.world)
+            return self._side.render()
         frame = self.sensing.sensor.capture(self.world.liquid.view(), np.random.default_rng(0),
                                             full=True)  # fmt: skip
         return frame.rgb
@@ -307,6 +321,7 @@ class PourEnv(gym.Env):
             self.world.close()
             self.world = None
             self.sensing = None
+            self._side = None
             self._world_key = None
 
     # ------------------------------------------------------------------ helpers

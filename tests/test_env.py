@@ -118,12 +118,41 @@ def test_scripted_open_loop_pour_raises_height_and_ends():
     assert "is_success" in info and "reward_progress" in info
 
 
-def test_render_rgb_array():
-    env = gym.make("Pour-v0", render_mode="rgb_array", **FIXED)
+def test_render_rgb_array_side_and_camera_views():
+    from pour_gym.world.catalog import get_cup
+
+    env = gym.make("Pour-v0", render_mode="rgb_array", render_view="camera", **FIXED)
     env.reset(seed=0)
     img = env.render()
     assert img.shape == (480, 640, 3) and img.dtype == np.uint8
+    # The cup's colour where its bottom centre projects (the image centre, the camera's aim).
+    cup_rgb = 255 * np.array(get_cup(FIXED["cup"]).color[:3])
+    assert np.abs(img[235:245, 315:325].reshape(-1, 3).mean(0) - cup_rgb).max() < 60
     env.close()
+    env = gym.make("Pour-v0", render_mode="rgb_array", liquid_model="flow", **FIXED)
+    env.reset(seed=0)
+    first = env.render()
+    assert first.shape == (320, 320, 3)
+    for _ in range(40):
+        env.step(np.array([0.5], np.float32))
+    assert np.mean(env.render() != first) > 0.02  # the bottle has moved, liquid is drawn
+    env.close()
+
+
+def test_record_video_wrapper_writes_an_episode(tmp_path):
+    from gymnasium.wrappers import RecordVideo
+
+    env = gym.make("Pour-v0", render_mode="rgb_array", liquid_model="flow",
+                   max_episode_steps=30, **FIXED)  # fmt: skip
+    env = RecordVideo(env, str(tmp_path), episode_trigger=lambda e: True, disable_logger=True)
+    env.reset(seed=0)
+    done = False
+    while not done:
+        _, _, term, trunc, _ = env.step(np.array([0.5], np.float32))
+        done = term or trunc
+    env.close()
+    videos = list(tmp_path.glob("*.mp4"))
+    assert len(videos) == 1 and videos[0].stat().st_size > 1000
 
 
 def test_depth_observation():

@@ -190,3 +190,25 @@ def test_interrupted_run_resumes_to_the_same_rows(tmp_path):
     assert (b / "pours.csv").read_text() == "".join(lines)
     assert [r["error_mm"] for r in resumed] == [r["error_mm"] for r in full]
     assert "resumed" in (b / "summary.md").read_text()
+
+
+@pytest.mark.skipif(__import__("importlib").util.find_spec("ray") is None,
+                    reason="ray not installed (pip install 'pour_gym[ray]')")  # fmt: skip
+def test_ray_backend_gives_the_rows_of_the_process_pool(tmp_path):
+    _, local = _evaluate(tmp_path, "local", "--liquid-model", "flow", "--workers", "2")
+    _, ray_rows = _evaluate(tmp_path, "ray", "--liquid-model", "flow", "--workers", "2",
+                            "--backend", "ray")  # fmt: skip
+    key = lambda r: (r["liquid"], r["seed"])  # noqa: E731
+    assert sorted(ray_rows, key=key) == sorted(local, key=key)
+
+
+@pytest.mark.parametrize(
+    "args, match",
+    [
+        (["--backend", "dask"], "unknown backend 'dask'; valid: local, ray"),
+        (["--backend", "ray", "--address", "127.0.0.1:1"], "no Ray cluster answers there"),
+    ],
+)
+def test_backend_bad_input_is_one_line_exit_2(tmp_path, args, match):
+    r = _cli("evaluate", "--liquid-model", "flow", "--out", tmp_path / "x", *args)
+    assert r.returncode == 2 and match in r.stderr and "Traceback" not in r.stderr

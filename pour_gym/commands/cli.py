@@ -55,6 +55,22 @@ def _train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _record(args: argparse.Namespace) -> int:
+    from pour_gym.commands.record import record
+
+    task = {"liquid": args.liquid, "bottle": args.bottle, "cup": args.cup,
+            "initial_volume_ml": args.volume, "target_height_mm": args.target,
+            "initial_cup_height_mm": args.prefill}  # fmt: skip
+    res = record(args.out, agent=args.agent, task=task, liquid_model=args.liquid_model,
+                 seed=args.seed, fps=args.fps, max_s=args.max_seconds,
+                 every=args.every)  # fmt: skip
+    print(
+        f"wrote {args.out}: {res['frames']} frames of {res['size'][0]}x{res['size'][1]}, "
+        f"final error {res['error_mm']:+.2f} mm"
+    )
+    return 0
+
+
 def _tune(args: argparse.Namespace) -> int:
     from pour_gym.commands.tune import main as tune_main
 
@@ -87,6 +103,8 @@ def _evaluate(args: argparse.Namespace) -> int:
         args.grid,
         args.resume,
         args.liquid_model,
+        args.backend,
+        args.address,
     )
     return 0
 
@@ -145,6 +163,10 @@ def build_parser() -> argparse.ArgumentParser:
         choices=["particles", "flow"],
         help="particles (Position Based Fluids) or flow (reduced-order, fast)",
     )
+    e.add_argument("--backend", default="local", help="local (process pool) or ray")
+    e.add_argument("--address", default=None,
+                   help="Ray cluster to join, host:port or auto (--backend ray; default: a "
+                   "local Ray with --workers CPUs)")  # fmt: skip
     e.set_defaults(func=_evaluate)
     r = sub.add_parser("report", help="rebuild summary.md and figures from a run's pours.csv")
     r.add_argument("out", help="the --out folder of a finished evaluate run")
@@ -162,6 +184,21 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--resume", action="store_true", help="continue from the latest checkpoint")
     tr.add_argument("--tensorboard", action="store_true", help="also log to OUT/tensorboard")
     tr.set_defaults(func=_train)
+    rc = sub.add_parser("record", help="one pour as a video: side view, depth crop, heights")
+    rc.add_argument("--out", required=True, help="FILE.gif or FILE.mp4")
+    rc.add_argument("--agent", default="p-controller", help="as for evaluate")
+    rc.add_argument("--liquid", default=None)
+    rc.add_argument("--bottle", default=None)
+    rc.add_argument("--cup", default=None)
+    rc.add_argument("--volume", type=float, default=None, help="initial volume, ml")
+    rc.add_argument("--target", type=float, default=None, help="target height, mm")
+    rc.add_argument("--prefill", type=float, default=0.0, help="initial cup height, mm")
+    rc.add_argument("--liquid-model", default="flow", choices=["particles", "flow"])
+    rc.add_argument("--seed", type=int, default=0)
+    rc.add_argument("--fps", type=float, default=10.0)
+    rc.add_argument("--every", type=int, default=1, help="keep every n-th control step")
+    rc.add_argument("--max-seconds", type=float, default=60.0, help="longest recording, s")
+    rc.set_defaults(func=_record)
     t = sub.add_parser("tune", help="tune the P-controller's gains off the evaluation grid")
     t.add_argument("--agent", default="p-controller", help="p-controller or p-controller-lead")
     t.add_argument("--liquid-model", default="flow", choices=["particles", "flow"])

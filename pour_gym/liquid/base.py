@@ -118,6 +118,11 @@ class LiquidModel(ABC):
     def cup_surface_mm(self) -> float | None:
         """Height of the model's own liquid surface in the cup above its floor, mm (None: dry)."""
 
+    @property
+    @abstractmethod
+    def particle_radius(self) -> float:
+        """Radius of one entry of :meth:`positions` as drawn, m."""
+
     @abstractmethod
     def _stream(self) -> tuple[np.ndarray, float]:
         """The falling stream as the camera sees it: (K, 3) world points, m, and their radius."""

@@ -364,6 +364,10 @@ class FlowLiquid(LiquidModel):
         """Height of the (flat) surface in the cup above its floor, mm, or None when dry."""
         return float(self.cup.height_mm(self.cup_ml)) if self.cup_ml > 0 else None
 
+    @property
+    def particle_radius(self) -> float:
+        return STREAM_RADIUS
+
     def _stream(self) -> tuple[np.ndarray, float]:
         """The stream drawn as the particle liquid draws its own: spheres of the particles'
         2.5 mm radius, 5 mm apart along the parcels' path (consecutive parcels left the bottle

@@ -357,5 +357,9 @@ class ParticleLiquid(LiquidModel):
         last = np.r_[keys[1:] != keys[:-1], True]
         return float((np.median(h[last]) + 0.5 * self._spacing) * 1e3)
 
+    @property
+    def particle_radius(self) -> float:
+        return 0.5 * self._spacing
+
     def _stream(self) -> tuple[np.ndarray, float]:
         return self._x[self._region == K.REGION_FLIGHT], 0.5 * self._spacing

@@ -15,6 +15,7 @@ from pour_gym.commands.evaluate.grid import PourSpec, expand, load_grid, validat
 from pour_gym.commands.evaluate.report import compare, report, summarize, write_outputs
 from pour_gym.commands.evaluate.runner import (
     CSV_COLUMNS,
+    check_backend,
     read_pours_csv,
     run_grid,
     run_info,
@@ -39,8 +40,8 @@ __all__ = [
 
 
 def main(agent: str, experiment: str, pours: int | None, workers: int, out: str,
-         grid_path: str | None = None, resume: bool = False,
-         liquid_model: str = "particles") -> list[dict]:  # fmt: skip
+         grid_path: str | None = None, resume: bool = False, liquid_model: str = "particles",
+         backend: str = "local", address: str | None = None) -> list[dict]:  # fmt: skip
     """Run an evaluation and write its outputs into ``out`` (see the module docstring).
 
     Args:
@@ -52,6 +53,8 @@ def main(agent: str, experiment: str, pours: int | None, workers: int, out: str,
         grid_path: experiment grid YAML (None: the packaged paper grid).
         resume: finish an interrupted run in ``out`` (its ``pours.partial.csv``).
         liquid_model: ``"particles"`` or ``"flow"``.
+        backend: ``local`` (process pool) or ``ray`` (each pour a Ray task).
+        address: A Ray cluster to join (``ray`` only; default: a local Ray).
     """
     from agents.loader import load_agent
     from pour_gym.world.world import LIQUID_MODELS
@@ -60,6 +63,7 @@ def main(agent: str, experiment: str, pours: int | None, workers: int, out: str,
         raise ValueError(
             f"unknown liquid model {liquid_model!r}; valid: {', '.join(LIQUID_MODELS)}"
         )
+    check_backend(backend, address)
     if workers < 1:
         raise ValueError(f"--workers must be >= 1, got {workers}")
     grid = load_grid(grid_path)
@@ -73,14 +77,13 @@ def main(agent: str, experiment: str, pours: int | None, workers: int, out: str,
             "or choose another --out"
         )
     t0 = time.perf_counter()
-    rows = run_grid(
-        specs, agent, workers, partial, liquid_model, run_info(agent, liquid_model, grid)
-    )
+    info = run_info(agent, liquid_model, grid)
+    rows = run_grid(specs, agent, workers, partial, liquid_model, info, backend, address)
     wall = time.perf_counter() - t0
     command = " ".join(["pour-gym", *sys.argv[1:]]) if sys.argv[1:] else "pour-gym evaluate"
     config = {"grid": grid, "args": {"agent": agent, "experiment": experiment, "pours": pours,
                                      "workers": workers, "out": out, "liquid_model": liquid_model,
-                                     "resume": resume}}  # fmt: skip
+                                     "resume": resume, "backend": backend}}  # fmt: skip
     text = write_outputs(Path(out), rows, config, command, wall)
     partial.unlink()
     partial.with_name(partial.name + ".json").unlink(missing_ok=True)

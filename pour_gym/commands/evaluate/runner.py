@@ -135,8 +135,63 @@ def write_rows(path: Path, rows: list[dict]) -> None:
             w.writerow({k: r[k] for k in CSV_COLUMNS})
 
 
-def _results(jobs: list, workers: int):
-    """Rows of the jobs as they finish (local process pool)."""
+BACKENDS = ("local", "ray")
+
+
+def check_backend(backend: str, address: str | None) -> None:
+    """Fail early, in one line, on a backend that cannot run here.
+
+    Raises:
+        ValueError: on an unknown backend, ray not installed, or an unreachable ``address``.
+    """
+    if backend not in BACKENDS:
+        raise ValueError(f"unknown backend {backend!r}; valid: {', '.join(BACKENDS)}")
+    if backend == "local":
+        if address:
+            raise ValueError("--address is for --backend ray")
+        return
+    import importlib.util
+
+    if importlib.util.find_spec("ray") is None:
+        raise ValueError('--backend ray needs ray: pip install "pour_gym[ray]"')
+    if address and address != "auto":
+        import socket
+
+        host, _, port = address.rpartition(":")
+        try:
+            with socket.create_connection((host or "127.0.0.1", int(port)), timeout=3):
+                pass
+        except (OSError, ValueError) as err:
+            raise ValueError(f"--address {address}: no Ray cluster answers there ({err})") from None
+
+
+def _ray_results(jobs: list, workers: int, address: str | None):
+    """Rows of the jobs as they finish, each pour a Ray task (one CPU each)."""
+    import ray
+
+    if not ray.is_initialized():
+        if address:
+            ray.init(address=address, log_to_driver=False)
+        else:
+            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+    task = ray.remote(num_cpus=1)(_worker)
+    pending = [task.remote(j) for j in jobs]
+    try:
+        while pending:
+            done, pending = ray.wait(pending, num_returns=1)
+            yield ray.get(done[0])
+    finally:
+        for ref in pending:
+            ray.cancel(ref)
+        if not address:
+            ray.shutdown()
+
+
+def _results(jobs: list, workers: int, backend: str = "local", address: str | None = None):
+    """Rows of the jobs as they finish (local process pool, or Ray)."""
+    if backend == "ray":
+        yield from _ray_results(jobs, workers, address)
+        return
     if workers <= 1:
         for j in jobs:
             yield _worker(j)
@@ -147,11 +202,14 @@ def _results(jobs: list, workers: int):
 
 
 def run_grid(specs: list[PourSpec], agent: str, workers: int, partial: Path | None = None,
-             liquid_model: str = "particles", info: dict | None = None) -> list[dict]:  # fmt: skip
+             liquid_model: str = "particles", info: dict | None = None, backend: str = "local",
+             address: str | None = None) -> list[dict]:  # fmt: skip
     """Run the pours; each finished row is appended to ``partial`` at once, so nothing is lost.
 
     Rows already in ``partial`` (from an interrupted run with the same ``info``: agent, liquid
-    model, grid) are not rerun. Returns the rows in the order of ``specs``.
+    model, grid) are not rerun, whichever backend ran them (``local`` process pool or ``ray``,
+    at ``address`` or on a local Ray with ``workers`` CPUs). Returns the rows in the order of
+    ``specs``.
 
     Raises:
         ValueError: if ``partial`` was written by a run with another ``info``.
@@ -181,7 +239,7 @@ def run_grid(specs: list[PourSpec], agent: str, workers: int, partial: Path | No
     writer = csv.DictWriter(fh, fieldnames=CSV_COLUMNS) if fh is not None else None
     bar = tqdm(total=len(specs), initial=len(specs) - len(jobs), desc="pours", unit="pour")
     try:
-        for row in _results(jobs, workers):
+        for row in _results(jobs, workers, backend, address):
             done[_spec_key(row)] = row
             if writer is not None:
                 writer.writerow({k: row[k] for k in CSV_COLUMNS})
