@@ -39,8 +39,24 @@ def _rollout(seed, n=12, **kwargs):
     return out
 
 
+def _pour_rollout(seed):
+    """Past the onset: liquid in flight, in the cup, measured."""
+    env = gym.make("Pour-v0", liquid_model="flow", **FIXED)
+    obs, info = env.reset(seed=seed)
+    out = [obs.tobytes()]
+    for k in range(50):
+        obs, r, term, trunc, info = env.step(np.array([0.6 if k < 30 else -1.0], np.float32))
+        out += [obs.tobytes(), repr(r), repr(sorted(info.items()))]
+    env.close()
+    return out, info
+
+
 def test_same_seed_same_everything():
     assert _rollout(3) == _rollout(3)
+    a, info = _pour_rollout(5)
+    assert info["cup_ml"] > 20.0  # it poured, and was measured on the way
+    assert a == _pour_rollout(5)[0]
+    assert a != _pour_rollout(6)[0]
 
 
 def test_same_seed_same_everything_across_processes():
@@ -86,12 +102,24 @@ def test_vector_envs_run():
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
-    venv = gym.make_vec("Pour-v0", num_envs=2, vectorization_mode="async", **FIXED)
+    venv = gym.make_vec("Pour-v0", num_envs=2, vectorization_mode="async", liquid_model="flow",
+                        **FIXED)  # fmt: skip
     obs, _ = venv.reset(seed=1)
     assert obs.shape == (2, 9)
-    obs, r, term, trunc, info = venv.step(np.ones((2, 1), np.float32))
+    vec = [obs]
+    for _ in range(25):
+        obs, r, term, trunc, info = venv.step(np.full((2, 1), 0.6, np.float32))
+        vec.append(obs)
     assert r.shape == (2,)
     venv.close()
+    # Each sub-env is the single env with the seed gymnasium gives it (seed + index).
+    for i in range(2):
+        env = gym.make("Pour-v0", liquid_model="flow", **FIXED)
+        single = [env.reset(seed=1 + i)[0]]
+        for _ in range(25):
+            single.append(env.step(np.array([0.6], np.float32))[0])
+        env.close()
+        assert np.array_equal(np.array(single), np.array(vec)[:, i])
     # "module:id" makes each subprocess import pour_gym (which registers Pour-v0).
     sb3 = make_vec_env("pour_gym:Pour-v0", n_envs=2, vec_env_cls=SubprocVecEnv, env_kwargs=FIXED,
                        seed=0)  # fmt: skip
@@ -232,3 +260,105 @@ def test_latency_zero_is_no_delay_and_delays_shift_the_readings():
     ang2 = [o[OBS_INDEX["wrist_angle"]] for o, _ in act]
     assert ang2[2] == 0.0 and ang2[3] > 0.0
     assert np.allclose(ang2[2:40], ang[:38], atol=1e-6)
+
+
+def _fixed_env(**kw):
+    return gym.make("Pour-v0", liquid_model="flow", **{**FIXED, **kw}).unwrapped
+
+
+def test_reward_terms_success_and_episode_ends():
+    # A careful P-controller pour: success, the terminal formula on the final error.
+    from agents.p_controller import PController
+    from pour_gym.task import FAILURE_REWARD, REWARD_TERMS, TIME_PER_STEP
+
+    env = _fixed_env()
+    obs, _ = env.reset(seed=0)
+    pc, st, done, total, terms = PController(), None, False, 0.0, []
+    while not done:
+        a, st = pc.predict(obs, st)
+        obs, r, term, trunc, info = env.step(a)
+        terms.append(info)
+        total += r
+        done = term or trunc
+        assert r == pytest.approx(sum(info[k] for k in REWARD_TERMS))
+        assert info["reward_time"] == TIME_PER_STEP
+    err = abs(info["true_height_mm"] - info["target_height_mm"])
+    assert term and info["is_success"] == (err <= 5.0)
+    assert info["reward_terminal"] == pytest.approx(max(0.0, 10.0 * (1 - err / 10.0)))
+    assert all(t["reward_terminal"] == 0.0 for t in terms[:-1])
+    # Pouring everything into a small target overflows the text cup: -10, terminated, failure.
+    env = _fixed_env(initial_volume_ml=450.0, target_height_mm=20.0)
+    env.reset(seed=0)
+    for _ in range(400):  # hold the bottle at 100 deg, over the cup
+        angle = env.world.wrist_angle
+        a = np.clip(4.0 * (np.radians(100.0) - angle), -1, 1)
+        _, r, term, trunc, info = env.step(np.array([a], np.float32))
+        if term:
+            break
+    assert term and not info["is_success"] and info["reward_terminal"] == FAILURE_REWARD
+    assert info["cup_ml"] >= 0.98 * env.world.cup.capacity_ml
+    env.close()
+
+
+def test_large_spill_ends_and_wrist_limit_and_time_limit():
+    from pour_gym.task import FAILURE_REWARD
+
+    # A bottle held far from the cup spills onto the table.
+    env = _fixed_env(max_spill_end_ml=10.0)
+    env.reset(seed=0)
+    env.world.scene.cup_pose = env.world.scene.cup_pose  # the cup stays; the stream misses:
+    env.world.liquid.cup_pose = type(env.world.liquid.cup_pose)(
+        np.array([0.3, 0.3, 0.0]), np.eye(3))  # fmt: skip
+    env.world.liquid._consts = (*env.world.liquid._consts[:8], np.array([0.3, 0.3, 0.0]),
+                                *env.world.liquid._consts[9:])  # fmt: skip
+    for _ in range(300):
+        _, r, term, trunc, info = env.step(np.array([1.0], np.float32))
+        assert info["wrist_angle_rad"] <= 2.4 + 0.02  # the joint limit
+        if term:
+            break
+    assert term and info["spilled_ml"] > 10.0 and info["reward_terminal"] == FAILURE_REWARD
+    env.close()
+    # Holding still never ends the pour: the 600-step limit truncates.
+    env = gym.make("Pour-v0", liquid_model="flow", **FIXED)
+    env.reset(seed=0)
+    steps, trunc = 0, False
+    while not trunc:
+        _, _, term, trunc, _ = env.step(np.array([0.0], np.float32))
+        steps += 1
+        assert not term
+    assert steps == 600
+    env.close()
+
+
+def test_env_arguments_act():
+    # control_hz: the step's duration.
+    env = _fixed_env(control_hz=20.0)
+    env.reset(seed=0)
+    assert env.world.control_dt == pytest.approx(0.05, abs=1e-3)
+    env.close()
+    # max_wrist_speed: the wrist turns half as far in the same steps at half the speed.
+    angles = []
+    for speed in (1.0, 0.5):
+        env = _fixed_env(max_wrist_speed=speed)
+        env.reset(seed=0)
+        for _ in range(15):
+            _, _, _, _, info = env.step(np.array([1.0], np.float32))
+        angles.append(info["wrist_angle_rad"])
+        env.close()
+    assert angles[1] == pytest.approx(0.5 * angles[0], rel=0.1)
+    # reset options override the constructor's task for one episode.
+    env = _fixed_env()
+    over = {"cup": "blue", "target_height_mm": 45.0, "initial_volume_ml": 400.0}
+    _, info = env.reset(seed=0, options=over)
+    assert info["cup"] == "blue" and info["target_height_mm"] == 45.0
+    _, info = env.reset(seed=0)
+    assert info["cup"] == FIXED["cup"]
+    env.close()
+    # particle_spacing: a finer liquid has more particles.
+    fine = gym.make("Pour-v0", particle_spacing=0.004, **FIXED).unwrapped
+    coarse = gym.make("Pour-v0", particle_spacing=0.006, **FIXED).unwrapped
+    fine.reset(seed=0)
+    coarse.reset(seed=0)
+    assert fine.world.liquid.n > 2 * coarse.world.liquid.n
+    fine.close()
+    coarse.close()

@@ -65,8 +65,9 @@ def test_onset_angle_matches_the_particles():
 
 def _delivery_time(recs, volume, ml):
     out = np.array([volume - r.volumes.bottle_ml for r in recs])
+    assert out.max() >= ml, f"only {out.max():.1f} of {ml} ml left the bottle"
     k = int(np.argmax(out > 1.0))
-    return (int(np.argmax(out >= ml)) - k) * 0.1
+    return (int(np.argmax(out >= ml)) - k) * (recs[1].t - recs[0].t)
 
 
 def test_pouring_behaviour():

@@ -82,3 +82,15 @@ def test_unknown_names():
         get_cup("mug")
     with pytest.raises(ValueError, match="small_opening, wide_opening"):
         get_bottle("jar")
+
+
+@pytest.mark.parametrize("name", sorted(CUPS) + sorted(BOTTLES))
+def test_capacity_is_the_closed_form_frustum_volume(name):
+    c = get_cup(name) if name in CUPS else get_bottle(name)
+    z, r = np.asarray(c.profile_z), np.asarray(c.profile_r)
+    exact = sum(np.pi * (z1 - z0) * (r0 * r0 + r0 * r1 + r1 * r1) / 3.0
+                for z0, z1, r0, r1 in zip(z[:-1], z[1:], r[:-1], r[1:], strict=True))  # fmt: skip
+    assert c.capacity_ml == pytest.approx(exact * 1e6, rel=1e-6)
+    # Half the height of a straight cylinder section holds half its volume.
+    if len(z) == 2 and r[0] == r[1]:
+        assert c.volume_ml(z[1] * 500) == pytest.approx(exact * 5e5, rel=1e-4)

@@ -62,6 +62,9 @@ def _table1(liquid):
 
 def test_table1_water():
     r = _table1("water")
+    assert r["detected"] == 200  # every frame measured, none dropped silently
+    # The corrected mean is the raw mean through Eq. 1's factor (per frame, nearly constant).
+    assert r["mean"] == pytest.approx(r["factor"] * r["raw_mean"], rel=0.01)
     assert 15.0 <= r["raw_mean"] <= 22.0
     assert 56.0 <= r["mean"] <= 62.0
     assert abs(r["mean"] - r["true_mm"]) > 1e-3  # Eq. 1 approximates the traced sensor
@@ -72,6 +75,8 @@ def test_table1_water():
 
 def test_table1_milk():
     r = _table1("milk")
+    assert r["detected"] == 200
+    assert r["mean"] == r["raw_mean"]  # no Eq. 1 for an opaque liquid
     assert 58.5 <= r["raw_mean"] <= 62.0
     assert 0.05 <= r["raw_std"] <= 1.0
 
@@ -123,14 +128,20 @@ def test_occluding_bottle_gives_height_or_honest_nothing():
     sensor = RGBDSensor(world.scene, props)
     est = LiquidHeightEstimator(props.refractive_index, props.transparent, world.cup.floor_z)
     est.find_cup(sensor.capture(world.liquid.view(), rng, full=True), rng)
-    seen = 0
+    seen, occluded = 0, 0
+    d0 = sensor.capture(world.liquid.view(), rng).depth
     while world.wrist_angle < np.radians(100):  # the neck passes over the cup and pours
         world.step(1.0)
-        m = est.measure(sensor.capture(world.liquid.view(), rng))
+        frame = sensor.capture(world.liquid.view(), rng)
+        m = est.measure(frame)
+        # Occluded: the bottle covers (is 2 cm nearer than) part of what was seen upright.
+        d = frame.depth
+        covered = np.mean((d > 0) & (d0 > 0) & (d < d0 - 0.02)) > 0.02
+        occluded += covered
         if m.detected:
             seen += 1
-            assert abs(m.height_mm - world.true_height_mm()) < 8.0
-    assert seen > 0
+            assert abs(m.height_mm - world.true_height_mm()) < (2.0 if covered else 8.0)
+    assert seen > 0 and occluded > 0
     world.close()
 
 
@@ -148,11 +159,22 @@ def test_same_seed_same_depth_image():
 
 def test_noise_free_camera_is_quantised_only():
     world = _settled("milk", "blue", 40.0)
-    sensor = RGBDSensor(world.scene, world.liquid_props, CameraConfig(noise=False))
+    cfg = CameraConfig(noise=False, renderer="tinyrenderer")
+    sensor = RGBDSensor(world.scene, world.liquid_props, cfg)
     view = world.liquid.view()
     a = sensor.capture(view, np.random.default_rng(1)).depth
-    b = sensor.capture(view, np.random.default_rng(2)).depth
-    assert np.array_equal(a, b)
+    valid = a > 0
+    assert valid.mean() > 0.5
+    fb = cfg.focal_px * cfg.baseline
+    steps = fb / a[valid] / cfg.subpixel
+    assert np.allclose(steps, np.round(steps), atol=1e-3)  # a whole number of 1/8 px
+    # ...and the step nearest the true depth of the (opaque, settled) scene: the table far from
+    # the cup reads its exact depth along each pixel's ray.
+    rays = sensor._pixel_rays(sensor.crop)
+    true_table = -sensor.C[2] / rays[..., 2]  # depth of the plane z = 0
+    corner = (slice(0, 5), slice(0, 5))
+    q = fb / (np.round(fb / true_table[corner] / cfg.subpixel) * cfg.subpixel)
+    assert np.abs(a[corner] - q).max() < 2.5e-3  # within one step (the renderer's sampling)
     world.close()
 
 

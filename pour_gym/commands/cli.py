@@ -61,8 +61,15 @@ def _record(args: argparse.Namespace) -> int:
     task = {"liquid": args.liquid, "bottle": args.bottle, "cup": args.cup,
             "initial_volume_ml": args.volume, "target_height_mm": args.target,
             "initial_cup_height_mm": args.prefill}  # fmt: skip
+    try:
+        size = tuple(int(x) for x in args.size.lower().split("x"))
+        assert len(size) == 2 and min(size) >= 60
+    except (ValueError, AssertionError):
+        raise ValueError(
+            f"--size must be WIDTHxHEIGHT (>= 60 px each), got {args.size!r}"
+        ) from None
     res = record(args.out, agent=args.agent, task=task, liquid_model=args.liquid_model,
-                 seed=args.seed, fps=args.fps, max_s=args.max_seconds,
+                 seed=args.seed, fps=args.fps, max_s=args.max_seconds, size=size,
                  every=args.every)  # fmt: skip
     print(
         f"wrote {args.out}: {res['frames']} frames of {res['size'][0]}x{res['size'][1]}, "
@@ -197,6 +204,7 @@ def build_parser() -> argparse.ArgumentParser:
     rc.add_argument("--seed", type=int, default=0)
     rc.add_argument("--fps", type=float, default=10.0)
     rc.add_argument("--every", type=int, default=1, help="keep every n-th control step")
+    rc.add_argument("--size", default="960x320", help="frame size WIDTHxHEIGHT, px")
     rc.add_argument("--max-seconds", type=float, default=60.0, help="longest recording, s")
     rc.set_defaults(func=_record)
     t = sub.add_parser("tune", help="tune the P-controller's gains off the evaluation grid")

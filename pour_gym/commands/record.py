@@ -50,7 +50,7 @@ def record(out: str | Path, agent: str = "p-controller", task: dict | None = Non
         ValueError: on an extension other than .gif or .mp4, or a bad agent or task.
     """
     import gymnasium as gym
-    import imageio.v2 as imageio
+    import imageio.v2 as imageio  # MP4 through its ffmpeg plugin
     from tqdm import tqdm
 
     import pour_gym  # noqa: F401
@@ -95,7 +95,13 @@ def record(out: str | Path, agent: str = "p-controller", task: dict | None = Non
     plt.close(fig)
     out.parent.mkdir(parents=True, exist_ok=True)
     if out.suffix.lower() == ".gif":
-        imageio.mimsave(out, frames, duration=1000.0 / fps, loop=0)
+        from PIL import Image
+
+        # 64 colours per frame keep a pour GIF to a few hundred kB (the panels are flat colours).
+        ims = [Image.fromarray(f).quantize(colors=64, method=Image.Quantize.MEDIANCUT)
+               for f in frames]  # fmt: skip
+        ims[0].save(out, save_all=True, append_images=ims[1:], duration=int(1000 / fps), loop=0,
+                    optimize=True)  # fmt: skip
     else:
         imageio.mimsave(out, frames, fps=fps, macro_block_size=1)
     return {
