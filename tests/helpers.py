@@ -37,3 +37,13 @@ def onset_angle(volume_ml: float, bottle: str = "small_opening") -> float:
         return float("nan")
     finally:
         world.close()
+
+
+def after_flow(recs):
+    """From the step where the bottle stops losing liquid (the outflow has ended, the wrist is
+    on its way back): (that step, liquid in flight then, cup volumes)."""
+    bottle = np.array([r.volumes.bottle_ml for r in recs])
+    back = [r.phase for r in recs].index("back")
+    stop = next(i for i in range(back, len(recs) - 1) if bottle[i + 1] >= bottle[i] - 1e-9)
+    cup = np.array([r.volumes.cup_ml for r in recs])
+    return stop, recs[stop].volumes.flight_ml, cup

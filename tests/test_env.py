@@ -362,3 +362,22 @@ def test_env_arguments_act():
     assert fine.world.liquid.n > 2 * coarse.world.liquid.n
     fine.close()
     coarse.close()
+
+
+def test_a_custom_cup_and_liquid_pour_and_are_seen():
+    from pour_gym import Container, Liquid
+
+    mug = Container(
+        "mug", profile_z=(0.0, 0.09), profile_r=(0.033, 0.033), color=(0.8, 0.1, 0.1, 1)
+    )
+    syrup = Liquid("syrup", 1300.0, 0.2, 1.45, False, (0.6, 0.3, 0.1))
+    env = gym.make("Pour-v0", liquid_model="flow", liquid=syrup, cup=mug, bottle="wide_opening",
+                   initial_volume_ml=400.0, target_height_mm=40.0)  # fmt: skip
+    obs, info = env.reset(seed=0)
+    assert info["cup"] == "mug" and info["liquid"] == "syrup"
+    for k in range(40):
+        obs, _, _, _, info = env.step(np.array([0.7 if k < 25 else -1.0], np.float32))
+    assert info["cup_ml"] > 30.0
+    # Opaque: the camera sees the surface, so the measurement follows the truth.
+    assert info["measured_height_mm"] == pytest.approx(info["true_height_mm"], abs=3.0)
+    env.close()

@@ -4,7 +4,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env as gym_check_env
-from helpers import onset_angle, scripted_pour
+from helpers import after_flow, onset_angle, scripted_pour
 
 import pour_gym  # noqa: F401
 from pour_gym.commands.pours import tilt_hold_back
@@ -77,10 +77,9 @@ def test_pouring_behaviour():
     t_w, t_wide, t_oil = (_delivery_time(r, 400.0, 100.0) for r in (water, wide, oil))
     assert t_wide < 0.8 * t_w
     assert t_oil >= 1.3 * t_w
-    phases = [r.phase for r in water]
-    stop = phases.index("back")
-    cup = np.array([r.volumes.cup_ml for r in water])
-    assert cup[stop + 2] > cup[stop]  # still arriving after the wrist turned back
+    stop, flying, cup = after_flow(water)
+    # The bottle has stopped pouring; liquid in the air still arrives.
+    assert flying > 0.1 and cup[stop + 2] > cup[stop]
     assert water[-1].volumes.flight_ml == 0.0
     assert cup[-10:].max() == cup[-10:].min()
     assert max(r.volumes.spilled_ml for r in water) == 0.0

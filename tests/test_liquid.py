@@ -135,3 +135,49 @@ def test_custom_liquid():
     assert set(LIQUIDS) == {"water", "carbonated_water", "olive_oil", "milk", "orange_juice"}
     with pytest.raises(ValueError, match="viscosity"):
         Liquid("bad", 1000.0, -1.0, 1.33, True)
+
+
+def _in_wall(container, pose, pts):
+    """Points inside a container's wall material (between the skins, or in its bottom)."""
+    loc = pose.inverse_apply(pts)
+    rho, z = np.hypot(loc[:, 0], loc[:, 1]), loc[:, 2]
+    h = z - container.bottom_thickness
+    inside_h = (h >= 0) & (h <= container.inner_height)
+    skin = inside_h & (rho > container.inner_radius(h)) & (rho < container.outer_radius(h))
+    bottom = (z >= 0) & (z < container.bottom_thickness) & (rho < container.outer_radius(0.0))
+    return skin | bottom
+
+
+def test_region_labels_match_an_independent_geometric_test_mid_pour():
+    """The four regions are counts of labels, so their sum is exact by construction; here the
+    labels are checked against the positions, and no particle sits inside wall material."""
+    world = PourWorld("water", "small_opening", "blue")
+    world.reset(350.0)
+    checked = 0
+    for k in range(60):
+        world.step(1.0 if world.wrist_angle < np.radians(105) else 0.0)
+        if k % 10:
+            continue
+        x, reg = world.liquid.positions(), world.liquid.regions()
+        bp, cp = world.bottle_pose(), world.scene.cup_pose
+        in_b, in_c = (_inside_or_above(world.liquid, c, p) for c, p in
+                      ((world.bottle, bp), (world.cup, cp)))  # fmt: skip
+        cav_b = world.bottle.in_cavity(*_rho_z(bp, x))
+        cav_c = world.cup.in_cavity(*_rho_z(cp, x))
+        assert np.all(cav_b[reg == 0]) and np.all(cav_c[reg == 2])
+        flight = reg == 1
+        assert not np.any((cav_b | cav_c)[flight])
+        sp = x[reg == 3]  # spilled: down on the table outside the cup, or out of the scene
+        assert np.all((sp[:, 2] < 0.004) | (np.abs(sp[:, :2]).max(axis=1) > 1.0))
+        walls = _in_wall(world.bottle, bp, x) | _in_wall(world.cup, cp, x)
+        assert walls.sum() == 0, f"{walls.sum()} particles inside wall material"
+        assert in_b.any() and (in_b | in_c).mean() > 0.5
+        checked += 1
+    assert world.volumes().flight_ml + world.volumes().cup_ml > 20.0  # it was pouring
+    assert checked == 6
+    world.close()
+
+
+def _rho_z(pose, pts):
+    loc = pose.inverse_apply(pts)
+    return np.hypot(loc[:, 0], loc[:, 1]), loc[:, 2]

@@ -1,7 +1,7 @@
 """It pours like a liquid: onset, head, neck, opening, viscosity, after-flow."""
 
 import numpy as np
-from helpers import onset_angle, scripted_pour
+from helpers import after_flow, onset_angle, scripted_pour
 
 
 def _outflow(recs, volume):
@@ -60,10 +60,9 @@ def test_olive_oil_pours_slower_than_water():
 def test_liquid_keeps_arriving_after_tilt_back_then_stops():
     recs, _ = scripted_pour("water", "small_opening", 400.0, 95.0, 2.0)
     phases = [r.phase for r in recs]
-    stop = phases.index("back")  # the STOP POUR moment
-    cup = np.array([r.volumes.cup_ml for r in recs])
+    stop, flying, cup = after_flow(recs)  # the bottle has stopped losing liquid
     flight = np.array([r.volumes.flight_ml for r in recs])
-    assert cup[stop + 2] > cup[stop]  # still arriving after the wrist turned back
+    assert flying > 0.1 and cup[stop + 2] > cup[stop]  # the stream still arrives
     upright = phases.index("settle")
     t_up = recs[upright].t
     later = [i for i, r in enumerate(recs) if r.t >= t_up + 2.0]

@@ -108,34 +108,90 @@ def bench_sensing(frames: int = 50) -> dict:  # the sensor sees the same view of
             "crop": f"{w.width}x{w.height}", "perception_filter_ms": perc * 1e3}  # fmt: skip
 
 
-def bench_env(episodes: int = 2, seed: int = 0, liquid_model: str = "particles") -> dict:
-    """Env steps/s of Pour-v0 (random tasks) over whole episodes with the P-controller."""
-    import gymnasium as gym
-
-    import pour_gym  # noqa: F401
+def _episodes(env, episodes: int, seed: int, policy: str) -> tuple[int, float, list, float]:
+    """Steps, step wall time, reset times and the split of the step time (share of the sensing)."""
     from agents.p_controller import PController
 
-    env = gym.make("Pour-v0", liquid_model=liquid_model)
+    u = env.unwrapped
+    rng = np.random.default_rng(seed)
     agent = PController()
-    steps, step_time, resets, sim = 0, 0.0, [], 0.0
+    steps, step_time, resets, sense = 0, 0.0, [], 0.0
     for ep in range(episodes):
         t0 = time.perf_counter()
         obs, info = env.reset(seed=seed + ep)
         resets.append(time.perf_counter() - t0)
+        sensing = u.sensing
+        step_fn = sensing.step
+
+        def timed(rng_, _f=step_fn):
+            nonlocal sense
+            t = time.perf_counter()
+            out = _f(rng_)
+            sense += time.perf_counter() - t
+            return out
+
+        sensing.step = timed  # the bench's own instrument, removed below
         state, done = None, False
         t0 = time.perf_counter()
         while not done:
-            action, state = agent.predict(obs, state)
+            if policy == "random":
+                action = rng.uniform(-1, 1, 1).astype(np.float32)
+            else:
+                action, state = agent.predict(obs, state)
             obs, _, term, trunc, info = env.step(action)
             steps += 1
             done = term or trunc
         step_time += time.perf_counter() - t0
+        del sensing.step
+    return steps, step_time, resets, sense
+
+
+def bench_env(episodes: int = 2, seed: int = 0, liquid_model: str = "particles",
+              policy: str = "p-controller") -> dict:  # fmt: skip
+    """Env steps/s of Pour-v0 (random tasks) over whole episodes, with the P-controller or
+    uniform random actions; reset time apart; the share of the sensing in a step."""
+    import gymnasium as gym
+
+    import pour_gym  # noqa: F401
+
+    env = gym.make("Pour-v0", liquid_model=liquid_model)
+    env.reset(seed=seed + 10_000)  # compile and load the caches outside the timing
+    steps, step_time, resets, sense = _episodes(env, episodes, seed, policy)
     dt = env.unwrapped.world.control_dt
     env.close()
-    sim = steps * dt
-    return {"liquid_model": liquid_model, "episodes": episodes, "steps": steps,
-            "steps_per_s": steps / step_time, "realtime_factor": sim / step_time,
-            "reset_s": float(np.mean(resets))}  # fmt: skip
+    return {"liquid_model": liquid_model, "episodes": episodes, "steps": steps, "policy": policy,
+            "steps_per_s": steps / step_time, "realtime_factor": steps * dt / step_time,
+            "reset_s": float(np.mean(resets)), "reset_median_s": float(np.median(resets)),
+            "sensing_ms": sense / steps * 1e3,
+            "rest_ms": (step_time - sense) / steps * 1e3}  # fmt: skip
+
+
+def bench_vec(steps: int = 2000, liquid_model: str = "flow", seed: int = 0) -> dict:
+    """A 2-process async vector env against one process, random actions, steps/s."""
+    import gymnasium as gym
+
+    import pour_gym  # noqa: F401
+
+    out = {}
+    for n in (1, 2):
+        venv = gym.make_vec("Pour-v0", num_envs=n, vectorization_mode="async",
+                            liquid_model=liquid_model)  # fmt: skip
+        venv.reset(seed=seed)
+        rng = np.random.default_rng(seed)
+        venv.step(rng.uniform(-1, 1, (n, 1)).astype(np.float32))
+        t0 = time.perf_counter()
+        for _ in range(steps // n):
+            venv.step(rng.uniform(-1, 1, (n, 1)).astype(np.float32))
+        out[n] = (steps // n) * n / (time.perf_counter() - t0)
+        venv.close()
+    return {"liquid_model": liquid_model, "one": out[1], "two": out[2], "scaling": out[2] / out[1]}
+
+
+def print_vec(r: dict) -> None:
+    print(f"vector env: gym.make_vec(async) liquid_model={r['liquid_model']}, random actions, "
+          "resets included")  # fmt: skip
+    print(f"  1 process steps/s           {r['one']:.1f}")
+    print(f"  2 processes steps/s         {r['two']:.1f}  ({r['scaling']:.2f}x)")
 
 
 def print_sensing(r: dict) -> None:
@@ -147,8 +203,10 @@ def print_sensing(r: dict) -> None:
 
 
 def print_env(r: dict) -> None:
-    print(f"env: Pour-v0 liquid_model={r['liquid_model']} (random tasks), P-controller, "
+    print(f"env: Pour-v0 liquid_model={r['liquid_model']} (random tasks), {r['policy']}, "
           f"{r['episodes']} episodes")  # fmt: skip
     print(f"  env steps/s                 {r['steps_per_s']:.2f}  ({r['steps']} steps)")
     print(f"  realtime factor             {r['realtime_factor']:.2f}")
-    print(f"  reset s (mean)              {r['reset_s']:.2f}")
+    print(f"  step ms: sensing / rest     {r['sensing_ms']:.2f} / {r['rest_ms']:.2f}")
+    print(f"  reset ms (mean, median)     {r['reset_s'] * 1e3:.1f}, "
+          f"{r['reset_median_s'] * 1e3:.1f}")  # fmt: skip

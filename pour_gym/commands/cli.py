@@ -10,7 +10,7 @@ import sys
 def _bench(args: argparse.Namespace) -> int:
     from pour_gym.commands import bench
 
-    parts = ["physics", "sensing", "env"] if args.part == "all" else [args.part]
+    parts = ["physics", "sensing", "env", "vec"] if args.part == "all" else [args.part]
     if "physics" in parts:
         bench.print_physics(
             bench.bench_physics(volume_ml=args.volume, liquid_model=args.liquid_model)
@@ -18,7 +18,11 @@ def _bench(args: argparse.Namespace) -> int:
     if "sensing" in parts:
         bench.print_sensing(bench.bench_sensing())
     if "env" in parts:
-        bench.print_env(bench.bench_env(episodes=args.episodes, liquid_model=args.liquid_model))
+        for policy in ("p-controller", "random"):
+            bench.print_env(bench.bench_env(episodes=args.episodes, liquid_model=args.liquid_model,
+                                            policy=policy))  # fmt: skip
+    if "vec" in parts:
+        bench.print_vec(bench.bench_vec(liquid_model="flow"))
     return 0
 
 
@@ -120,7 +124,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="pour-gym", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     b = sub.add_parser("bench", help="measure the speed of the simulation")
-    b.add_argument("--part", choices=["all", "physics", "sensing", "env"], default="all")
+    b.add_argument("--part", choices=["all", "physics", "sensing", "env", "vec"], default="all")
     b.add_argument("--episodes", type=int, default=2, help="env episodes to time")
     b.add_argument("--volume", type=float, default=400.0, help="initial volume, ml")
     b.add_argument("--liquid-model", default="particles", choices=["particles", "flow"])
