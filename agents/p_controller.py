@@ -60,7 +60,8 @@ class _Baseline:
             return -1.0, True
         if est <= 0.0 and not valid:
             return self.search_speed, False
-        if not valid or age > 0:
+        if not valid:
+            # No fresh height this step. (The age of a fresh one is the loop delay, never 0.)
             return (0.0 if age < self.hold_timeout_s else self.search_speed), False
         return float(np.clip(self._law(est, rate, remaining), -1.0, 1.0)), False
 

@@ -1,15 +1,16 @@
-# Tuned gains of the baselines (see pour_gym/commands/tune.py); the env's default loop delays.
+# Tuned gains of the baselines (see pour_gym/commands/tune.py), at the env's default loop delays.
 paper:
   gains:
     kh: 0.3
-    kv: 0.01
+    kv: 0.02
     max_rate_mm_s: 15.0
     search_speed: 0.15
     hold_timeout_s: 2.0
-  score_mm: 4.942
-  opaque_signed_mm: 1.605
-  command: pour-gym tune --calibrate-latency --workers 2 --out runs/latency.yml (the
-    gains tuned at the chosen latency)
+  score_mm: 0.913
+  opaque_signed_mm: 0.103
+  transparent_signed_mm: 1.37
+  command: pour-gym tune --calibrate-latency --workers 2 --out runs/latency2.yml (the
+    gains tuned at 0.2 s sensing + 0.1 s actuation)
 lead:
   gains:
     kh: 0.3
@@ -19,10 +20,10 @@ lead:
     stop_margin_mm: 1.0
     lead_s: 0.3
     hold_timeout_s: 2.0
-  score_mm: 1.8644
-  mean_signed_mm: 0.7465
+  score_mm: 2.724
+  mean_signed_mm: -1.3301
   command: pour-gym tune --agent p-controller-lead --liquid-model flow --workers 2
-    --out runs/p_controller_tuned.yml
+    --out runs/p_controller_tuned2.yml
   grid:
     kh:
     - 0.3

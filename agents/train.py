@@ -200,7 +200,6 @@ def plot_learning_curve(out: Path) -> None:
     ax.plot(t, [float(r["eval_mean_abs_error_mm"]) for r in rows], "o-", color="C0")
     ax.set_xlabel("timesteps")
     ax.set_ylabel("held-out mean abs error [mm]", color="C0")
-    ax.set_yscale("log")
     ax2 = ax.twinx()
     ax2.plot(t, [100 * float(r["eval_success_rate"]) for r in rows], "s--", color="C1")
     ax2.set_ylabel("success [%]", color="C1")

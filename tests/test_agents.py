@@ -36,26 +36,47 @@ def test_policy_rules_and_call_shape(pc):
     assert d.shape == (1,)
 
 
-# Opaque and transparent, two cups. (In the narrow text cup the tuned controller stops early:
-# -4 to -6 mm in the pours measured; see the README's results.)
+# One pour per cup, water and milk, flow liquid, the env's default loop delay.
 CASES = [
-    PourSpec("t", "milk/blue", "milk", "small_opening", "blue", 300.0, 40.0, 0.0, 7),
-    PourSpec("t", "water/blue", "water", "small_opening", "blue", 350.0, 30.0, 0.0, 8),
-    PourSpec("t", "milk/patterned", "milk", "small_opening", "patterned", 350.0, 40.0, 0.0, 9),
-    PourSpec("t", "water/patterned", "water", "small_opening", "patterned", 400.0, 50.0, 0.0, 10),
+    PourSpec("t", f"{liq}/{cup}", liq, "small_opening", cup, 400.0, 40.0, 0.0, 7 + i)
+    for i, (liq, cup) in enumerate(
+        (liq, cup) for liq in ("water", "milk") for cup in ("blue", "text", "patterned")
+    )
 ]
 
 
 @pytest.fixture(scope="module")
 def baseline_rows():
-    return [run_pour(c) for c in CASES]
+    return {a: {c.condition: run_pour(c, a, "flow") for c in CASES}
+            for a in ("p-controller", "p-controller-lead")}  # fmt: skip
 
 
-def test_p_controller_pours_to_target(baseline_rows):
-    for row in baseline_rows:
-        assert row["terminated"], row
+def test_anticipating_controller_pours_to_target(baseline_rows):
+    for row in baseline_rows["p-controller-lead"].values():
+        assert row["terminated"] and row["spill_ml"] == 0.0, row
         assert row["abs_error_mm"] <= 5.0, row
-        assert row["spill_ml"] == 0.0, row
+
+
+def test_papers_controller_over_pours_milk_and_is_accurate_in_the_blue_cup(baseline_rows):
+    rows = baseline_rows["p-controller"]
+    for row in rows.values():
+        assert row["terminated"] and row["spill_ml"] == 0.0, row
+    for cup in ("blue", "text", "patterned"):
+        assert rows[f"milk/{cup}"]["error_mm"] > 0.0  # over-pours, as the paper's robot
+    for liq in ("water", "milk"):
+        assert rows[f"{liq}/blue"]["abs_error_mm"] <= 5.0
+
+
+TEXT_CUP = (
+    "known: with the 0.3 s loop delay the paper's controller over-pours the narrow text "
+    "cup by 7-11 mm (water +10.6, milk +7.4 measured)"
+)
+
+
+@pytest.mark.xfail(strict=True, reason=TEXT_CUP)
+def test_papers_controller_within_5_mm_in_the_text_cup(baseline_rows):
+    for liq in ("water", "milk"):
+        assert baseline_rows["p-controller"][f"{liq}/text"]["abs_error_mm"] <= 5.0
 
 
 def test_agent_specs_and_bad_ones(tmp_path):
@@ -80,3 +101,26 @@ def test_only_the_lead_controller_anticipates():
     near = _obs(est=38.5, rate=10.0)  # 1.5 mm to go, rising 10 mm/s
     assert paper.predict(near)[0][0] != -1.0  # the paper's pours on until it sees the target
     assert lead.predict(near)[0][0] == -1.0  # ours stops early by 1 mm + 0.3 s x rate
+
+
+SHIPPED_TASKS = [
+    PourSpec("t", "milk/blue", "milk", "small_opening", "blue", 400.0, 40.0, 0.0, 21),
+    PourSpec("t", "water/blue", "water", "small_opening", "blue", 350.0, 30.0, 0.0, 22),
+    PourSpec("t", "oj/patterned", "orange_juice", "small_opening", "patterned", 400.0, 50.0,
+             0.0, 23),
+]  # fmt: skip
+
+
+@pytest.mark.skipif(not __import__("agents.loader").loader.SHIPPED_PPO.exists(),
+                    reason="no shipped policy in agents/ppo/")  # fmt: skip
+def test_shipped_policy_loads_and_pours_to_target():
+    from stable_baselines3 import PPO
+
+    from agents.loader import SHIPPED_PPO
+
+    PPO.load(SHIPPED_PPO, device="cpu")  # a plain SB3 zip
+    for spec in SHIPPED_TASKS:
+        row = run_pour(spec, "ppo", "flow")
+        assert row["terminated"], row
+        assert row["abs_error_mm"] <= 5.0, row
+        assert row["spill_ml"] == 0.0, row

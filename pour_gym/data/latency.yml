@@ -1,15 +1,17 @@
-# Written by `pour-gym tune --calibrate-latency --workers 2 --out runs/latency.yml` (flow liquid):
-# the sensing latency at which the paper's controller, tuned at it, over-pours opaque liquids
-# by about the paper's 2 mm on the tuning conditions. The env's defaults are the chosen ones.
+# Written by `pour-gym tune --calibrate-latency --workers 2 --out runs/latency2.yml` (flow liquid):
+# the paper's controller tuned at each sensing latency (actuation 0.1 s) on the tuning pours,
+# and its mean signed error there. No latency in 0-0.5 s gives the paper's +2 mm for opaque
+# liquids (+0.1 to +0.3 mm at all of them), so `chosen` (the closest) is not made the env's
+# default: the default stays 0.2 s sensing + 0.1 s actuation (see README, Fidelity).
 chosen: &id001
-  sensing_latency_s: 0.2
+  sensing_latency_s: 0.5
   actuation_latency_s: 0.1
   gains:
     kh: 0.3
-    kv: 0.01
-  score_mm: 4.942
-  opaque_signed_mm: 1.605
-  transparent_signed_mm: 6.983
+    kv: 0.02
+  score_mm: 2.915
+  opaque_signed_mm: 0.329
+  transparent_signed_mm: 5.502
 candidates:
 - sensing_latency_s: 0.0
   actuation_latency_s: 0.1
@@ -24,34 +26,34 @@ candidates:
   gains:
     kh: 0.3
     kv: 0.02
-  score_mm: 3.993
-  opaque_signed_mm: -0.192
-  transparent_signed_mm: 5.115
-- *id001
+  score_mm: 0.43
+  opaque_signed_mm: 0.096
+  transparent_signed_mm: 0.734
+- sensing_latency_s: 0.2
+  actuation_latency_s: 0.1
+  gains:
+    kh: 0.3
+    kv: 0.02
+  score_mm: 0.913
+  opaque_signed_mm: 0.103
+  transparent_signed_mm: 1.37
 - sensing_latency_s: 0.3
   actuation_latency_s: 0.1
   gains:
     kh: 0.3
-    kv: 0.01
-  score_mm: 6.191
-  opaque_signed_mm: 3.414
-  transparent_signed_mm: 8.968
+    kv: 0.02
+  score_mm: 1.528
+  opaque_signed_mm: 0.103
+  transparent_signed_mm: 2.953
 - sensing_latency_s: 0.4
   actuation_latency_s: 0.1
   gains:
     kh: 0.3
     kv: 0.01
-  score_mm: 8.174
-  opaque_signed_mm: 4.592
-  transparent_signed_mm: 11.756
-- sensing_latency_s: 0.5
-  actuation_latency_s: 0.1
-  gains:
-    kh: 0.3
-    kv: 0.05
-  score_mm: 10.607
-  opaque_signed_mm: 6.34
-  transparent_signed_mm: 14.875
+  score_mm: 2.115
+  opaque_signed_mm: 0.284
+  transparent_signed_mm: 3.923
+- *id001
 target_opaque_signed_mm: 2.0
 conditions:
 - - water

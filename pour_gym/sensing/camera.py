@@ -142,6 +142,13 @@ class DepthFrame:
     def valid(self) -> np.ndarray:
         return self.depth > 0
 
+    def window_of(self, win: Window) -> DepthFrame:
+        """The part of this frame inside ``win`` (a window of the full image, within this one)."""
+        du, dv = win.u0 - self.window.u0, win.v0 - self.window.v0
+        sl = (slice(dv, dv + win.height), slice(du, du + win.width))
+        return DepthFrame(self.rgb[sl], self.depth[sl], win, self.focal_px, self.cx, self.cy,
+                          self.rotation, self.position)  # fmt: skip
+
     def points_camera(self) -> np.ndarray:
         """(M, 3) valid points in the camera frame, m."""
         v, u = np.nonzero(self.valid)
@@ -179,9 +186,12 @@ _TABLE_HI = np.array(TABLE_TOP_CENTER) + np.array(TABLE_HALF_EXTENTS[:2])
 #: rasterises at integer pixel corners and flips the rows). The ray caster casts the same rays,
 #: so that both renderers give the device model the same depths.
 _TINY_SAMPLE = (-0.5, 0.5)
-#: Renders of the rigid scene at rest, by (bottle, cup, camera, clip planes, window, wrist angle).
+#: Pixel rays by (camera, window, sample offset): they depend on nothing else.
+_RAYS: dict = {}
+#: Full-frame renders of the scene with the bottle upright, by (bottle, cup, camera, clip planes,
+#: window, wrist angle).
 _RENDERS: dict = {}
-_RENDERS_MAX = 48
+_RENDERS_MAX = 8  # ~11 MB each: every bottle and cup of the catalogs
 
 
 class RGBDSensor:
@@ -225,7 +235,6 @@ class RGBDSensor:
         colors = [(0, 0, 0), TABLE_RGBA[:3], self.cup.color[:3], scene.bottle.color[:3]]
         self._colors = 255.0 * np.array(colors)  # by body id + 1 (none, table, cup, bottle)
         self._trace_cache = None
-        self._rays: dict = {}
 
     # ------------------------------------------------------------------ geometry
     def project(self, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -248,6 +257,13 @@ class RGBDSensor:
         u1 = min(self.config.width, int(np.ceil(u.max())) + m + 1)
         v1 = min(self.config.height, int(np.ceil(v.max())) + m + 1)
         return Window(u0, v0, u1 - u0, v1 - v0)
+
+    def _rays_of(self, win: Window, du: float = 0.0, dv: float = 0.0) -> np.ndarray:
+        """The pixel rays of a window, computed once per camera placement (all sensors)."""
+        key = (self.config, win, du, dv)
+        if key not in _RAYS:
+            _RAYS[key] = self._pixel_rays(win, du, dv)
+        return _RAYS[key]
 
     def _pixel_rays(self, win: Window, du: float = 0.0, dv: float = 0.0) -> np.ndarray:
         """(H, W, 3) world directions (unnormalised, unit forward component) of the pixels,
@@ -276,26 +292,25 @@ class RGBDSensor:
         right = (win.u0 + win.width - 0.5 - cfg.cx) / fx * n
         top = (cfg.cy - (win.v0 - 0.5)) / fx * n
         bottom = (cfg.cy - (win.v0 + win.height - 0.5)) / fx * n
-        if win not in self._rays:
-            self._rays[win] = self._pixel_rays(win)
-        rays = self._rays[win]  # forward component 1: point = C + z * ray
+        rays = self._rays_of(win)  # forward component 1: point = C + z * ray
         if not full and cfg.renderer == "raycast":
-            if ("cast", win) not in self._rays:
-                self._rays[("cast", win)] = self._pixel_rays(win, *_TINY_SAMPLE)
-            rgb, z, normal = self._cast(win, self._rays[("cast", win)], rays)
+            rgb, z, normal = self._cast(win, self._rays_of(win, *_TINY_SAMPLE), rays)
         else:
-            # The rigid scene moves only with the wrist: while it rests (every reset, the bottle
-            # upright), the render and its normals are reused; the noise is drawn afresh.
+            # The rigid scene moves only with the wrist: at rest (every reset: the bottle
+            # upright) the full frame's render and normals are reused; the noise is drawn afresh.
             key = (self.scene.bottle, self.cup, cfg, n, f, win, round(self.scene.wrist_angle(), 9))
-            if key not in _RENDERS:
+            if key in _RENDERS:
+                rgb, z, normal = (a.copy() for a in _RENDERS[key])
+            else:
                 proj = self.scene.projection_matrix(left, right, bottom, top, n, f)
                 rgb, buf, seg = self.scene.render(win.width, win.height, self._view, proj)
                 z = (f * n / (f - (f - n) * buf.astype(np.float64))).astype(np.float64)
                 z[seg < 0] = np.inf
-                _RENDERS[key] = (rgb, z, self._normals(z, rays))
-                while len(_RENDERS) > _RENDERS_MAX:  # oldest first
-                    del _RENDERS[next(iter(_RENDERS))]
-            rgb, z, normal = (a.copy() for a in _RENDERS[key])
+                normal = self._normals(z, rays)
+                if full and key[-1] == 0.0:
+                    _RENDERS[key] = (rgb.copy(), z.copy(), normal.copy())
+                    while len(_RENDERS) > _RENDERS_MAX:  # oldest first
+                        del _RENDERS[next(iter(_RENDERS))]
         disp_extra = np.zeros_like(z)  # disparity override for refracted pixels (px), 0 = none
         invalid = ~np.isfinite(z)
 

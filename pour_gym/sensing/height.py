@@ -105,7 +105,9 @@ class HeightSensing:
             break
         else:
             self.estimator.cup = None
-        return self._read(self.estimator.measure(frame), frame)
+        # The first height from the crop around the cup of this full frame (the pipeline's
+        # region lies inside it), as every later frame is measured.
+        return self._read(self.estimator.measure(frame.window_of(self.sensor.crop)), frame)
 
     def step(self, rng: np.random.Generator) -> HeightReading:
         """Capture the crop around the cup, measure, filter; returns the reading that reaches

@@ -9,6 +9,7 @@ and opaque liquids, and stored in ``pour_gym/data/kalman.yml``.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from importlib import resources
 
@@ -33,8 +34,9 @@ class KalmanParams:
     q: float
 
 
+@functools.cache
 def load_params(transparent: bool) -> KalmanParams:
-    """The fitted parameters for a transparent or an opaque liquid."""
+    """The fitted parameters for a transparent or an opaque liquid (read once per process)."""
     text = resources.files("pour_gym.data").joinpath(KALMAN_FILE).read_text()
     data = yaml.safe_load(text)
     entry = data["transparent" if transparent else "opaque"]
