@@ -39,8 +39,13 @@ EVAL_TASKS = (
     ("water", "small_opening", "text", 425.0, 55.0, 9007),
     ("milk", "small_opening", "patterned", 375.0, 35.0, 9008),
 )
-PROGRESS_COLUMNS = ("timesteps", "wall_s", "eval_mean_abs_error_mm", "eval_spill_ml",
-                    "eval_success_rate")  # fmt: skip
+PROGRESS_COLUMNS = (
+    "timesteps",
+    "wall_s",
+    "eval_mean_abs_error_mm",
+    "eval_spill_ml",
+    "eval_success_rate",
+)
 
 
 def load_config(path: str | Path) -> dict:
@@ -59,8 +64,10 @@ def load_config(path: str | Path) -> dict:
     cfg = dict(data[ENV_ID])
     missing = [k for k in CONFIG_KEYS if k not in cfg]
     if missing:
-        raise ValueError(f"config {path}: {ENV_ID} lacks {', '.join(missing)} "
-                         f"(required: {', '.join(CONFIG_KEYS)})")  # fmt: skip
+        raise ValueError(
+            f"config {path}: {ENV_ID} lacks {', '.join(missing)} "
+            f"(required: {', '.join(CONFIG_KEYS)})"
+        )
     return cfg
 
 
@@ -84,12 +91,14 @@ def make_env(liquid_model: str, n_envs: int, seed: int, env_kwargs: dict | None 
 
     kwargs = {**(env_kwargs or {}), "liquid_model": liquid_model}
     cls = SubprocVecEnv if n_envs > 1 else DummyVecEnv
-    return make_vec_env(f"pour_gym:{ENV_ID}", n_envs=n_envs, seed=seed, vec_env_cls=cls,
-                        env_kwargs=kwargs)  # fmt: skip
+    return make_vec_env(
+        f"pour_gym:{ENV_ID}", n_envs=n_envs, seed=seed, vec_env_cls=cls, env_kwargs=kwargs
+    )
 
 
-def evaluate_policy_on_tasks(model, vecnorm, liquid_model: str, env_kwargs: dict | None = None,
-                             tasks=EVAL_TASKS) -> dict:  # fmt: skip
+def evaluate_policy_on_tasks(
+    model, vecnorm, liquid_model: str, env_kwargs: dict | None = None, tasks=EVAL_TASKS
+) -> dict:
     """Deterministic episodes on fixed tasks: mean abs height error (mm), spill (ml), success."""
     import gymnasium as gym
 
@@ -99,9 +108,16 @@ def evaluate_policy_on_tasks(model, vecnorm, liquid_model: str, env_kwargs: dict
     kwargs = {**(env_kwargs or {}), "liquid_model": liquid_model}
     env = gym.make(ENV_ID, **kwargs)
     for liquid, bottle, cup, vol, tgt, seed in tasks:
-        obs, info = env.reset(seed=seed, options={"liquid": liquid, "bottle": bottle, "cup": cup,
-                                                  "initial_volume_ml": vol,
-                                                  "target_height_mm": tgt})  # fmt: skip
+        obs, info = env.reset(
+            seed=seed,
+            options={
+                "liquid": liquid,
+                "bottle": bottle,
+                "cup": cup,
+                "initial_volume_ml": vol,
+                "target_height_mm": tgt,
+            },
+        )
         done = False
         while not done:
             o = vecnorm.normalize_obs(obs) if vecnorm is not None else obs
@@ -112,13 +128,22 @@ def evaluate_policy_on_tasks(model, vecnorm, liquid_model: str, env_kwargs: dict
         spills.append(info["spilled_ml"])
         succ.append(float(info["is_success"]))
     env.close()
-    return {"eval_mean_abs_error_mm": float(np.mean(errs)),
-            "eval_spill_ml": float(np.mean(spills)),
-            "eval_success_rate": float(np.mean(succ))}  # fmt: skip
+    return {
+        "eval_mean_abs_error_mm": float(np.mean(errs)),
+        "eval_spill_ml": float(np.mean(spills)),
+        "eval_success_rate": float(np.mean(succ)),
+    }
 
 
-def _callback(out: Path, total: int, eval_freq: int, liquid_model: str, env_kwargs: dict,
-              t_offset: float, eval_tasks):  # fmt: skip
+def _callback(
+    out: Path,
+    total: int,
+    eval_freq: int,
+    liquid_model: str,
+    env_kwargs: dict,
+    t_offset: float,
+    eval_tasks,
+):
     from stable_baselines3.common.callbacks import BaseCallback
     from tqdm import tqdm
 
@@ -150,10 +175,14 @@ def _callback(out: Path, total: int, eval_freq: int, liquid_model: str, env_kwar
 
         def evaluate(self) -> None:
             vecnorm = self.model.get_vec_normalize_env()
-            res = evaluate_policy_on_tasks(self.model, vecnorm, liquid_model, env_kwargs,
-                                           eval_tasks)  # fmt: skip
-            row = {"timesteps": self.num_timesteps,
-                   "wall_s": round(time.perf_counter() - self.t0, 1), **res}  # fmt: skip
+            res = evaluate_policy_on_tasks(
+                self.model, vecnorm, liquid_model, env_kwargs, eval_tasks
+            )
+            row = {
+                "timesteps": self.num_timesteps,
+                "wall_s": round(time.perf_counter() - self.t0, 1),
+                **res,
+            }
             path = out / "progress.csv"
             fresh = not path.exists()
             with open(path, "a", newline="") as fh:
@@ -163,10 +192,12 @@ def _callback(out: Path, total: int, eval_freq: int, liquid_model: str, env_kwar
                 w.writerow(row)
             save_checkpoint(self.model, out, self.num_timesteps, row["wall_s"])
             plot_learning_curve(out)
-            self.bar.write(f"eval @ {self.num_timesteps}: abs err "
-                           f"{res['eval_mean_abs_error_mm']:.2f} mm, spill "
-                           f"{res['eval_spill_ml']:.2f} ml, success "
-                           f"{res['eval_success_rate']:.0%}")  # fmt: skip
+            self.bar.write(
+                f"eval @ {self.num_timesteps}: abs err "
+                f"{res['eval_mean_abs_error_mm']:.2f} mm, spill "
+                f"{res['eval_spill_ml']:.2f} ml, success "
+                f"{res['eval_success_rate']:.0%}"
+            )
 
         def _on_training_end(self) -> None:
             self.bar.close()
@@ -210,10 +241,19 @@ def plot_learning_curve(out: Path) -> None:
     plt.close(fig)
 
 
-def train(config: str | Path, out: str | Path, timesteps: int | None = None,
-          workers: int | None = None, seed: int = 0, liquid_model: str | None = None,
-          resume: bool = False, algo: str = "ppo", tensorboard: bool = False,
-          eval_freq: int | None = None, eval_tasks=EVAL_TASKS):  # fmt: skip
+def train(
+    config: str | Path,
+    out: str | Path,
+    timesteps: int | None = None,
+    workers: int | None = None,
+    seed: int = 0,
+    liquid_model: str | None = None,
+    resume: bool = False,
+    algo: str = "ppo",
+    tensorboard: bool = False,
+    eval_freq: int | None = None,
+    eval_tasks=EVAL_TASKS,
+):
     """Train (or resume) a policy; returns the model. See the module docstring for the outputs.
 
     Args:
@@ -258,8 +298,9 @@ def train(config: str | Path, out: str | Path, timesteps: int | None = None,
     if resume and not latest.exists():
         raise FileNotFoundError(f"--resume: no checkpoint in {out / 'checkpoints'}")
     if not resume and out.exists() and any(out.iterdir()):
-        raise FileExistsError(f"{out} holds another run: pass --resume to continue it, or "
-                              "choose another --out")  # fmt: skip
+        raise FileExistsError(
+            f"{out} holds another run: pass --resume to continue it, or choose another --out"
+        )
     out.mkdir(parents=True, exist_ok=True)
     normalize = _parse(cfg.get("normalize", False))
     eval_freq = eval_freq or max(2048, total // 10)
@@ -275,13 +316,29 @@ def train(config: str | Path, out: str | Path, timesteps: int | None = None,
     else:
         if normalize:
             venv = VecNormalize(venv, **(normalize if isinstance(normalize, dict) else {}))
-        model = PPO(cfg["policy"], venv, seed=seed, device="cpu", verbose=0,
-                    tensorboard_log=str(out / "tensorboard") if tensorboard else None,
-                    **ppo_kwargs(cfg))  # fmt: skip
-        used = {"algo": algo, "env_id": ENV_ID, "hyperparams": cfg, "config_file": str(config),
-                "args": {"timesteps": total, "workers": n_envs, "seed": seed,
-                         "liquid_model": liquid_model, "eval_freq": eval_freq},
-                "eval_tasks": [list(t) for t in eval_tasks]}  # fmt: skip
+        model = PPO(
+            cfg["policy"],
+            venv,
+            seed=seed,
+            device="cpu",
+            verbose=0,
+            tensorboard_log=str(out / "tensorboard") if tensorboard else None,
+            **ppo_kwargs(cfg),
+        )
+        used = {
+            "algo": algo,
+            "env_id": ENV_ID,
+            "hyperparams": cfg,
+            "config_file": str(config),
+            "args": {
+                "timesteps": total,
+                "workers": n_envs,
+                "seed": seed,
+                "liquid_model": liquid_model,
+                "eval_freq": eval_freq,
+            },
+            "eval_tasks": [list(t) for t in eval_tasks],
+        }
         (out / "config.yml").write_text(yaml.safe_dump(used, sort_keys=False))
     command = " ".join(["pour-gym", *sys.argv[1:]]) if sys.argv[1:] else "pour-gym train"
     with open(out / "command.txt", "a") as fh:

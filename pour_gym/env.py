@@ -176,8 +176,10 @@ class PourEnv(gym.Env):
             raise ValueError(f"sensor_dropout must be in [0, 1), got {sensor_dropout}")
         if not 0.05 <= max_wrist_speed <= 3.0:
             raise ValueError(f"max_wrist_speed must be in [0.05, 3] rad/s, got {max_wrist_speed}")
-        for name, val in (("sensing_latency_s", sensing_latency_s),
-                          ("actuation_latency_s", actuation_latency_s)):  # fmt: skip
+        for name, val in (
+            ("sensing_latency_s", sensing_latency_s),
+            ("actuation_latency_s", actuation_latency_s),
+        ):
             if not 0.0 <= val <= 2.0:
                 raise ValueError(f"{name} must be in [0, 2] s, got {val}")
         self.render_mode = render_mode
@@ -313,8 +315,9 @@ class PourEnv(gym.Env):
             if self._side is None or self._side.world is not self.world:
                 self._side = SideView(self.world)
             return self._side.render()
-        frame = self.sensing.sensor.capture(self.world.liquid.view(), np.random.default_rng(0),
-                                            full=True)  # fmt: skip
+        frame = self.sensing.sensor.capture(
+            self.world.liquid.view(), np.random.default_rng(0), full=True
+        )
         return frame.rgb
 
     def close(self) -> None:

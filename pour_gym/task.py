@@ -169,8 +169,10 @@ def sample_task(rng: np.random.Generator, fixed: dict) -> Task:
     pair = draw_pair(rng, get_cup(cup), vols, tgts, pre)
     if pair is None:
         # Nothing in the paper's ranges fits the fixed values; validate() says why.
-        pair = (vol if vol is not None else PAPER_VOLUMES_ML[-1],
-                tgt if tgt is not None else PAPER_TARGETS_MM[0])  # fmt: skip
+        pair = (
+            vol if vol is not None else PAPER_VOLUMES_ML[-1],
+            tgt if tgt is not None else PAPER_TARGETS_MM[0],
+        )
     return Task(liquid, bottle, cup, float(pair[0]), float(pair[1]), pre).validate()
 
 

@@ -11,8 +11,15 @@ from pour_gym.world.world import PourWorld
 
 
 @functools.cache
-def scripted_pour(liquid: str, bottle: str, volume_ml: float, angle_deg: float, hold_s: float,
-                  settle_s: float = 2.5, cup: str = "blue"):  # fmt: skip
+def scripted_pour(
+    liquid: str,
+    bottle: str,
+    volume_ml: float,
+    angle_deg: float,
+    hold_s: float,
+    settle_s: float = 2.5,
+    cup: str = "blue",
+):
     """Records of a tilt-hold-back pour (see :func:`pour_gym.commands.pours.tilt_hold_back`)."""
     world = PourWorld(liquid, bottle, cup)
     world.reset(volume_ml)

@@ -12,8 +12,13 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import pour_gym  # noqa: F401
 
-FIXED = dict(liquid="milk", bottle="small_opening", cup="text", initial_volume_ml=200.0,
-             target_height_mm=30.0)  # fmt: skip
+FIXED = dict(
+    liquid="milk",
+    bottle="small_opening",
+    cup="text",
+    initial_volume_ml=200.0,
+    target_height_mm=30.0,
+)
 
 
 @pytest.mark.parametrize("kwargs", [{}, FIXED], ids=["default", "fixed"])
@@ -65,8 +70,12 @@ def test_same_seed_same_everything_across_processes():
         "from test_env import _rollout;"
         "print(hashlib.sha256(repr(_rollout(4)).encode()).hexdigest())"
     )
-    here = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                           check=True).stdout.split()[-1] for _ in range(2)]  # fmt: skip
+    here = [
+        subprocess.run(
+            [sys.executable, "-c", code], capture_output=True, text=True, check=True
+        ).stdout.split()[-1]
+        for _ in range(2)
+    ]
     import hashlib
 
     assert here[0] == here[1] == hashlib.sha256(repr(_rollout(4)).encode()).hexdigest()
@@ -77,8 +86,15 @@ def test_different_seeds_different_tasks():
     tasks = set()
     for seed in range(6):
         _, info = env.reset(seed=seed)
-        tasks.add((info["liquid"], info["bottle"], info["cup"], info["initial_volume_ml"],
-                   info["target_height_mm"]))  # fmt: skip
+        tasks.add(
+            (
+                info["liquid"],
+                info["bottle"],
+                info["cup"],
+                info["initial_volume_ml"],
+                info["target_height_mm"],
+            )
+        )
     env.close()
     assert len(tasks) >= 4
 
@@ -102,8 +118,9 @@ def test_vector_envs_run():
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
-    venv = gym.make_vec("Pour-v0", num_envs=2, vectorization_mode="async", liquid_model="flow",
-                        **FIXED)  # fmt: skip
+    venv = gym.make_vec(
+        "Pour-v0", num_envs=2, vectorization_mode="async", liquid_model="flow", **FIXED
+    )
     obs, _ = venv.reset(seed=1)
     assert obs.shape == (2, 9)
     vec = [obs]
@@ -121,8 +138,9 @@ def test_vector_envs_run():
         env.close()
         assert np.array_equal(np.array(single), np.array(vec)[:, i])
     # "module:id" makes each subprocess import pour_gym (which registers Pour-v0).
-    sb3 = make_vec_env("pour_gym:Pour-v0", n_envs=2, vec_env_cls=SubprocVecEnv, env_kwargs=FIXED,
-                       seed=0)  # fmt: skip
+    sb3 = make_vec_env(
+        "pour_gym:Pour-v0", n_envs=2, vec_env_cls=SubprocVecEnv, env_kwargs=FIXED, seed=0
+    )
     obs = sb3.reset()
     obs, r, done, infos = sb3.step(np.ones((2, 1), np.float32))
     assert obs.shape == (2, 9) and len(infos) == 2
@@ -170,8 +188,9 @@ def test_render_rgb_array_side_and_camera_views():
 def test_record_video_wrapper_writes_an_episode(tmp_path):
     from gymnasium.wrappers import RecordVideo
 
-    env = gym.make("Pour-v0", render_mode="rgb_array", liquid_model="flow",
-                   max_episode_steps=30, **FIXED)  # fmt: skip
+    env = gym.make(
+        "Pour-v0", render_mode="rgb_array", liquid_model="flow", max_episode_steps=30, **FIXED
+    )
     env = RecordVideo(env, str(tmp_path), episode_trigger=lambda e: True, disable_logger=True)
     env.reset(seed=0)
     done = False
@@ -227,8 +246,13 @@ def test_bad_step_and_reset_input():
 
 
 def _open_loop(seed, steps=60, **kwargs):
-    task = {"liquid": "milk", "bottle": "small_opening", "cup": "blue",
-            "initial_volume_ml": 400.0, "target_height_mm": 50.0}  # fmt: skip
+    task = {
+        "liquid": "milk",
+        "bottle": "small_opening",
+        "cup": "blue",
+        "initial_volume_ml": 400.0,
+        "target_height_mm": 50.0,
+    }
     env = gym.make("Pour-v0", liquid_model="flow", **task, **kwargs)
     obs, info = env.reset(seed=seed)
     out = [(obs.copy(), info)]
@@ -308,9 +332,13 @@ def test_large_spill_ends_and_wrist_limit_and_time_limit():
     env.reset(seed=0)
     env.world.scene.cup_pose = env.world.scene.cup_pose  # the cup stays; the stream misses:
     env.world.liquid.cup_pose = type(env.world.liquid.cup_pose)(
-        np.array([0.3, 0.3, 0.0]), np.eye(3))  # fmt: skip
-    env.world.liquid._consts = (*env.world.liquid._consts[:8], np.array([0.3, 0.3, 0.0]),
-                                *env.world.liquid._consts[9:])  # fmt: skip
+        np.array([0.3, 0.3, 0.0]), np.eye(3)
+    )
+    env.world.liquid._consts = (
+        *env.world.liquid._consts[:8],
+        np.array([0.3, 0.3, 0.0]),
+        *env.world.liquid._consts[9:],
+    )
     for _ in range(300):
         _, r, term, trunc, info = env.step(np.array([1.0], np.float32))
         assert info["wrist_angle_rad"] <= 2.4 + 0.02  # the joint limit
@@ -371,8 +399,15 @@ def test_a_custom_cup_and_liquid_pour_and_are_seen():
         "mug", profile_z=(0.0, 0.09), profile_r=(0.033, 0.033), color=(0.8, 0.1, 0.1, 1)
     )
     syrup = Liquid("syrup", 1300.0, 0.2, 1.45, False, (0.6, 0.3, 0.1))
-    env = gym.make("Pour-v0", liquid_model="flow", liquid=syrup, cup=mug, bottle="wide_opening",
-                   initial_volume_ml=400.0, target_height_mm=40.0)  # fmt: skip
+    env = gym.make(
+        "Pour-v0",
+        liquid_model="flow",
+        liquid=syrup,
+        cup=mug,
+        bottle="wide_opening",
+        initial_volume_ml=400.0,
+        target_height_mm=40.0,
+    )
     obs, info = env.reset(seed=0)
     assert info["cup"] == "mug" and info["liquid"] == "syrup"
     for k in range(40):

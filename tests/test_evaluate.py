@@ -56,8 +56,14 @@ def test_grid_is_the_papers_and_fixed():
     counts = {}
     for s in specs:
         counts[s.experiment] = counts.get(s.experiment, 0) + 1
-    assert counts == {"liquids": 50, "initial_volume": 80, "target_height": 80,
-                      "bottle_opening": 20, "cups": 40, "prefilled": 20}  # fmt: skip
+    assert counts == {
+        "liquids": 50,
+        "initial_volume": 80,
+        "target_height": 80,
+        "bottle_opening": 20,
+        "cups": 40,
+        "prefilled": 20,
+    }
     for s in specs:
         from pour_gym import get_cup
 
@@ -98,8 +104,13 @@ def test_evaluate_end_to_end_and_repeatable(tmp_path):
 def test_evaluate_flow_cli_same_rows_with_one_and_two_workers(tmp_path):
     out, rows = _evaluate(tmp_path, "one", "--liquid-model", "flow", "--workers", "1")
     assert len(rows) == 5 and tuple(rows[0]) == CSV_COLUMNS
-    assert {r["liquid"] for r in rows} == {"water", "carbonated_water", "olive_oil", "milk",
-                                           "orange_juice"}  # fmt: skip
+    assert {r["liquid"] for r in rows} == {
+        "water",
+        "carbonated_water",
+        "olive_oil",
+        "milk",
+        "orange_juice",
+    }
     for f in ("summary.md", "config.yml", "command.txt", "fig_liquids.png"):
         assert (out / f).exists()
     _, two = _evaluate(tmp_path, "two", "--liquid-model", "flow", "--workers", "2")
@@ -136,10 +147,21 @@ def test_report_rebuilds_summary_and_figures(tmp_path):
     rows = []
     for s in specs:
         err = float(rng.normal(1.0, 2.0))
-        rows.append({**s.__dict__, "final_true_height_mm": s.target_height_mm + err,
-                     "error_mm": err, "abs_error_mm": abs(err), "error_ml": 5 * err,
-                     "abs_error_ml": abs(5 * err), "spill_ml": 0.0, "duration_s": 12.0,
-                     "success": abs(err) <= 5, "steps": 120, "terminated": True})  # fmt: skip
+        rows.append(
+            {
+                **s.__dict__,
+                "final_true_height_mm": s.target_height_mm + err,
+                "error_mm": err,
+                "abs_error_mm": abs(err),
+                "error_ml": 5 * err,
+                "abs_error_ml": abs(5 * err),
+                "spill_ml": 0.0,
+                "duration_s": 12.0,
+                "success": abs(err) <= 5,
+                "steps": 120,
+                "terminated": True,
+            }
+        )
     cfg = {"args": {"agent": "p-controller", "workers": 1, "liquid_model": "flow"}}
     first = write_outputs(tmp_path, rows, cfg, "pour-gym evaluate ...", 61.0)
     for f in ("pours.csv", "summary.md", "fig_liquids.png", "fig_cups.png", "fig_all.png"):
@@ -149,12 +171,17 @@ def test_report_rebuilds_summary_and_figures(tmp_path):
     assert again == first  # the CSV alone gives back the same report
     line = next(x for x in again.splitlines() if "| cups | water | text |" in x)
     assert float(line.split("|")[5]) == pytest.approx(
-        np.mean([r["abs_error_mm"] for r in rows if r["condition"] == "text"
-                 and r["liquid"] == "water"]), abs=0.005)  # fmt: skip
+        np.mean(
+            [r["abs_error_mm"] for r in rows if r["condition"] == "text" and r["liquid"] == "water"]
+        ),
+        abs=0.005,
+    )
     # Against a run whose every pour ends 2 mm higher: the table shows the shift.
     other = tmp_path / "shifted"
-    shifted = [{**r, "error_mm": r["error_mm"] + 2.0,
-                "abs_error_mm": abs(r["error_mm"] + 2.0)} for r in rows]  # fmt: skip
+    shifted = [
+        {**r, "error_mm": r["error_mm"] + 2.0, "abs_error_mm": abs(r["error_mm"] + 2.0)}
+        for r in rows
+    ]
     write_outputs(other, shifted, cfg, "pour-gym evaluate ...", 61.0)
     side = compare(tmp_path, other)
     assert "| cups | water | text | 2/2 |" in side
@@ -192,12 +219,15 @@ def test_interrupted_run_resumes_to_the_same_rows(tmp_path):
     assert "resumed" in (b / "summary.md").read_text()
 
 
-@pytest.mark.skipif(__import__("importlib").util.find_spec("ray") is None,
-                    reason="ray not installed (pip install 'pour_gym[ray]')")  # fmt: skip
+@pytest.mark.skipif(
+    __import__("importlib").util.find_spec("ray") is None,
+    reason="ray not installed (pip install 'pour_gym[ray]')",
+)
 def test_ray_backend_gives_the_rows_of_the_process_pool(tmp_path):
     _, local = _evaluate(tmp_path, "local", "--liquid-model", "flow", "--workers", "2")
-    _, ray_rows = _evaluate(tmp_path, "ray", "--liquid-model", "flow", "--workers", "2",
-                            "--backend", "ray")  # fmt: skip
+    _, ray_rows = _evaluate(
+        tmp_path, "ray", "--liquid-model", "flow", "--workers", "2", "--backend", "ray"
+    )
     key = lambda r: (r["liquid"], r["seed"])  # noqa: E731
     assert sorted(ray_rows, key=key) == sorted(local, key=key)
 

@@ -142,8 +142,14 @@ def test_spill_when_the_cup_is_missed_and_overflow():
 
 
 def test_pour_v0_with_flow_passes_checker_and_is_deterministic():
-    kw = dict(liquid_model="flow", liquid="milk", bottle="small_opening", cup="blue",
-              initial_volume_ml=300.0, target_height_mm=30.0)  # fmt: skip
+    kw = dict(
+        liquid_model="flow",
+        liquid="milk",
+        bottle="small_opening",
+        cup="blue",
+        initial_volume_ml=300.0,
+        target_height_mm=30.0,
+    )
     env = gym.make("Pour-v0", **kw)
     gym_check_env(env.unwrapped, skip_render_check=True)
     runs = []
@@ -182,8 +188,10 @@ def test_fit_flow_recovers_known_constants(tmp_path):
 
     truth = FlowConfig(discharge=0.45, viscous_drag=0.02, lag_s=0.05)
     cfg = WorldConfig(liquid_model="flow", flow=truth)
-    recs = [record("water", "small_opening", 350.0, 100.0, 1.0, cfg, settle_s=1.0),
-            record("olive_oil", "wide_opening", 300.0, 95.0, 1.0, cfg, settle_s=1.0)]  # fmt: skip
+    recs = [
+        record("water", "small_opening", 350.0, 100.0, 1.0, cfg, settle_s=1.0),
+        record("olive_oil", "wide_opening", 300.0, 95.0, 1.0, cfg, settle_s=1.0),
+    ]
     save_recordings(recs, tmp_path / "rec.npz")
     loaded = load_recordings(tmp_path / "rec.npz", recs[0]["cup_pose"])
     assert np.array_equal(loaded[1]["cup_ml"], recs[1]["cup_ml"])
@@ -195,9 +203,11 @@ def test_fit_flow_recovers_known_constants(tmp_path):
 
 @pytest.mark.parametrize(
     "liquid, bottle, cup, volume, angle",
-    [("water", "small_opening", "blue", 400.0, 100.0), ("olive_oil", "wide_opening", "text",
-                                                        300.0, 95.0)],
-)  # fmt: skip
+    [
+        ("water", "small_opening", "blue", 400.0, 100.0),
+        ("olive_oil", "wide_opening", "text", 300.0, 95.0),
+    ],
+)
 def test_compiled_step_is_the_reference_step(liquid, bottle, cup, volume, angle):
     curves = []
     for compiled in (True, False):

@@ -12,11 +12,24 @@ from agents.p_controller import PController
 from pour_gym.task import REWARD_TERMS
 
 INFO_KEYS = {
-    "true_height_mm", "estimated_height_mm", "raw_height_mm", "measured_height_mm",
-    "target_height_mm", "bottle_ml", "cup_ml", "in_flight_ml", "spilled_ml", "wrist_angle_rad",
-    "liquid", "bottle", "cup", "initial_volume_ml", "initial_cup_height_mm", "is_success",
+    "true_height_mm",
+    "estimated_height_mm",
+    "raw_height_mm",
+    "measured_height_mm",
+    "target_height_mm",
+    "bottle_ml",
+    "cup_ml",
+    "in_flight_ml",
+    "spilled_ml",
+    "wrist_angle_rad",
+    "liquid",
+    "bottle",
+    "cup",
+    "initial_volume_ml",
+    "initial_cup_height_mm",
+    "is_success",
     *REWARD_TERMS,
-}  # fmt: skip
+}
 POLICIES = ("random", "bang_bang", "scripted", "p_controller")
 
 
@@ -67,10 +80,15 @@ def _fuzz(liquid_model: str, episodes: int, short_steps: int, seed: int = 0):
     the registration's 600-step limit. Returns (resets, steps)."""
     rng = np.random.default_rng(seed)
     envs = {
-        (drop, full): gym.make("Pour-v0", liquid_model=liquid_model, sensor_dropout=drop,
-                               max_episode_steps=600 if full else short_steps)
-        for drop in (0.0, 0.3) for full in (False, True)
-    }  # fmt: skip
+        (drop, full): gym.make(
+            "Pour-v0",
+            liquid_model=liquid_model,
+            sensor_dropout=drop,
+            max_episode_steps=600 if full else short_steps,
+        )
+        for drop in (0.0, 0.3)
+        for full in (False, True)
+    }
     steps = 0
     try:
         for i in range(episodes):
@@ -124,8 +142,13 @@ def test_soak_subproc_vec_env_2e4_steps():
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
-    venv = make_vec_env("pour_gym:Pour-v0", n_envs=2, seed=3, vec_env_cls=SubprocVecEnv,
-                        env_kwargs={"liquid_model": "flow"})  # fmt: skip
+    venv = make_vec_env(
+        "pour_gym:Pour-v0",
+        n_envs=2,
+        seed=3,
+        vec_env_cls=SubprocVecEnv,
+        env_kwargs={"liquid_model": "flow"},
+    )
     rng = np.random.default_rng(3)
     obs = venv.reset()
     dones = 0

@@ -88,8 +88,10 @@ def test_unknown_names():
 def test_capacity_is_the_closed_form_frustum_volume(name):
     c = get_cup(name) if name in CUPS else get_bottle(name)
     z, r = np.asarray(c.profile_z), np.asarray(c.profile_r)
-    exact = sum(np.pi * (z1 - z0) * (r0 * r0 + r0 * r1 + r1 * r1) / 3.0
-                for z0, z1, r0, r1 in zip(z[:-1], z[1:], r[:-1], r[1:], strict=True))  # fmt: skip
+    exact = sum(
+        np.pi * (z1 - z0) * (r0 * r0 + r0 * r1 + r1 * r1) / 3.0
+        for z0, z1, r0, r1 in zip(z[:-1], z[1:], r[:-1], r[1:], strict=True)
+    )
     assert c.capacity_ml == pytest.approx(exact * 1e6, rel=1e-6)
     # Half the height of a straight cylinder section holds half its volume.
     if len(z) == 2 and r[0] == r[1]:

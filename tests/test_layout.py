@@ -100,8 +100,11 @@ def test_no_caches_or_build_files_tracked():
     if files.returncode != 0:
         pytest.skip("not a git checkout")
     cache = (".nbi", ".nbc", ".pyc")
-    bad = [f for f in files.stdout.splitlines()
-           if "__pycache__" in f or f.endswith(cache) or "egg-info" in f]  # fmt: skip
+    bad = [
+        f
+        for f in files.stdout.splitlines()
+        if "__pycache__" in f or f.endswith(cache) or "egg-info" in f
+    ]
     assert not bad
 
 
@@ -112,28 +115,59 @@ def test_wheel_installs_and_evaluates_outside_the_repo(tmp_path):
     import site
 
     wheels = tmp_path / "wheels"
-    subprocess.run([sys.executable, "-m", "pip", "wheel", ".", "--no-deps", "-q", "-w", wheels],
-                   cwd=REPO, check=True)  # fmt: skip
+    subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", ".", "--no-deps", "-q", "-w", wheels],
+        cwd=REPO,
+        check=True,
+    )
     venv = tmp_path / "venv"
     subprocess.run([sys.executable, "-m", "venv", venv], check=True)
     py = venv / "bin" / "python"
-    purelib = subprocess.run([py, "-c", "import sysconfig; print(sysconfig.get_path('purelib'))"],
-                             capture_output=True, text=True, check=True).stdout.strip()  # fmt: skip
+    purelib = subprocess.run(
+        [py, "-c", "import sysconfig; print(sysconfig.get_path('purelib'))"],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.strip()
     # Directories named in a .pth join sys.path, but their own .pth files (this checkout's
     # editable install) are not processed.
     Path(purelib, "deps.pth").write_text("\n".join(site.getsitepackages()) + "\n")
     wheel = next(wheels.glob("pour_gym-*.whl"))
-    subprocess.run([py, "-m", "pip", "install", "-q", "--no-deps", "--force-reinstall", wheel],
-                   check=True)  # fmt: skip
+    subprocess.run(
+        [py, "-m", "pip", "install", "-q", "--no-deps", "--force-reinstall", wheel], check=True
+    )
     work = tmp_path / "elsewhere"
     work.mkdir()
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    where = subprocess.run([py, "-c", "import pour_gym; print(pour_gym.__file__)"], cwd=work,
-                           env=env, capture_output=True, text=True, check=True)  # fmt: skip
+    where = subprocess.run(
+        [py, "-c", "import pour_gym; print(pour_gym.__file__)"],
+        cwd=work,
+        env=env,
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     assert str(REPO) not in where.stdout, where.stdout  # the wheel's copy, not the checkout
-    r = subprocess.run([venv / "bin" / "pour-gym", "evaluate", "--experiment", "liquids",
-                        "--pours", "1", "--liquid-model", "flow", "--workers", "1", "--out",
-                        "out"], cwd=work, env=env, capture_output=True, text=True)  # fmt: skip
+    r = subprocess.run(
+        [
+            venv / "bin" / "pour-gym",
+            "evaluate",
+            "--experiment",
+            "liquids",
+            "--pours",
+            "1",
+            "--liquid-model",
+            "flow",
+            "--workers",
+            "1",
+            "--out",
+            "out",
+        ],
+        cwd=work,
+        env=env,
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0, r.stderr[-2000:]
     rows = (work / "out" / "pours.csv").read_text().splitlines()
     assert len(rows) == 6  # header + 5 pours

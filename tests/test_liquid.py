@@ -88,8 +88,13 @@ def test_shaken_upright_bottle_does_not_leak():
 @pytest.mark.parametrize("height_mm", [20.0, 60.0])
 def test_settled_surface_matches_volume_height_function(cup_name, height_mm):
     cup = get_cup(cup_name)
-    liq = ParticleLiquid(get_liquid("water"), get_bottle("small_opening"), cup, Pose.identity(),
-                         PBFConfig(settle_time=0.0))  # fmt: skip
+    liq = ParticleLiquid(
+        get_liquid("water"),
+        get_bottle("small_opening"),
+        cup,
+        Pose.identity(),
+        PBFConfig(settle_time=0.0),
+    )
     liq.reset(BOTTLE_ASIDE, 0.0, height_mm)
     liq.advance([BOTTLE_ASIDE] * 360, liq.config.substep)
     truth = liq.true_cup_height_mm()
@@ -129,8 +134,9 @@ def test_bad_input_errors():
 
 
 def test_custom_liquid():
-    honey_like = Liquid("syrup", density=1300.0, viscosity=2.0, refractive_index=1.49,
-                        transparent=True)  # fmt: skip
+    honey_like = Liquid(
+        "syrup", density=1300.0, viscosity=2.0, refractive_index=1.49, transparent=True
+    )
     assert get_liquid(honey_like) is honey_like
     assert set(LIQUIDS) == {"water", "carbonated_water", "olive_oil", "milk", "orange_juice"}
     with pytest.raises(ValueError, match="viscosity"):
@@ -160,8 +166,9 @@ def test_region_labels_match_an_independent_geometric_test_mid_pour():
             continue
         x, reg = world.liquid.positions(), world.liquid.regions()
         bp, cp = world.bottle_pose(), world.scene.cup_pose
-        in_b, in_c = (_inside_or_above(world.liquid, c, p) for c, p in
-                      ((world.bottle, bp), (world.cup, cp)))  # fmt: skip
+        in_b, in_c = (
+            _inside_or_above(world.liquid, c, p) for c, p in ((world.bottle, bp), (world.cup, cp))
+        )
         cav_b = world.bottle.in_cavity(*_rho_z(bp, x))
         cav_c = world.cup.in_cavity(*_rho_z(cp, x))
         assert np.all(cav_b[reg == 0]) and np.all(cav_c[reg == 2])

@@ -221,8 +221,9 @@ def test_ray_caster_agrees_with_tinyrenderer(cup, liquid):
     world = PourWorld(liquid, "small_opening", cup, WorldConfig(liquid_model="flow"))
     world.reset(400.0, 30.0)
     fast = RGBDSensor(world.scene, world.liquid_props, CameraConfig(noise=False))
-    ref = RGBDSensor(world.scene, world.liquid_props,
-                     CameraConfig(noise=False, renderer="tinyrenderer"))  # fmt: skip
+    ref = RGBDSensor(
+        world.scene, world.liquid_props, CameraConfig(noise=False, renderer="tinyrenderer")
+    )
     seen_bottle = False
     for angle in (0.0, 1.4, 1.8, 2.2):
         world.scene.reset(angle)

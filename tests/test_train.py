@@ -47,8 +47,15 @@ def test_train_writes_a_run_resumes_and_is_seeded(tmp_path):
     cfg = _small_config(tmp_path)
     out = tmp_path / "run"
     train(cfg, out, timesteps=256, workers=1, seed=3, eval_tasks=ONE_TASK)
-    for f in ("model.zip", "vecnormalize.pkl", "config.yml", "command.txt", "progress.csv",
-              "learning_curve.png", "checkpoints/latest.json"):  # fmt: skip
+    for f in (
+        "model.zip",
+        "vecnormalize.pkl",
+        "config.yml",
+        "command.txt",
+        "progress.csv",
+        "learning_curve.png",
+        "checkpoints/latest.json",
+    ):
         assert (out / f).stat().st_size > 0, f
     rows = (out / "progress.csv").read_text().splitlines()
     assert rows[0].startswith("timesteps,wall_s,eval_mean_abs_error_mm,eval_spill_ml")
@@ -83,8 +90,20 @@ def test_train_bad_input(tmp_path):
         train(CONFIG, tmp_path / "d")
     with pytest.raises(FileNotFoundError, match="no checkpoint"):
         train(CONFIG, tmp_path / "e", resume=True)
-    r = subprocess.run([sys.executable, "-m", "pour_gym.commands.cli", "train", "--algo", "sac",
-                        "--out", str(tmp_path / "f")], capture_output=True, text=True)  # fmt: skip
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pour_gym.commands.cli",
+            "train",
+            "--algo",
+            "sac",
+            "--out",
+            str(tmp_path / "f"),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 2 and "unknown algo 'sac'" in r.stderr and "Traceback" not in r.stderr
 
 
@@ -94,9 +113,27 @@ def test_rl_zoo3_trains_with_the_repo_config(tmp_path):
     cfg["Pour-v0"].update({"n_envs": 1, "n_steps": 128, "batch_size": 64, "n_epochs": 1})
     conf = tmp_path / "ppo.yml"
     conf.write_text(yaml.safe_dump(cfg))
-    cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "Pour-v0",
-           "--gym-packages", "pour_gym", "--conf-file", str(conf), "-n", "256",
-           "--log-folder", str(tmp_path / "logs"), "--eval-freq", "-1", "--seed", "0"]  # fmt: skip
+    cmd = [
+        sys.executable,
+        "-m",
+        "rl_zoo3.train",
+        "--algo",
+        "ppo",
+        "--env",
+        "Pour-v0",
+        "--gym-packages",
+        "pour_gym",
+        "--conf-file",
+        str(conf),
+        "-n",
+        "256",
+        "--log-folder",
+        str(tmp_path / "logs"),
+        "--eval-freq",
+        "-1",
+        "--seed",
+        "0",
+    ]
     r = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path)
     assert r.returncode == 0, r.stderr[-3000:]
     run = next((tmp_path / "logs" / "ppo").glob("Pour-v0_*"))

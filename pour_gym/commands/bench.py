@@ -11,8 +11,12 @@ from pour_gym.liquid.particles import clear_settle_cache
 from pour_gym.world.world import PourWorld, WorldConfig
 
 
-def bench_physics(volume_ml: float = 400.0, angle_deg: float = 100.0, hold_s: float = 2.5,
-                  liquid_model: str = "particles") -> dict:  # fmt: skip
+def bench_physics(
+    volume_ml: float = 400.0,
+    angle_deg: float = 100.0,
+    hold_s: float = 2.5,
+    liquid_model: str = "particles",
+) -> dict:
     """A scripted pour of water from the small bottle into the blue cup, timed.
 
     Tilts to ``angle_deg`` (past the ~82 deg onset of 400 ml), holds, tilts back and settles.
@@ -25,6 +29,8 @@ def bench_physics(volume_ml: float = 400.0, angle_deg: float = 100.0, hold_s: fl
     t0 = time.perf_counter()
     world.reset(volume_ml)
     reset_cold = time.perf_counter() - t0
+    for _ in range(3):  # load the compiled kernels outside the timing
+        world.step(1.0)
     t0 = time.perf_counter()
     world.reset(volume_ml)
     reset_warm = time.perf_counter() - t0
@@ -57,19 +63,25 @@ def bench_physics(volume_ml: float = 400.0, angle_deg: float = 100.0, hold_s: fl
 
 
 def print_physics(r: dict) -> None:
-    print(f"physics ({r['liquid_model']}): {r['volume_ml']:.0f} ml water, small_opening bottle "
-          f"-> blue cup, tilt {r['angle_deg']:.0f} deg, hold, back")  # fmt: skip
+    print(
+        f"physics ({r['liquid_model']}): {r['volume_ml']:.0f} ml water, small_opening bottle "
+        f"-> blue cup, tilt {r['angle_deg']:.0f} deg, hold, back"
+    )
     if r["particles"]:
         print(f"  particles                   {r['particles']}")
-    print(f"  control steps ({r['control_hz']:.0f} Hz)       {r['control_steps']}  "
-          f"({r['substeps_per_control_step']} substeps each)")  # fmt: skip
+    print(
+        f"  control steps ({r['control_hz']:.0f} Hz)       {r['control_steps']}  "
+        f"({r['substeps_per_control_step']} substeps each)"
+    )
     if r["particles"]:
         print(f"  us per particle-substep     {r['us_per_particle_substep']:.2f}")
     print(f"  wall ms per control step    {r['ms_per_control_step']:.1f}")
     print(f"  control steps/s             {r['control_steps_per_s']:.2f}")
     print(f"  realtime factor             {r['realtime_factor']:.2f}")
-    print(f"  reset (settle) s            {r['reset_cold_s']:.2f} cold, "
-          f"{r['reset_cached_s'] * 1e3:.1f} ms cached")  # fmt: skip
+    print(
+        f"  reset (settle) s            {r['reset_cold_s']:.2f} cold, "
+        f"{r['reset_cached_s'] * 1e3:.1f} ms cached"
+    )
     print(f"  poured / spilled ml         {r['poured_ml']:.1f} / {r['spilled_ml']:.1f}")
 
 
@@ -103,9 +115,13 @@ def bench_sensing(frames: int = 50) -> dict:  # the sensor sees the same view of
     perc = (time.perf_counter() - t0) / frames
     w = sensing.sensor.crop
     world.close()
-    return {"capture_full_ms": full * 1e3, "capture_crop_ms": crop * 1e3,
-            "capture_crop_traced_ms": crop_traced * 1e3,
-            "crop": f"{w.width}x{w.height}", "perception_filter_ms": perc * 1e3}  # fmt: skip
+    return {
+        "capture_full_ms": full * 1e3,
+        "capture_crop_ms": crop * 1e3,
+        "capture_crop_traced_ms": crop_traced * 1e3,
+        "crop": f"{w.width}x{w.height}",
+        "perception_filter_ms": perc * 1e3,
+    }
 
 
 def _episodes(env, episodes: int, seed: int, policy: str) -> tuple[int, float, list, float]:
@@ -146,8 +162,9 @@ def _episodes(env, episodes: int, seed: int, policy: str) -> tuple[int, float, l
     return steps, step_time, resets, sense
 
 
-def bench_env(episodes: int = 2, seed: int = 0, liquid_model: str = "particles",
-              policy: str = "p-controller") -> dict:  # fmt: skip
+def bench_env(
+    episodes: int = 2, seed: int = 0, liquid_model: str = "particles", policy: str = "p-controller"
+) -> dict:
     """Env steps/s of Pour-v0 (random tasks) over whole episodes, with the P-controller or
     uniform random actions; reset time apart; the share of the sensing in a step."""
     import gymnasium as gym
@@ -155,15 +172,24 @@ def bench_env(episodes: int = 2, seed: int = 0, liquid_model: str = "particles",
     import pour_gym  # noqa: F401
 
     env = gym.make("Pour-v0", liquid_model=liquid_model)
-    env.reset(seed=seed + 10_000)  # compile and load the caches outside the timing
+    env.reset(seed=seed + 10_000)  # compile and load the kernels and caches outside the timing
+    for _ in range(30):
+        env.step(np.array([1.0], np.float32))
     steps, step_time, resets, sense = _episodes(env, episodes, seed, policy)
     dt = env.unwrapped.world.control_dt
     env.close()
-    return {"liquid_model": liquid_model, "episodes": episodes, "steps": steps, "policy": policy,
-            "steps_per_s": steps / step_time, "realtime_factor": steps * dt / step_time,
-            "reset_s": float(np.mean(resets)), "reset_median_s": float(np.median(resets)),
-            "sensing_ms": sense / steps * 1e3,
-            "rest_ms": (step_time - sense) / steps * 1e3}  # fmt: skip
+    return {
+        "liquid_model": liquid_model,
+        "episodes": episodes,
+        "steps": steps,
+        "policy": policy,
+        "steps_per_s": steps / step_time,
+        "realtime_factor": steps * dt / step_time,
+        "reset_s": float(np.mean(resets)),
+        "reset_median_s": float(np.median(resets)),
+        "sensing_ms": sense / steps * 1e3,
+        "rest_ms": (step_time - sense) / steps * 1e3,
+    }
 
 
 def bench_vec(steps: int = 2000, liquid_model: str = "flow", seed: int = 0) -> dict:
@@ -174,8 +200,9 @@ def bench_vec(steps: int = 2000, liquid_model: str = "flow", seed: int = 0) -> d
 
     out = {}
     for n in (1, 2):
-        venv = gym.make_vec("Pour-v0", num_envs=n, vectorization_mode="async",
-                            liquid_model=liquid_model)  # fmt: skip
+        venv = gym.make_vec(
+            "Pour-v0", num_envs=n, vectorization_mode="async", liquid_model=liquid_model
+        )
         venv.reset(seed=seed)
         rng = np.random.default_rng(seed)
         venv.step(rng.uniform(-1, 1, (n, 1)).astype(np.float32))
@@ -188,8 +215,10 @@ def bench_vec(steps: int = 2000, liquid_model: str = "flow", seed: int = 0) -> d
 
 
 def print_vec(r: dict) -> None:
-    print(f"vector env: gym.make_vec(async) liquid_model={r['liquid_model']}, random actions, "
-          "resets included")  # fmt: skip
+    print(
+        f"vector env: gym.make_vec(async) liquid_model={r['liquid_model']}, random actions, "
+        "resets included"
+    )
     print(f"  1 process steps/s           {r['one']:.1f}")
     print(f"  2 processes steps/s         {r['two']:.1f}  ({r['scaling']:.2f}x)")
 
@@ -197,16 +226,21 @@ def print_vec(r: dict) -> None:
 def print_sensing(r: dict) -> None:
     print("sensing: water 40 mm in the blue cup")
     print(f"  capture full 640x480 ms     {r['capture_full_ms']:.1f}")
-    print(f"  capture crop {r['crop']:<8} ms   {r['capture_crop_ms']:.1f} surface at rest, "
-          f"{r['capture_crop_traced_ms']:.1f} surface moving")  # fmt: skip
+    print(
+        f"  capture crop {r['crop']:<8} ms   {r['capture_crop_ms']:.1f} surface at rest, "
+        f"{r['capture_crop_traced_ms']:.1f} surface moving"
+    )
     print(f"  perception + filter ms      {r['perception_filter_ms']:.2f}")
 
 
 def print_env(r: dict) -> None:
-    print(f"env: Pour-v0 liquid_model={r['liquid_model']} (random tasks), {r['policy']}, "
-          f"{r['episodes']} episodes")  # fmt: skip
+    print(
+        f"env: Pour-v0 liquid_model={r['liquid_model']} (random tasks), {r['policy']}, "
+        f"{r['episodes']} episodes"
+    )
     print(f"  env steps/s                 {r['steps_per_s']:.2f}  ({r['steps']} steps)")
     print(f"  realtime factor             {r['realtime_factor']:.2f}")
     print(f"  step ms: sensing / rest     {r['sensing_ms']:.2f} / {r['rest_ms']:.2f}")
-    print(f"  reset ms (mean, median)     {r['reset_s'] * 1e3:.1f}, "
-          f"{r['reset_median_s'] * 1e3:.1f}")  # fmt: skip
+    print(
+        f"  reset ms (mean, median)     {r['reset_s'] * 1e3:.1f}, {r['reset_median_s'] * 1e3:.1f}"
+    )

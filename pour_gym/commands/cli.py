@@ -19,8 +19,11 @@ def _bench(args: argparse.Namespace) -> int:
         bench.print_sensing(bench.bench_sensing())
     if "env" in parts:
         for policy in ("p-controller", "random"):
-            bench.print_env(bench.bench_env(episodes=args.episodes, liquid_model=args.liquid_model,
-                                            policy=policy))  # fmt: skip
+            bench.print_env(
+                bench.bench_env(
+                    episodes=args.episodes, liquid_model=args.liquid_model, policy=policy
+                )
+            )
     if "vec" in parts:
         bench.print_vec(bench.bench_vec(liquid_model="flow"))
     return 0
@@ -52,9 +55,17 @@ def _fit_flow(args: argparse.Namespace) -> int:
 def _train(args: argparse.Namespace) -> int:
     from agents.train import train
 
-    train(args.config, args.out, timesteps=args.timesteps, workers=args.workers, seed=args.seed,
-          liquid_model=args.liquid_model, resume=args.resume, algo=args.algo,
-          tensorboard=args.tensorboard)  # fmt: skip
+    train(
+        args.config,
+        args.out,
+        timesteps=args.timesteps,
+        workers=args.workers,
+        seed=args.seed,
+        liquid_model=args.liquid_model,
+        resume=args.resume,
+        algo=args.algo,
+        tensorboard=args.tensorboard,
+    )
     print(f"wrote {args.out}/model.zip")
     return 0
 
@@ -62,9 +73,14 @@ def _train(args: argparse.Namespace) -> int:
 def _record(args: argparse.Namespace) -> int:
     from pour_gym.commands.record import record
 
-    task = {"liquid": args.liquid, "bottle": args.bottle, "cup": args.cup,
-            "initial_volume_ml": args.volume, "target_height_mm": args.target,
-            "initial_cup_height_mm": args.prefill}  # fmt: skip
+    task = {
+        "liquid": args.liquid,
+        "bottle": args.bottle,
+        "cup": args.cup,
+        "initial_volume_ml": args.volume,
+        "target_height_mm": args.target,
+        "initial_cup_height_mm": args.prefill,
+    }
     try:
         size = tuple(int(x) for x in args.size.lower().split("x"))
         assert len(size) == 2 and min(size) >= 60
@@ -72,9 +88,17 @@ def _record(args: argparse.Namespace) -> int:
         raise ValueError(
             f"--size must be WIDTHxHEIGHT (>= 60 px each), got {args.size!r}"
         ) from None
-    res = record(args.out, agent=args.agent, task=task, liquid_model=args.liquid_model,
-                 seed=args.seed, fps=args.fps, max_s=args.max_seconds, size=size,
-                 every=args.every)  # fmt: skip
+    res = record(
+        args.out,
+        agent=args.agent,
+        task=task,
+        liquid_model=args.liquid_model,
+        seed=args.seed,
+        fps=args.fps,
+        max_s=args.max_seconds,
+        size=size,
+        every=args.every,
+    )
     print(
         f"wrote {args.out}: {res['frames']} frames of {res['size'][0]}x{res['size'][1]}, "
         f"final error {res['error_mm']:+.2f} mm"
@@ -90,8 +114,7 @@ def _tune(args: argparse.Namespace) -> int:
 
         calibrate_latency(workers=args.workers, out=args.out, liquid_model=args.liquid_model)
         return 0
-    tune_main(agent=args.agent, workers=args.workers, out=args.out,
-              liquid_model=args.liquid_model)  # fmt: skip
+    tune_main(agent=args.agent, workers=args.workers, out=args.out, liquid_model=args.liquid_model)
     return 0
 
 
@@ -175,9 +198,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="particles (Position Based Fluids) or flow (reduced-order, fast)",
     )
     e.add_argument("--backend", default="local", help="local (process pool) or ray")
-    e.add_argument("--address", default=None,
-                   help="Ray cluster to join, host:port or auto (--backend ray; default: a "
-                   "local Ray with --workers CPUs)")  # fmt: skip
+    e.add_argument(
+        "--address",
+        default=None,
+        help="Ray cluster to join, host:port or auto (--backend ray; default: a "
+        "local Ray with --workers CPUs)",
+    )
     e.set_defaults(func=_evaluate)
     r = sub.add_parser("report", help="rebuild summary.md and figures from a run's pours.csv")
     r.add_argument("out", help="the --out folder of a finished evaluate run")
@@ -189,8 +215,12 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--timesteps", type=int, default=None, help="default: the config's")
     tr.add_argument("--workers", type=int, default=None, help="env processes (default: all cores)")
     tr.add_argument("--seed", type=int, default=0)
-    tr.add_argument("--liquid-model", default=None, choices=["particles", "flow"],
-                    help="default: the config's env_kwargs (flow)")  # fmt: skip
+    tr.add_argument(
+        "--liquid-model",
+        default=None,
+        choices=["particles", "flow"],
+        help="default: the config's env_kwargs (flow)",
+    )
     tr.add_argument("--out", default="runs/train", help="run folder")
     tr.add_argument("--resume", action="store_true", help="continue from the latest checkpoint")
     tr.add_argument("--tensorboard", action="store_true", help="also log to OUT/tensorboard")
@@ -216,9 +246,12 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--liquid-model", default="flow", choices=["particles", "flow"])
     t.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="processes")
     t.add_argument("--out", default="p_controller.yml", help="where to write the gains")
-    t.add_argument("--calibrate-latency", action="store_true",
-                   help="choose the sensing latency at which the tuned paper controller "
-                   "over-pours opaque liquids by the paper's 2 mm")  # fmt: skip
+    t.add_argument(
+        "--calibrate-latency",
+        action="store_true",
+        help="choose the sensing latency at which the tuned paper controller "
+        "over-pours opaque liquids by the paper's 2 mm",
+    )
     t.set_defaults(func=_tune)
     return parser
 

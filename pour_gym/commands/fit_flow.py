@@ -34,8 +34,15 @@ RECORDINGS = [
 ]
 
 
-def record(liquid: str, bottle: str, volume: float, angle_deg: float, hold_s: float,
-           config: WorldConfig | None = None, settle_s: float = 1.5) -> dict:  # fmt: skip
+def record(
+    liquid: str,
+    bottle: str,
+    volume: float,
+    angle_deg: float,
+    hold_s: float,
+    config: WorldConfig | None = None,
+    settle_s: float = 1.5,
+) -> dict:
     """One scripted pour: substep poses, and per control step the cup volume, ml.
 
     Args:
@@ -49,8 +56,13 @@ def record(liquid: str, bottle: str, volume: float, angle_deg: float, hold_s: fl
     world = PourWorld(liquid, bottle, "blue", config)
     world.reset(volume)
     poses = [world.bottle_pose()]
-    recs = tilt_hold_back(world, np.radians(angle_deg), hold_s, settle_s=settle_s,
-                          on_step=lambda r: poses.extend(r.poses))  # fmt: skip
+    recs = tilt_hold_back(
+        world,
+        np.radians(angle_deg),
+        hold_s,
+        settle_s=settle_s,
+        on_step=lambda r: poses.extend(r.poses),
+    )
     world.close()
     return {
         "liquid": liquid,
@@ -66,8 +78,13 @@ def record(liquid: str, bottle: str, volume: float, angle_deg: float, hold_s: fl
 
 def replay(rec: dict, config: FlowConfig) -> np.ndarray:
     """Cup volume per control step of the reduced-order liquid on a recording's poses, ml."""
-    liq = FlowLiquid(get_liquid(rec["liquid"]), get_bottle(rec["bottle"]), get_cup("blue"),
-                     rec["cup_pose"], config)  # fmt: skip
+    liq = FlowLiquid(
+        get_liquid(rec["liquid"]),
+        get_bottle(rec["bottle"]),
+        get_cup("blue"),
+        rec["cup_pose"],
+        config,
+    )
     poses, n = rec["poses"], rec["substeps"]
     liq.reset(poses[0], rec["volume"])
     out = []
@@ -82,8 +99,11 @@ def fit(recordings: list[dict], progress=None) -> tuple[FlowConfig, dict]:
     from scipy.optimize import minimize
 
     def config(x):
-        return FlowConfig(discharge=float(np.exp(x[0])), viscous_drag=float(np.exp(x[1])),
-                          lag_s=float(np.exp(x[2])))  # fmt: skip
+        return FlowConfig(
+            discharge=float(np.exp(x[0])),
+            viscous_drag=float(np.exp(x[1])),
+            lag_s=float(np.exp(x[2])),
+        )
 
     def loss(x):
         cfg = config(x)
@@ -93,8 +113,9 @@ def fit(recordings: list[dict], progress=None) -> tuple[FlowConfig, dict]:
         return float(np.mean(err))
 
     x0 = np.log([0.6, 0.01, 0.1])
-    res = minimize(loss, x0, method="Nelder-Mead",
-                   options={"xatol": 0.01, "fatol": 0.01, "maxfev": 200})  # fmt: skip
+    res = minimize(
+        loss, x0, method="Nelder-Mead", options={"xatol": 0.01, "fatol": 0.01, "maxfev": 200}
+    )
     best = config(res.x)
     rms = {
         f"{r['liquid']}/{r['bottle']}/{r['volume']:.0f}": float(
@@ -121,9 +142,15 @@ def load_recordings(path: Path, cup_pose: Pose) -> list[dict]:
     """Recordings written by :func:`save_recordings`."""
     data = np.load(path)
     meta = yaml.safe_load(str(data["meta"]))
-    return [{**m, "cup_pose": cup_pose, "cup_ml": data[f"{i}_cup_ml"],
-             "poses": [Pose(t, R) for t, R in zip(data[f"{i}_t"], data[f"{i}_R"], strict=True)]}
-            for i, m in enumerate(meta)]  # fmt: skip
+    return [
+        {
+            **m,
+            "cup_pose": cup_pose,
+            "cup_ml": data[f"{i}_cup_ml"],
+            "poses": [Pose(t, R) for t, R in zip(data[f"{i}_t"], data[f"{i}_R"], strict=True)],
+        }
+        for i, m in enumerate(meta)
+    ]
 
 
 def main(dry_run: bool = False, recordings: str | None = None, out: str = FLOW_FILE) -> dict:

@@ -96,8 +96,10 @@ def main(write: bool = True, out_path: str = KALMAN_FILE) -> dict:
                 recs.append(record_pour(*run, progress=bar))
         params, info = fit(recs, dt)
         out[cls] = {"r_mm2": round(params.r, 5), "q_mm2_per_s3": round(params.q, 3), **info}
-        print(f"{cls}: R = {params.r:.4f} mm^2, q = {params.q:.1f} mm^2/s^3 "
-              f"({info['frames']} frames, bias {info['bias_mm']:+.2f} mm)")  # fmt: skip
+        print(
+            f"{cls}: R = {params.r:.4f} mm^2, q = {params.q:.1f} mm^2/s^3 "
+            f"({info['frames']} frames, bias {info['bias_mm']:+.2f} mm)"
+        )
     if write:
         path = Path(out_path)
         header = (

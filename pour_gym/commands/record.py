@@ -22,14 +22,24 @@ def _figure(width_px: int, height_px: int, dpi: int = 80):
     import matplotlib.pyplot as plt
 
     fig = plt.figure(figsize=(width_px / dpi, height_px / dpi), dpi=dpi)
-    axes = [fig.add_axes(r) for r in ((0.0, 0.0, 0.3, 1.0), (0.31, 0.08, 0.26, 0.84),
-                                      (0.63, 0.14, 0.32, 0.76))]  # fmt: skip
+    axes = [
+        fig.add_axes(r)
+        for r in ((0.0, 0.0, 0.3, 1.0), (0.31, 0.08, 0.26, 0.84), (0.63, 0.14, 0.32, 0.76))
+    ]
     return fig, (*axes, axes[2].twinx())
 
 
-def record(out: str | Path, agent: str = "p-controller", task: dict | None = None,
-           liquid_model: str = "flow", seed: int = 0, fps: float = 10.0, max_s: float = 60.0,
-           size: tuple[int, int] = (960, 320), every: int = 1) -> dict:  # fmt: skip
+def record(
+    out: str | Path,
+    agent: str = "p-controller",
+    task: dict | None = None,
+    liquid_model: str = "flow",
+    seed: int = 0,
+    fps: float = 10.0,
+    max_s: float = 60.0,
+    size: tuple[int, int] = (960, 320),
+    every: int = 1,
+) -> dict:
     """Run one pour with ``agent`` and write it to ``out`` (.gif or .mp4).
 
     Args:
@@ -61,8 +71,11 @@ def record(out: str | Path, agent: str = "p-controller", task: dict | None = Non
     if out.suffix.lower() not in FORMATS:
         raise ValueError(f"--out must end in {' or '.join(FORMATS)}, got {out.name!r}")
     policy = load_agent(agent)
-    env = gym.make("Pour-v0", liquid_model=liquid_model,
-                   **{k: v for k, v in (task or {}).items() if v is not None})  # fmt: skip
+    env = gym.make(
+        "Pour-v0",
+        liquid_model=liquid_model,
+        **{k: v for k, v in (task or {}).items() if v is not None},
+    )
     obs, info = env.reset(seed=seed)
     u = env.unwrapped
     side = SideView(u.world, 320, 320)
@@ -75,8 +88,9 @@ def record(out: str | Path, agent: str = "p-controller", task: dict | None = Non
         hist["t"].append(k * u.world.control_dt)
         hist["true"].append(info["true_height_mm"])
         hist["raw"].append(np.nan if info["raw_height_mm"] is None else info["raw_height_mm"])
-        hist["eq1"].append(np.nan if info["measured_height_mm"] is None
-                           else info["measured_height_mm"])  # fmt: skip
+        hist["eq1"].append(
+            np.nan if info["measured_height_mm"] is None else info["measured_height_mm"]
+        )
         hist["est"].append(info["estimated_height_mm"])
         hist["angle"].append(np.degrees(info["wrist_angle_rad"]))
         if k % every == 0 or done:
@@ -98,10 +112,17 @@ def record(out: str | Path, agent: str = "p-controller", task: dict | None = Non
         from PIL import Image
 
         # 64 colours per frame keep a pour GIF to a few hundred kB (the panels are flat colours).
-        ims = [Image.fromarray(f).quantize(colors=64, method=Image.Quantize.MEDIANCUT)
-               for f in frames]  # fmt: skip
-        ims[0].save(out, save_all=True, append_images=ims[1:], duration=int(1000 / fps), loop=0,
-                    optimize=True)  # fmt: skip
+        ims = [
+            Image.fromarray(f).quantize(colors=64, method=Image.Quantize.MEDIANCUT) for f in frames
+        ]
+        ims[0].save(
+            out,
+            save_all=True,
+            append_images=ims[1:],
+            duration=int(1000 / fps),
+            loop=0,
+            optimize=True,
+        )
     else:
         imageio.mimsave(out, frames, fps=fps, macro_block_size=1)
     return {
@@ -117,10 +138,16 @@ def _draw(fig, axes, side_rgb, depth, hist, info) -> np.ndarray:
         ax.clear()
     ax_side.imshow(side_rgb)
     ax_side.set_axis_off()
-    ax_side.text(4, 14, f"{info['liquid'].replace('_', ' ')}, {info['cup']} cup\n"
-                 f"bottle {info['bottle_ml']:.0f} ml, cup {info['cup_ml']:.0f} ml",
-                 fontsize=7, va="top", color="white",
-                 bbox={"facecolor": "black", "alpha": 0.5, "pad": 2})  # fmt: skip
+    ax_side.text(
+        4,
+        14,
+        f"{info['liquid'].replace('_', ' ')}, {info['cup']} cup\n"
+        f"bottle {info['bottle_ml']:.0f} ml, cup {info['cup_ml']:.0f} ml",
+        fontsize=7,
+        va="top",
+        color="white",
+        bbox={"facecolor": "black", "alpha": 0.5, "pad": 2},
+    )
     valid = depth > 0
     shown = np.ma.masked_where(~valid, depth)
     import matplotlib
@@ -131,8 +158,12 @@ def _draw(fig, axes, side_rgb, depth, hist, info) -> np.ndarray:
     ax_depth.set_title("depth crop (black: invalid)", fontsize=8)
     ax_depth.set_axis_off()
     t = hist["t"]
-    lines = (("true", "k-", "true"), ("raw", "C1.", "raw h_r"), ("eq1", "C2.", "after Eq. 1"),
-             ("est", "C0-", "filtered"))  # fmt: skip
+    lines = (
+        ("true", "k-", "true"),
+        ("raw", "C1.", "raw h_r"),
+        ("eq1", "C2.", "after Eq. 1"),
+        ("est", "C0-", "filtered"),
+    )
     for key, style, label in lines:
         ax_plot.plot(t, hist[key], style, ms=2, lw=1.2, label=label)
     ax_plot.axhline(info["target_height_mm"], color="r", ls="--", lw=1, label="target")

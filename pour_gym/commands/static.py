@@ -72,5 +72,7 @@ def print_table(results: list[dict]) -> None:
             print(f"{label:<22}{r['true_mm']:>9.2f}{m:>12.2f} +- {s:<5.2f}{ptxt:>18}")
     for r in results:
         if r["factor"] != 1.0:
-            print(f"Eq. 1 magnification for {r['liquid']}: {r['factor']:.2f} "
-                  f"(alpha {r['alpha_deg']:.1f} deg; paper ~4.03)")  # fmt: skip
+            print(
+                f"Eq. 1 magnification for {r['liquid']}: {r['factor']:.2f} "
+                f"(alpha {r['alpha_deg']:.1f} deg; paper ~4.03)"
+            )

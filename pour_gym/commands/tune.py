@@ -22,9 +22,8 @@ from pour_gym.commands.evaluate import PourSpec, run_pour
 #: Gain grids per agent spec, and the section of p_controller.yml they fill.
 GRIDS = {
     "p-controller": ("paper", {"kh": [0.3, 0.6, 1.2], "kv": [0.01, 0.02, 0.05]}),
-    "p-controller-lead": ("lead", {"kh": [0.3, 0.6], "kv": [0.02, 0.05],
-                                   "lead_s": [0.3, 0.6]}),
-}  # fmt: skip
+    "p-controller-lead": ("lead", {"kh": [0.3, 0.6], "kv": [0.02, 0.05], "lead_s": [0.3, 0.6]}),
+}
 #: (liquid, bottle, cup, initial volume ml, target mm): off the grid's 50 ml / 10 mm steps.
 _CONDS = [
     ("water", "small_opening", "blue", 375.0, 45.0),
@@ -38,8 +37,10 @@ _CONDS = [
     ("water", "wide_opening", "text", 225.0, 25.0),
     ("orange_juice", "wide_opening", "blue", 475.0, 55.0),
 ]
-CONDITIONS = [PourSpec("tune", f"{liq}/{b}/{c}", liq, b, c, v, t, 0.0, 101 + i)
-              for i, (liq, b, c, v, t) in enumerate(_CONDS)]  # fmt: skip
+CONDITIONS = [
+    PourSpec("tune", f"{liq}/{b}/{c}", liq, b, c, v, t, 0.0, 101 + i)
+    for i, (liq, b, c, v, t) in enumerate(_CONDS)
+]
 
 
 def _job(args):
@@ -58,8 +59,7 @@ def _tune(agent, grid, workers, liquid_model, env_kwargs=None, desc="tuning"):
     scores: dict = {}
     signed: dict = {}
     with mp.get_context("spawn").Pool(workers) as pool:
-        for gains, spec, row in tqdm(pool.imap_unordered(_job, jobs), total=len(jobs),
-                                     desc=desc):  # fmt: skip
+        for gains, spec, row in tqdm(pool.imap_unordered(_job, jobs), total=len(jobs), desc=desc):
             key = tuple(gains.items())
             scores.setdefault(key, []).append(row["abs_error_mm"] + 0.5 * row["spill_ml"])
             opaque = not get_liquid(spec.liquid).transparent
@@ -71,8 +71,12 @@ def _tune(agent, grid, workers, liquid_model, env_kwargs=None, desc="tuning"):
     return ranked, {k: float(np.mean(v)) for k, v in signed.items()}
 
 
-def main(agent: str = "p-controller", workers: int = 2, out: str = "p_controller.yml",
-         liquid_model: str = "flow") -> dict:  # fmt: skip
+def main(
+    agent: str = "p-controller",
+    workers: int = 2,
+    out: str = "p_controller.yml",
+    liquid_model: str = "flow",
+) -> dict:
     """Tune, print the best five, write the best gains to ``out``; returns them.
 
     Raises:
@@ -88,10 +92,14 @@ def main(agent: str = "p-controller", workers: int = 2, out: str = "p_controller
     path = Path(out)
     data = yaml.safe_load(path.read_text()) if path.exists() else {}
     data = data or {}
-    data[section] = {"gains": best, "score_mm": round(float(np.mean(ranked[0][1])), 4),
-                     "mean_signed_mm": round(signed[(ranked[0][0], "all")], 4),
-                     "command": f"pour-gym tune --agent {agent} --liquid-model {liquid_model}",
-                     "grid": grid, "conditions": [list(c) for c in _CONDS]}  # fmt: skip
+    data[section] = {
+        "gains": best,
+        "score_mm": round(float(np.mean(ranked[0][1])), 4),
+        "mean_signed_mm": round(signed[(ranked[0][0], "all")], 4),
+        "command": f"pour-gym tune --agent {agent} --liquid-model {liquid_model}",
+        "grid": grid,
+        "conditions": [list(c) for c in _CONDS],
+    }
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     print(
         f"wrote {out} [{section}]: {best}; to make the gains the default: "
@@ -109,8 +117,9 @@ ACTUATION_LATENCY_S = 0.1
 PAPER_OPAQUE_OVERPOUR_MM = 2.0
 
 
-def calibrate_latency(workers: int = 2, out: str = "latency.yml",
-                      liquid_model: str = "flow") -> dict:  # fmt: skip
+def calibrate_latency(
+    workers: int = 2, out: str = "latency.yml", liquid_model: str = "flow"
+) -> dict:
     """Choose the sensing latency at which the paper's controller, tuned at that latency on the
     tuning conditions, over-pours opaque liquids by the paper's ~2 mm; write the table.
 
@@ -121,19 +130,30 @@ def calibrate_latency(workers: int = 2, out: str = "latency.yml",
     rows = []
     for lat in SENSING_LATENCIES_S:
         kw = {"sensing_latency_s": lat, "actuation_latency_s": ACTUATION_LATENCY_S}
-        ranked, signed = _tune("p-controller", grid, workers, liquid_model, kw,
-                               desc=f"latency {lat:.1f} s")  # fmt: skip
+        ranked, signed = _tune(
+            "p-controller", grid, workers, liquid_model, kw, desc=f"latency {lat:.1f} s"
+        )
         best = ranked[0][0]
-        rows.append({"sensing_latency_s": lat, "actuation_latency_s": ACTUATION_LATENCY_S,
-                     "gains": dict(best), "score_mm": round(float(np.mean(ranked[0][1])), 3),
-                     "opaque_signed_mm": round(signed[(best, "opaque")], 3),
-                     "transparent_signed_mm": round(signed[(best, "transparent")], 3)})  # fmt: skip
+        rows.append(
+            {
+                "sensing_latency_s": lat,
+                "actuation_latency_s": ACTUATION_LATENCY_S,
+                "gains": dict(best),
+                "score_mm": round(float(np.mean(ranked[0][1])), 3),
+                "opaque_signed_mm": round(signed[(best, "opaque")], 3),
+                "transparent_signed_mm": round(signed[(best, "transparent")], 3),
+            }
+        )
         print(rows[-1])
     chosen = min(rows, key=lambda r: abs(r["opaque_signed_mm"] - PAPER_OPAQUE_OVERPOUR_MM))
     command = f"pour-gym tune --calibrate-latency --liquid-model {liquid_model}"
-    data = {"chosen": chosen, "candidates": rows, "target_opaque_signed_mm":
-            PAPER_OPAQUE_OVERPOUR_MM, "conditions": [list(c) for c in _CONDS],
-            "command": command}  # fmt: skip
+    data = {
+        "chosen": chosen,
+        "candidates": rows,
+        "target_opaque_signed_mm": PAPER_OPAQUE_OVERPOUR_MM,
+        "conditions": [list(c) for c in _CONDS],
+        "command": command,
+    }
     Path(out).write_text(yaml.safe_dump(data, sort_keys=False))
     print(f"wrote {out}: chosen {chosen}")
     return chosen

@@ -164,11 +164,25 @@ class FlowLiquid(LiquidModel):
         hs, hvols = cup._volume_table
         cp = np.asarray(cup_pose.position, float)
         self._consts = (
-            bottle.opening_radius, bottle.rim_z, cfg.discharge * self._phi, cfg.lag_s, self._u,
-            float(thetas[1] - thetas[0]), levels, vols, cp, cup.rim_z, cup.opening_radius,
-            cup.floor_z, np.asarray(cup.profile_z, float), np.asarray(cup.profile_r, float),
-            hs, hvols, cup.capacity_ml, STREAM_RADIUS,
-        )  # fmt: skip
+            bottle.opening_radius,
+            bottle.rim_z,
+            cfg.discharge * self._phi,
+            cfg.lag_s,
+            self._u,
+            float(thetas[1] - thetas[0]),
+            levels,
+            vols,
+            cp,
+            cup.rim_z,
+            cup.opening_radius,
+            cup.floor_z,
+            np.asarray(cup.profile_z, float),
+            np.asarray(cup.profile_r, float),
+            hs,
+            hvols,
+            cup.capacity_ml,
+            STREAM_RADIUS,
+        )
         self._clear(0.0, 0.0)
 
     def _clear(self, bottle_ml: float, cup_ml: float) -> None:
@@ -247,8 +261,12 @@ class FlowLiquid(LiquidModel):
         k, n = len(bottle_poses), len(self._vol)
         if len(self._buf[2]) < n + k:
             cap = 2 * (n + k) + 64
-            P, V, VOL, FATE = (np.zeros((cap, 3)), np.zeros((cap, 3)), np.zeros(cap),
-                               np.zeros(cap, np.int8))  # fmt: skip
+            P, V, VOL, FATE = (
+                np.zeros((cap, 3)),
+                np.zeros((cap, 3)),
+                np.zeros(cap),
+                np.zeros(cap, np.int8),
+            )
             P[:n], V[:n], VOL[:n], FATE[:n] = self._p, self._v, self._vol, self._fate
             self._buf = (P, V, VOL, FATE)
         P, V, VOL, FATE = self._buf

@@ -47,9 +47,36 @@ def _level(theta, volume, dtheta, levels, vols):
 
 
 @njit(cache=True)
-def advance(Rs, ts, dt, st, lip_prev, P, V, VOL, FATE, n, a, zr, cd_phi, lag, u, dtheta, levels,
-            vols, cup_pos, cup_rim_z, cup_open_r, cup_floor_z, prof_z, prof_r, hs, hvols,
-            capacity_ml, stream_r):  # fmt: skip
+def advance(
+    Rs,
+    ts,
+    dt,
+    st,
+    lip_prev,
+    P,
+    V,
+    VOL,
+    FATE,
+    n,
+    a,
+    zr,
+    cd_phi,
+    lag,
+    u,
+    dtheta,
+    levels,
+    vols,
+    cup_pos,
+    cup_rim_z,
+    cup_open_r,
+    cup_floor_z,
+    prof_z,
+    prof_r,
+    hs,
+    hvols,
+    capacity_ml,
+    stream_r,
+):
     """Advance the flow liquid through the substep poses ``Rs`` (k, 3, 3), ``ts`` (k, 3).
 
     State, updated in place: ``st`` = [bottle ml, cup ml, spilled ml, head m, lip_prev set],
@@ -99,8 +126,25 @@ def advance(Rs, ts, dt, st, lip_prev, P, V, VOL, FATE, n, a, zr, cd_phi, lag, u,
                 lip_v[c] = (low[c] - lip_prev[c]) / dt
         lip_prev[:] = low
         st[4] = 1.0
-        n = _fly(dt, P, V, VOL, FATE, n, st, cup_pos, cup_rim_z, cup_open_r, cup_floor_z,
-                 prof_z, prof_r, hs, hvols, capacity_ml, stream_r)  # fmt: skip
+        n = _fly(
+            dt,
+            P,
+            V,
+            VOL,
+            FATE,
+            n,
+            st,
+            cup_pos,
+            cup_rim_z,
+            cup_open_r,
+            cup_floor_z,
+            prof_z,
+            prof_r,
+            hs,
+            hvols,
+            capacity_ml,
+            stream_r,
+        )
         if out_ml > 0.0:
             st[0] -= out_ml
             ax, ay, az = R[0, 2], R[1, 2], min(R[2, 2], 0.0)  # never upwards over the lip
@@ -125,8 +169,25 @@ def _fate(p, cup_pos, cup_open_r):
 
 
 @njit(cache=True)
-def _fly(dt, P, V, VOL, FATE, n, st, cup_pos, cup_rim_z, cup_open_r, cup_floor_z, prof_z,
-         prof_r, hs, hvols, capacity_ml, stream_r):  # fmt: skip
+def _fly(
+    dt,
+    P,
+    V,
+    VOL,
+    FATE,
+    n,
+    st,
+    cup_pos,
+    cup_rim_z,
+    cup_open_r,
+    cup_floor_z,
+    prof_z,
+    prof_r,
+    hs,
+    hvols,
+    capacity_ml,
+    stream_r,
+):
     if n == 0:
         return 0
     rim = cup_pos[2] + cup_rim_z

@@ -289,8 +289,19 @@ class ParticleLiquid(LiquidModel):
         if self._bottle_pose is not None and self.n:
             Rs, ts = self._poses([self._bottle_pose])
             pz, pr, npf, scal = self._pack[:4]
-            K._classify(self._x, self._active, self._region, Rs[0], ts[0], pz, pr, npf, scal,
-                        0.5 * self._spacing, self._domain)  # fmt: skip
+            K._classify(
+                self._x,
+                self._active,
+                self._region,
+                Rs[0],
+                ts[0],
+                pz,
+                pr,
+                npf,
+                scal,
+                0.5 * self._spacing,
+                self._domain,
+            )
 
     def _poses(self, bottle_poses: Sequence[Pose]) -> tuple[np.ndarray, np.ndarray]:
         k = len(bottle_poses)
@@ -309,11 +320,30 @@ class ParticleLiquid(LiquidModel):
             Rs, ts = self._poses([self._bottle_pose, *bottle_poses])
             cfg = self.config
             K.advance(
-                self._x, self._v, self._active, self._region, Rs, ts, float(dt), self._gravity,
-                self.h, self._spacing, self._rho0, self._eps, cfg.iterations, self._visc,
-                cfg.max_speed, self._domain, cfg.cohesion, cfg.artificial_pressure / self._g0,
-                cfg.omega, cfg.wall_weight, self._wall_visc, *self._pack, *self._scratch,
-            )  # fmt: skip
+                self._x,
+                self._v,
+                self._active,
+                self._region,
+                Rs,
+                ts,
+                float(dt),
+                self._gravity,
+                self.h,
+                self._spacing,
+                self._rho0,
+                self._eps,
+                cfg.iterations,
+                self._visc,
+                cfg.max_speed,
+                self._domain,
+                cfg.cohesion,
+                cfg.artificial_pressure / self._g0,
+                cfg.omega,
+                cfg.wall_weight,
+                self._wall_visc,
+                *self._pack,
+                *self._scratch,
+            )
 
     # ------------------------------------------------------------------ queries
     def positions(self) -> np.ndarray:

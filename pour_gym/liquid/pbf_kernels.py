@@ -274,8 +274,9 @@ def _cell_code(ix, iy, iz):
 
 
 @njit(cache=True)
-def _build_neighbours(p, act_idx, n_act, h, table_size, nb, nbc, cell_start, cell_items, keys,
-                      codes):  # fmt: skip
+def _build_neighbours(
+    p, act_idx, n_act, h, table_size, nb, nbc, cell_start, cell_items, keys, codes
+):
     mask = table_size - 1
     inv = 1.0 / h
     cell_start[:] = 0
@@ -355,11 +356,45 @@ def _classify(x, active, region, Rs, ts, prof_z, prof_r, nprof, scal, rp, domain
 
 @njit(cache=True)
 def advance(
-    x, v, active, region, Rs, ts, dt, gravity, h, spacing, rho0, eps, iters, visc, vmax, domain,
-    cmin, scorr_k, omega, wall_w, wall_visc,
-    prof_z, prof_r, nprof, scal, segs, segn, segk, nseg,
-    p, nb, nbc, side, wd, wn, wid, lam, dp,
-):  # fmt: skip
+    x,
+    v,
+    active,
+    region,
+    Rs,
+    ts,
+    dt,
+    gravity,
+    h,
+    spacing,
+    rho0,
+    eps,
+    iters,
+    visc,
+    vmax,
+    domain,
+    cmin,
+    scorr_k,
+    omega,
+    wall_w,
+    wall_visc,
+    prof_z,
+    prof_r,
+    nprof,
+    scal,
+    segs,
+    segn,
+    segk,
+    nseg,
+    p,
+    nb,
+    nbc,
+    side,
+    wd,
+    wn,
+    wid,
+    lam,
+    dp,
+):
     """Advance the liquid through ``Rs.shape[0] - 1`` substeps of length ``dt``.
 
     Args:

@@ -146,8 +146,16 @@ class DepthFrame:
         """The part of this frame inside ``win`` (a window of the full image, within this one)."""
         du, dv = win.u0 - self.window.u0, win.v0 - self.window.v0
         sl = (slice(dv, dv + win.height), slice(du, du + win.width))
-        return DepthFrame(self.rgb[sl], self.depth[sl], win, self.focal_px, self.cx, self.cy,
-                          self.rotation, self.position)  # fmt: skip
+        return DepthFrame(
+            self.rgb[sl],
+            self.depth[sl],
+            win,
+            self.focal_px,
+            self.cx,
+            self.cy,
+            self.rotation,
+            self.position,
+        )
 
     def points_camera(self) -> np.ndarray:
         """(M, 3) valid points in the camera frame, m."""
@@ -248,8 +256,10 @@ class RGBDSensor:
         cup = self.cup
         ang = np.linspace(0, 2 * np.pi, 64, endpoint=False)
         r = cup.max_outer_radius
-        pts = [np.stack([r * np.cos(ang), r * np.sin(ang), np.full_like(ang, z)], 1)
-               for z in (0.0, cup.rim_z)]  # fmt: skip
+        pts = [
+            np.stack([r * np.cos(ang), r * np.sin(ang), np.full_like(ang, z)], 1)
+            for z in (0.0, cup.rim_z)
+        ]
         u, v, _ = self.project(self.scene.cup_pose.apply(np.concatenate(pts)))
         m = self.config.crop_margin
         u0 = max(0, int(np.floor(u.min())) - m)
@@ -269,10 +279,13 @@ class RGBDSensor:
         """(H, W, 3) world directions (unnormalised, unit forward component) of the pixels,
         through their centres shifted by (du, dv) px."""
         cfg = self.config
-        uu, vv = np.meshgrid(np.arange(win.u0, win.u0 + win.width) + du,
-                             np.arange(win.v0, win.v0 + win.height) + dv)  # fmt: skip
-        d = np.stack([(uu - cfg.cx) / cfg.focal_px, (vv - cfg.cy) / cfg.focal_px,
-                      np.ones_like(uu, float)], -1)  # fmt: skip
+        uu, vv = np.meshgrid(
+            np.arange(win.u0, win.u0 + win.width) + du, np.arange(win.v0, win.v0 + win.height) + dv
+        )
+        d = np.stack(
+            [(uu - cfg.cx) / cfg.focal_px, (vv - cfg.cy) / cfg.focal_px, np.ones_like(uu, float)],
+            -1,
+        )
         return d @ self.R.T
 
     # ------------------------------------------------------------------ capture
@@ -344,8 +357,9 @@ class RGBDSensor:
             self._splat_stream(view, win, z, normal, rgb, invalid, disp_extra)
 
         depth = self._device(z, rays, normal, disp_extra, invalid, rng)
-        return DepthFrame(rgb, depth.astype(np.float32), win, cfg.focal_px, cfg.cx, cfg.cy,
-                          self.R, self.C)  # fmt: skip
+        return DepthFrame(
+            rgb, depth.astype(np.float32), win, cfg.focal_px, cfg.cx, cfg.cy, self.R, self.C
+        )
 
     def _cast(self, win: Window, cast_rays: np.ndarray, rays: np.ndarray):
         """The rigid scene by the analytic ray caster (:mod:`pour_gym.sensing.raycast`):
@@ -360,8 +374,19 @@ class RGBDSensor:
         pos = np.stack([cp.position, bp.position])
         z = np.empty((win.height, win.width))
         body = np.empty((win.height, win.width), np.int64)
-        raycast.cast(self.C, cast_rays, _TABLE_LO, _TABLE_HI, self._segs, self._nseg, rot, pos,
-                     self._bound, z, body)  # fmt: skip
+        raycast.cast(
+            self.C,
+            cast_rays,
+            _TABLE_LO,
+            _TABLE_HI,
+            self._segs,
+            self._nseg,
+            rot,
+            pos,
+            self._bound,
+            z,
+            body,
+        )
         normal = np.empty((win.height, win.width, 3))
         raycast.normals(self.C, z, rays, normal)
         light = np.array(LIGHT_DIRECTION) / np.linalg.norm(LIGHT_DIRECTION)
@@ -488,10 +513,25 @@ class RGBDSensor:
             else:
                 block = np.zeros((1, 1))
                 white = ndu = ndv = np.zeros((1, 1))
-            return raycast.device(z, rays, normal, disp_extra, invalid,
-                                  cfg.focal_px * cfg.baseline, cfg.subpixel,
-                                  float(np.radians(cfg.grazing_deg)), cfg.z_min, cfg.z_max,
-                                  cfg.edge_jump, cfg.noise, block, b, white, ndu, ndv)  # fmt: skip
+            return raycast.device(
+                z,
+                rays,
+                normal,
+                disp_extra,
+                invalid,
+                cfg.focal_px * cfg.baseline,
+                cfg.subpixel,
+                float(np.radians(cfg.grazing_deg)),
+                cfg.z_min,
+                cfg.z_max,
+                cfg.edge_jump,
+                cfg.noise,
+                block,
+                b,
+                white,
+                ndu,
+                ndv,
+            )
         fb = cfg.focal_px * cfg.baseline
         finite = np.isfinite(z) & (z > 0)
         zf = np.where(finite, z, 1.0)

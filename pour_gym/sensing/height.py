@@ -133,5 +133,6 @@ class HeightSensing:
             r = HeightReading(None, None, 0.0, 0.0, False, 0.0)
         # The age the agent sees counts from the capture of the last valid frame.
         lag = self.latency_steps * self.world.control_dt
-        return HeightReading(r.raw_mm, r.measured_mm, r.estimated_mm, r.rate_mm_s, r.valid,
-                             r.age_s + lag)  # fmt: skip
+        return HeightReading(
+            r.raw_mm, r.measured_mm, r.estimated_mm, r.rate_mm_s, r.valid, r.age_s + lag
+        )

@@ -235,9 +235,8 @@ class LiquidHeightEstimator:
         labels, n_lab = ndimage.label(grid, structure=np.ones((3, 3)))
         lab = labels[ij[:, 0], ij[:, 1]]
         tall = [
-            k for k in range(1, n_lab + 1)
-            if np.sum(lab == k) >= 200 and ho[lab == k].max() > 0.03
-        ]  # fmt: skip
+            k for k in range(1, n_lab + 1) if np.sum(lab == k) >= 200 and ho[lab == k].max() > 0.03
+        ]
         if not tall:
             raise CupNotFound("no object on the table")
         off_axis = []

@@ -177,8 +177,25 @@ def _sigma_lateral(th):
 
 
 @njit(cache=True)
-def device(z, rays, normal, disp_extra, invalid, fb, subpixel, grazing, z_min, z_max, edge_jump,
-           noise, block, nb, white, ndu, ndv):  # fmt: skip
+def device(
+    z,
+    rays,
+    normal,
+    disp_extra,
+    invalid,
+    fb,
+    subpixel,
+    grazing,
+    z_min,
+    z_max,
+    edge_jump,
+    noise,
+    block,
+    nb,
+    white,
+    ndu,
+    ndv,
+):
     """The structured-light device on a frame: the numpy path of ``RGBDSensor._device`` in one
     compiled pass (same formulas, same random numbers, drawn by the caller).
 

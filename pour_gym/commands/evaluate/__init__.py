@@ -39,9 +39,18 @@ __all__ = [
 ]
 
 
-def main(agent: str, experiment: str, pours: int | None, workers: int, out: str,
-         grid_path: str | None = None, resume: bool = False, liquid_model: str = "particles",
-         backend: str = "local", address: str | None = None) -> list[dict]:  # fmt: skip
+def main(
+    agent: str,
+    experiment: str,
+    pours: int | None,
+    workers: int,
+    out: str,
+    grid_path: str | None = None,
+    resume: bool = False,
+    liquid_model: str = "particles",
+    backend: str = "local",
+    address: str | None = None,
+) -> list[dict]:
     """Run an evaluation and write its outputs into ``out`` (see the module docstring).
 
     Args:
@@ -81,9 +90,19 @@ def main(agent: str, experiment: str, pours: int | None, workers: int, out: str,
     rows = run_grid(specs, agent, workers, partial, liquid_model, info, backend, address)
     wall = time.perf_counter() - t0
     command = " ".join(["pour-gym", *sys.argv[1:]]) if sys.argv[1:] else "pour-gym evaluate"
-    config = {"grid": grid, "args": {"agent": agent, "experiment": experiment, "pours": pours,
-                                     "workers": workers, "out": out, "liquid_model": liquid_model,
-                                     "resume": resume, "backend": backend}}  # fmt: skip
+    config = {
+        "grid": grid,
+        "args": {
+            "agent": agent,
+            "experiment": experiment,
+            "pours": pours,
+            "workers": workers,
+            "out": out,
+            "liquid_model": liquid_model,
+            "resume": resume,
+            "backend": backend,
+        },
+    }
     text = write_outputs(Path(out), rows, config, command, wall)
     partial.unlink()
     partial.with_name(partial.name + ".json").unlink(missing_ok=True)

@@ -19,8 +19,14 @@ from pour_gym.task import draw_pair
 from pour_gym.world.catalog import BOTTLES, CUPS, LIQUIDS, get_cup
 
 GRID_FILE = "experiments.yml"
-VARY_KEYS = ("liquid", "bottle", "cup", "initial_volume_ml", "target_height_mm",
-             "initial_cup_height_mm")  # fmt: skip
+VARY_KEYS = (
+    "liquid",
+    "bottle",
+    "cup",
+    "initial_volume_ml",
+    "target_height_mm",
+    "initial_cup_height_mm",
+)
 
 
 @dataclass(frozen=True)
@@ -100,8 +106,13 @@ def _draw(rng: np.random.Generator, task: dict) -> dict:
     vols = task["initial_volume_ml"]
     tgts = task["target_height_mm"]
     pre = float(pres[int(rng.integers(len(pres)))])
-    pair = draw_pair(rng, get_cup(task["cup"]), vols if isinstance(vols, list) else [vols],
-                     tgts if isinstance(tgts, list) else [tgts], pre)  # fmt: skip
+    pair = draw_pair(
+        rng,
+        get_cup(task["cup"]),
+        vols if isinstance(vols, list) else [vols],
+        tgts if isinstance(tgts, list) else [tgts],
+        pre,
+    )
     if pair is None:
         raise ValueError(f"no volume/target pair fits {task}")
     v, t = pair
@@ -120,8 +131,9 @@ def expand(grid: dict, experiments: list[str] | None = None, pours: int | None =
     n_pours = per if pours is None else int(pours)
     if not 1 <= n_pours <= per:
         # More would need more draws per condition, which would change every later pour.
-        raise ValueError(f"--pours must be in [1, {per}] (the grid's pours_per_condition), "
-                         f"got {pours}")  # fmt: skip
+        raise ValueError(
+            f"--pours must be in [1, {per}] (the grid's pours_per_condition), got {pours}"
+        )
     specs: list[PourSpec] = []
     for idx, name in enumerate(grid["experiments"]):
         exp = grid["experiments"][name]
@@ -137,9 +149,17 @@ def expand(grid: dict, experiments: list[str] | None = None, pours: int | None =
                     t = _draw(rng, task)
                     seed = int(rng.integers(2**31 - 1))
                     label = exp.get("label", str(cond))
-                    spec = PourSpec(name, label, t["liquid"], t["bottle"], t["cup"],
-                                    t["initial_volume_ml"], t["target_height_mm"],
-                                    t["initial_cup_height_mm"], seed)  # fmt: skip
+                    spec = PourSpec(
+                        name,
+                        label,
+                        t["liquid"],
+                        t["bottle"],
+                        t["cup"],
+                        t["initial_volume_ml"],
+                        t["target_height_mm"],
+                        t["initial_cup_height_mm"],
+                        seed,
+                    )
                     specs.append(spec)
         if name not in names:
             specs = [s for s in specs if s.experiment != name]

@@ -24,23 +24,36 @@ def summarize(rows: list[dict]) -> tuple[list[dict], list[dict]]:
     table = []
     for (exp, liq, cond), rs in groups.items():
         e = np.array([r["abs_error_mm"] for r in rs])
-        table.append({
-            "experiment": exp, "liquid": liq, "condition": cond, "n": len(rs),
-            "mean_abs_mm": float(e.mean()), "std_mm": float(e.std()), "max_mm": float(e.max()),
-            "mean_signed_mm": float(np.mean([r["error_mm"] for r in rs])),
-            "mean_abs_ml": float(np.mean([r["abs_error_ml"] for r in rs])),
-            "spill_ml": float(np.mean([r["spill_ml"] for r in rs])),
-            "time_s": float(np.mean([r["duration_s"] for r in rs])),
-            "success": float(np.mean([r["success"] for r in rs])),
-            "cup": rs[0]["cup"],
-        })  # fmt: skip
+        table.append(
+            {
+                "experiment": exp,
+                "liquid": liq,
+                "condition": cond,
+                "n": len(rs),
+                "mean_abs_mm": float(e.mean()),
+                "std_mm": float(e.std()),
+                "max_mm": float(e.max()),
+                "mean_signed_mm": float(np.mean([r["error_mm"] for r in rs])),
+                "mean_abs_ml": float(np.mean([r["abs_error_ml"] for r in rs])),
+                "spill_ml": float(np.mean([r["spill_ml"] for r in rs])),
+                "time_s": float(np.mean([r["duration_s"] for r in rs])),
+                "success": float(np.mean([r["success"] for r in rs])),
+                "cup": rs[0]["cup"],
+            }
+        )
     worst = []
     for cup in CUPS:
         cands = [t for t in table if t["cup"] == cup]
         if cands:
             w = max(cands, key=lambda t: t["mean_abs_ml"])
-            worst.append({"cup": cup, "worst_ml": w["mean_abs_ml"], "trial": w,
-                          "paper_ml": PAPER_WORST_ML[cup]})  # fmt: skip
+            worst.append(
+                {
+                    "cup": cup,
+                    "worst_ml": w["mean_abs_ml"],
+                    "trial": w,
+                    "paper_ml": PAPER_WORST_ML[cup],
+                }
+            )
     return table, worst
 
 
@@ -79,13 +92,20 @@ def write_report(out: Path, rows, config: dict, command: str, wall_s: float | No
             f"{t['mean_signed_mm']:+.2f} | {t['spill_ml']:.2f} | {t['time_s']:.1f} | "
             f"{100 * t['success']:.0f} % |"
         )
-    lines += ["", "Worst trial per cup, mean abs volume error (paper: Do & Burgard Sec. 4.7; "
-              f"Schenck & Fox: {SCHENCK_FOX_ML:.0f} ml)", "",
-              "| cup | worst trial | sim ml | paper ml |", "|---|---|---|---|"]  # fmt: skip
+    lines += [
+        "",
+        "Worst trial per cup, mean abs volume error (paper: Do & Burgard Sec. 4.7; "
+        f"Schenck & Fox: {SCHENCK_FOX_ML:.0f} ml)",
+        "",
+        "| cup | worst trial | sim ml | paper ml |",
+        "|---|---|---|---|",
+    ]
     for w in worst:
         tr = w["trial"]
-        lines.append(f"| {w['cup']} | {tr['experiment']}/{tr['liquid']}/{tr['condition']} | "
-                     f"{w['worst_ml']:.1f} | {w['paper_ml']:.1f} |")  # fmt: skip
+        lines.append(
+            f"| {w['cup']} | {tr['experiment']}/{tr['liquid']}/{tr['condition']} | "
+            f"{w['worst_ml']:.1f} | {w['paper_ml']:.1f} |"
+        )
     text = "\n".join(lines)
     (out / "summary.md").write_text(text + "\n")
     _figures(out, table)
@@ -125,8 +145,12 @@ def compare(a: str | Path, b: str | Path) -> str:
         path = Path(d) / "pours.csv"
         if not path.exists():
             raise FileNotFoundError(f"{path} not found: give the --out folder of a finished run")
-        tables.append({(t["experiment"], t["liquid"], t["condition"]): t
-                       for t in summarize(read_pours_csv(path))[0]})  # fmt: skip
+        tables.append(
+            {
+                (t["experiment"], t["liquid"], t["condition"]): t
+                for t in summarize(read_pours_csv(path))[0]
+            }
+        )
     ta, tb = tables
     lines = [
         f"A: {a}  ",
@@ -138,18 +162,23 @@ def compare(a: str | Path, b: str | Path) -> str:
     both = [k for k in ta if k in tb]
     for k in both:
         x, y = ta[k], tb[k]
-        lines.append(f"| {k[0]} | {k[1]} | {k[2]} | {x['n']}/{y['n']} | {x['mean_abs_mm']:.2f} | "
-                     f"{y['mean_abs_mm']:.2f} | {x['mean_signed_mm']:+.2f} | "
-                     f"{y['mean_signed_mm']:+.2f} |")  # fmt: skip
+        lines.append(
+            f"| {k[0]} | {k[1]} | {k[2]} | {x['n']}/{y['n']} | {x['mean_abs_mm']:.2f} | "
+            f"{y['mean_abs_mm']:.2f} | {x['mean_signed_mm']:+.2f} | "
+            f"{y['mean_signed_mm']:+.2f} |"
+        )
     if both:
         ea = np.array([ta[k]["mean_abs_mm"] for k in both])
         eb = np.array([tb[k]["mean_abs_mm"] for k in both])
         sa = np.array([ta[k]["mean_signed_mm"] for k in both])
         sb = np.array([tb[k]["mean_signed_mm"] for k in both])
         corr = np.corrcoef(ea, eb)[0, 1] if len(both) > 2 else float("nan")
-        lines += ["", f"{len(both)} conditions in both; mean abs error A {ea.mean():.2f} mm, "
-                  f"B {eb.mean():.2f} mm; mean signed A {sa.mean():+.2f}, B {sb.mean():+.2f} mm; "
-                  f"correlation of the per-condition mean abs errors {corr:.2f}."]  # fmt: skip
+        lines += [
+            "",
+            f"{len(both)} conditions in both; mean abs error A {ea.mean():.2f} mm, "
+            f"B {eb.mean():.2f} mm; mean signed A {sa.mean():+.2f}, B {sb.mean():+.2f} mm; "
+            f"correlation of the per-condition mean abs errors {corr:.2f}.",
+        ]
     return "\n".join(lines)
 
 
@@ -165,8 +194,15 @@ def _bars(ax, rows: list[dict], exp: str) -> None:
             if t is None:
                 continue
             x = i if single else i + (j - (len(liqs) - 1) / 2) * width
-            ax.bar(x, t["mean_abs_mm"], width * 0.9, yerr=t["std_mm"], capsize=3,
-                   color=f"C{j}", label=None if single or i else liq)  # fmt: skip
+            ax.bar(
+                x,
+                t["mean_abs_mm"],
+                width * 0.9,
+                yerr=t["std_mm"],
+                capsize=3,
+                color=f"C{j}",
+                label=None if single or i else liq,
+            )
             ax.plot(x, t["max_mm"], "kx")
     ax.set_xticks(range(len(conds)), [c.replace("_", " ") for c in conds], fontsize=8)
     ax.set_ylabel("abs. error [mm]")
@@ -194,8 +230,7 @@ def _figures(out: Path, table: list[dict]) -> None:
     if len(exps) > 1:
         cols = 3
         nrow = -(-len(exps) // cols)
-        fig, axes = plt.subplots(nrow, cols, figsize=(13, 3.3 * nrow), sharey=True,
-                                 squeeze=False)  # fmt: skip
+        fig, axes = plt.subplots(nrow, cols, figsize=(13, 3.3 * nrow), sharey=True, squeeze=False)
         for ax, exp in zip(axes.ravel(), exps, strict=False):
             _bars(ax, [t for t in table if t["experiment"] == exp], exp)
             ax.set_title(exp)

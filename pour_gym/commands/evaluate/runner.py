@@ -20,15 +20,34 @@ from pour_gym.commands.evaluate.grid import PourSpec
 from pour_gym.world.catalog import get_cup
 
 CSV_COLUMNS = (
-    "experiment", "condition", "liquid", "bottle", "cup", "initial_volume_ml",
-    "target_height_mm", "initial_cup_height_mm", "seed", "final_true_height_mm",
-    "error_mm", "abs_error_mm", "error_ml", "abs_error_ml", "spill_ml", "duration_s",
-    "success", "steps", "terminated",
-)  # fmt: skip
+    "experiment",
+    "condition",
+    "liquid",
+    "bottle",
+    "cup",
+    "initial_volume_ml",
+    "target_height_mm",
+    "initial_cup_height_mm",
+    "seed",
+    "final_true_height_mm",
+    "error_mm",
+    "abs_error_mm",
+    "error_ml",
+    "abs_error_ml",
+    "spill_ml",
+    "duration_s",
+    "success",
+    "steps",
+    "terminated",
+)
 
 
-def run_pour(spec: PourSpec, agent: str = "p-controller", liquid_model: str = "particles",
-             env_kwargs: dict | None = None) -> dict:  # fmt: skip
+def run_pour(
+    spec: PourSpec,
+    agent: str = "p-controller",
+    liquid_model: str = "particles",
+    env_kwargs: dict | None = None,
+) -> dict:
     """Run one pour to its end and score it against the settled ground truth.
 
     Args:
@@ -95,8 +114,11 @@ def _spec_key(row) -> tuple:
 def run_info(agent: str, liquid_model: str, grid: dict) -> dict:
     """What makes a run's rows: the agent, the liquid model and the grid (by its hash)."""
     text = json.dumps(grid, sort_keys=True, default=str)
-    return {"agent": agent, "liquid_model": liquid_model,
-            "grid_sha1": hashlib.sha1(text.encode()).hexdigest()}  # fmt: skip
+    return {
+        "agent": agent,
+        "liquid_model": liquid_model,
+        "grid_sha1": hashlib.sha1(text.encode()).hexdigest(),
+    }
 
 
 def _info_path(partial: Path) -> Path:
@@ -201,9 +223,16 @@ def _results(jobs: list, workers: int, backend: str = "local", address: str | No
             yield from pool.imap_unordered(_worker, jobs)
 
 
-def run_grid(specs: list[PourSpec], agent: str, workers: int, partial: Path | None = None,
-             liquid_model: str = "particles", info: dict | None = None, backend: str = "local",
-             address: str | None = None) -> list[dict]:  # fmt: skip
+def run_grid(
+    specs: list[PourSpec],
+    agent: str,
+    workers: int,
+    partial: Path | None = None,
+    liquid_model: str = "particles",
+    info: dict | None = None,
+    backend: str = "local",
+    address: str | None = None,
+) -> list[dict]:
     """Run the pours; each finished row is appended to ``partial`` at once, so nothing is lost.
 
     Rows already in ``partial`` (from an interrupted run with the same ``info``: agent, liquid
