@@ -15,18 +15,12 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from pour_gym.task import draw_pair
+from pour_gym.task import TASK_KEYS, draw_pair
 from pour_gym.world.catalog import BOTTLES, CUPS, LIQUIDS, get_cup
 
 GRID_FILE = "experiments.yml"
-VARY_KEYS = (
-    "liquid",
-    "bottle",
-    "cup",
-    "initial_volume_ml",
-    "target_height_mm",
-    "initial_cup_height_mm",
-)
+#: What an experiment may vary or fix: the task's keys.
+VARY_KEYS = TASK_KEYS
 
 
 @dataclass(frozen=True)
