@@ -115,29 +115,22 @@ class PController(_Baseline):
 
 
 @dataclass
-class LeadController(_Baseline):
-    """The anticipating cascade (ours; see the module docstring).
+class LeadController(PController):
+    """The anticipating cascade (ours; see the module docstring): the paper's law and policies,
+    with gains of its own and a stop that anticipates the liquid on its way.
 
     Attributes:
-        kh: Desired rise rate per mm of remaining height, 1/s.
-        kv: Wrist speed per mm/s of rate error, fraction of max speed per (mm/s).
-        max_rate_mm_s: Cap on the desired rise rate, mm/s.
-        search_speed: Wrist speed before any liquid is detected, fraction of max speed.
         stop_margin_mm: Rotate back once the remaining height is at most this (plus the lead), mm.
         lead_s: Anticipation of the stop, s of the current rise rate.
-        hold_timeout_s: Longest hold without a fresh measurement before searching again, s.
     """
 
     kh: float = _tuned("lead").get("kh", 0.6)
     kv: float = _tuned("lead").get("kv", 0.02)
     max_rate_mm_s: float = _tuned("lead").get("max_rate_mm_s", 15.0)
     search_speed: float = _tuned("lead").get("search_speed", 0.15)
+    hold_timeout_s: float = _tuned("lead").get("hold_timeout_s", 2.0)
     stop_margin_mm: float = _tuned("lead").get("stop_margin_mm", 1.0)
     lead_s: float = _tuned("lead").get("lead_s", 0.3)
-    hold_timeout_s: float = _tuned("lead").get("hold_timeout_s", 2.0)
-
-    def _law(self, est, rate, remaining):
-        return self.kv * (min(self.kh * remaining, self.max_rate_mm_s) - rate)
 
     def _reached(self, rate, remaining):
         return remaining <= self.stop_margin_mm + self.lead_s * max(rate, 0.0)
