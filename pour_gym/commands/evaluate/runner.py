@@ -17,17 +17,13 @@ from pathlib import Path
 import numpy as np
 
 from pour_gym.commands.evaluate.grid import PourSpec
+from pour_gym.task import TASK_KEYS
 from pour_gym.world.catalog import get_cup
 
 CSV_COLUMNS = (
     "experiment",
     "condition",
-    "liquid",
-    "bottle",
-    "cup",
-    "initial_volume_ml",
-    "target_height_mm",
-    "initial_cup_height_mm",
+    *TASK_KEYS,
     "seed",
     "final_true_height_mm",
     "error_mm",
