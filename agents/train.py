@@ -28,16 +28,25 @@ ALGOS = ("ppo",)
 CONFIG_KEYS = ("policy", "n_timesteps", "n_envs")
 ZOO_KEYS = ("n_envs", "n_timesteps", "normalize", "env_kwargs", "policy")
 ENV_ID = "Pour-v0"
-#: Held-out evaluation tasks: (liquid, bottle, cup, initial volume ml, target mm, seed).
+#: Held-out evaluation tasks: (liquid, bottle, cup, initial volume ml, target mm, pre-fill mm,
+#: seed). Volumes and targets lie between the paper's grid values, and none is a tuning pour.
 EVAL_TASKS = (
-    ("water", "small_opening", "blue", 325.0, 35.0, 9001),
-    ("milk", "small_opening", "text", 275.0, 45.0, 9002),
-    ("olive_oil", "wide_opening", "patterned", 425.0, 25.0, 9003),
-    ("orange_juice", "small_opening", "patterned", 475.0, 55.0, 9004),
-    ("carbonated_water", "wide_opening", "blue", 475.0, 65.0, 9005),
-    ("milk", "wide_opening", "blue", 225.0, 25.0, 9006),
-    ("water", "small_opening", "text", 425.0, 55.0, 9007),
-    ("milk", "small_opening", "patterned", 375.0, 35.0, 9008),
+    ("water", "small_opening", "blue", 325.0, 35.0, 0.0, 9001),
+    ("milk", "small_opening", "text", 275.0, 45.0, 0.0, 9002),
+    ("olive_oil", "wide_opening", "patterned", 425.0, 25.0, 0.0, 9003),
+    ("orange_juice", "small_opening", "patterned", 475.0, 55.0, 0.0, 9004),
+    ("carbonated_water", "wide_opening", "blue", 475.0, 65.0, 0.0, 9005),
+    ("milk", "wide_opening", "blue", 225.0, 25.0, 0.0, 9006),
+    ("water", "small_opening", "text", 425.0, 55.0, 0.0, 9007),
+    ("milk", "small_opening", "patterned", 375.0, 35.0, 0.0, 9008),
+    ("water", "wide_opening", "patterned", 375.0, 45.0, 0.0, 9009),
+    ("olive_oil", "small_opening", "text", 325.0, 55.0, 0.0, 9010),
+    ("carbonated_water", "small_opening", "patterned", 475.0, 35.0, 15.5, 9011),
+    ("milk", "wide_opening", "text", 375.0, 45.0, 22.5, 9012),
+    ("orange_juice", "wide_opening", "blue", 425.0, 65.0, 0.0, 9013),
+    ("water", "small_opening", "blue", 475.0, 55.0, 27.5, 9014),
+    ("milk", "small_opening", "blue", 325.0, 25.0, 12.5, 9015),
+    ("olive_oil", "wide_opening", "blue", 275.0, 35.0, 0.0, 9016),
 )
 PROGRESS_COLUMNS = (
     "timesteps",
@@ -107,7 +116,7 @@ def evaluate_policy_on_tasks(
     errs, spills, succ = [], [], []
     kwargs = {**(env_kwargs or {}), "liquid_model": liquid_model}
     env = gym.make(ENV_ID, **kwargs)
-    for liquid, bottle, cup, vol, tgt, seed in tasks:
+    for liquid, bottle, cup, vol, tgt, pre, seed in tasks:
         obs, info = env.reset(
             seed=seed,
             options={
@@ -116,6 +125,7 @@ def evaluate_policy_on_tasks(
                 "cup": cup,
                 "initial_volume_ml": vol,
                 "target_height_mm": tgt,
+                "initial_cup_height_mm": pre,
             },
         )
         done = False
@@ -183,13 +193,7 @@ def _callback(
                 "wall_s": round(time.perf_counter() - self.t0, 1),
                 **res,
             }
-            path = out / "progress.csv"
-            fresh = not path.exists()
-            with open(path, "a", newline="") as fh:
-                w = csv.DictWriter(fh, fieldnames=PROGRESS_COLUMNS)
-                if fresh:
-                    w.writeheader()
-                w.writerow(row)
+            write_progress(out, row)
             save_checkpoint(self.model, out, self.num_timesteps, row["wall_s"])
             plot_learning_curve(out)
             self.bar.write(
@@ -203,6 +207,17 @@ def _callback(
             self.bar.close()
 
     return Progress()
+
+
+def write_progress(out: Path, row: dict) -> None:
+    """Append one evaluation row to ``progress.csv`` (header first)."""
+    path = out / "progress.csv"
+    fresh = not path.exists()
+    with open(path, "a", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=PROGRESS_COLUMNS)
+        if fresh:
+            w.writeheader()
+        w.writerow(row)
 
 
 def save_checkpoint(model, out: Path, timesteps: int, wall_s: float) -> None:
@@ -253,6 +268,8 @@ def train(
     tensorboard: bool = False,
     eval_freq: int | None = None,
     eval_tasks=EVAL_TASKS,
+    pretrain: str | None = None,
+    pretrain_episodes: int | None = None,
 ):
     """Train (or resume) a policy; returns the model. See the module docstring for the outputs.
 
@@ -269,6 +286,9 @@ def train(
         tensorboard: Also log to ``out/tensorboard``.
         eval_freq: Timesteps between evaluations (default: a tenth of the run, >= 2048).
         eval_tasks: The held-out tasks.
+        pretrain: Agent spec of a teacher to clone before PPO starts (see
+            :mod:`agents.pretrain`), or None.
+        pretrain_episodes: Teacher episodes to clone (default :data:`agents.pretrain.EPISODES`).
 
     Raises:
         ValueError: on an unknown algorithm, a bad config, or bad numbers.
@@ -301,6 +321,14 @@ def train(
         raise FileExistsError(
             f"{out} holds another run: pass --resume to continue it, or choose another --out"
         )
+    teacher = None
+    if pretrain and not resume:
+        from agents.loader import load_agent
+
+        teacher = load_agent(pretrain)  # bad specs fail before anything is written
+    n_demo = int(pretrain_episodes) if pretrain_episodes is not None else None
+    if n_demo is not None and n_demo < 1:
+        raise ValueError(f"--pretrain-episodes must be >= 1, got {pretrain_episodes}")
     out.mkdir(parents=True, exist_ok=True)
     normalize = _parse(cfg.get("normalize", False))
     eval_freq = eval_freq or max(2048, total // 10)
@@ -314,6 +342,7 @@ def train(
         model = PPO.load(str(ck) + ".zip", env=venv, device="cpu")
         t_offset = float(state["wall_s"])
     else:
+        raw_venv = venv
         if normalize:
             venv = VecNormalize(venv, **(normalize if isinstance(normalize, dict) else {}))
         model = PPO(
@@ -339,6 +368,36 @@ def train(
             },
             "eval_tasks": [list(t) for t in eval_tasks],
         }
+        if teacher is not None:
+            from agents import pretrain as bc
+
+            t0 = time.perf_counter()
+            fit = bc.pretrain(
+                model, teacher, raw_venv, venv if normalize else None, n_demo or bc.EPISODES
+            )
+            used["pretrain"] = {
+                "teacher": pretrain,
+                "epochs": bc.EPOCHS,
+                "dagger_rounds": bc.DAGGER_ROUNDS,
+                "log_std": bc.LOG_STD,
+                **{k: round(v, 5) if isinstance(v, float) else v for k, v in fit.items()},
+            }
+            t_offset = time.perf_counter() - t0
+            res = evaluate_policy_on_tasks(
+                model,
+                model.get_vec_normalize_env(),
+                liquid_model,
+                env_kwargs,
+                eval_tasks,
+            )
+            write_progress(out, {"timesteps": 0, "wall_s": round(t_offset, 1), **res})
+            print(
+                f"pretrained on {fit['episodes']} episodes labelled by {pretrain} "
+                f"({fit['steps']} steps; teacher {fit['teacher_mean_abs_error_mm']:.2f} mm): "
+                f"held-out abs err {res['eval_mean_abs_error_mm']:.2f} mm, success "
+                f"{res['eval_success_rate']:.0%}",
+                flush=True,
+            )
         (out / "config.yml").write_text(yaml.safe_dump(used, sort_keys=False))
     command = " ".join(["pour-gym", *sys.argv[1:]]) if sys.argv[1:] else "pour-gym train"
     with open(out / "command.txt", "a") as fh:

@@ -34,5 +34,5 @@ experiments:
   prefilled:
     liquids: [water, milk]
     vary: initial_cup_height_mm
-    conditions: [[10, 15, 20, 25, 30]]
+    conditions: [{uniform: [10, 30]}]
     label: "10-30 mm"

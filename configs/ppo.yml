@@ -1,7 +1,9 @@
 # PPO hyperparameters for Pour-v0 in rl-baselines3-zoo's format (keyed by env id). Read by
 # `pour-gym train` and, unmodified, by
 #   python -m rl_zoo3.train --algo ppo --env Pour-v0 --gym-packages pour_gym --conf-file configs/ppo.yml
-# Trained on the fast flow liquid; evaluate on either liquid.
+# Trained on the fast flow liquid; evaluate on either liquid. The small learning rate and
+# target_kl are for fine-tuning a pretrained policy (`pour-gym train --pretrain p-controller`,
+# which also sets the action noise to exp(-3)); log_std_init is what a run from scratch uses.
 Pour-v0:
   policy: "MlpPolicy"
   n_envs: 2
@@ -9,12 +11,14 @@ Pour-v0:
   normalize: "dict(norm_obs=True, norm_reward=False)"
   env_kwargs:
     liquid_model: flow
-  n_steps: 1024
+    initial_cup_height_mm: null  # drawn: empty, or 10-30 mm half the time
+  n_steps: 2048
   batch_size: 128
   n_epochs: 10
   gamma: 0.99
   gae_lambda: 0.95
-  learning_rate: !!float 3e-4
+  learning_rate: !!float 3e-5
+  target_kl: 0.02
   clip_range: 0.2
   ent_coef: 0.0
-  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=0.0)"
+  policy_kwargs: "dict(net_arch=[128, 128], log_std_init=0.0)"

@@ -85,6 +85,8 @@ class PourEnv(gym.Env):
     Dense; every term is in ``info``:
 
     * ``reward_progress``: decrease of |true height - target| this step, per 10 mm;
+    * ``reward_precision``: increase of 10 exp(-|true height - target| / 1 mm) this step (an
+      episode's sum is 10 exp(-|final error| / 1 mm) less its start value, ~0);
     * ``reward_spill``: -0.2 per ml newly spilled;
     * ``reward_time``: -0.01 per step;
     * ``reward_terminal``: when the pour ends, +10 (1 - |error| / (2 tolerance)) if positive,
@@ -110,7 +112,8 @@ class PourEnv(gym.Env):
     * ``liquid``: water | carbonated_water | olive_oil | milk | orange_juice | None (sampled).
     * ``bottle``: small_opening | wide_opening | None. ``cup``: blue | text | patterned | None.
     * ``initial_volume_ml``, ``target_height_mm``: float or None (sampled).
-    * ``initial_cup_height_mm``: pre-fill, mm (default 0; the paper's experiment: 10-30).
+    * ``initial_cup_height_mm``: pre-fill, mm (default 0; None: drawn per reset, empty or, with
+      probability 1/2, uniform in the paper's 10-30 mm).
     * ``control_hz``: control rate, Hz (default 10).
     * ``render_mode``: None | "rgb_array". ``render_view``: "side" (default: the scene from the
       side with the liquid drawn, 320x320) | "camera" (the RGB-D camera's 640x480 colour view).
@@ -149,7 +152,7 @@ class PourEnv(gym.Env):
         cup: str | None = None,
         initial_volume_ml: float | None = None,
         target_height_mm: float | None = None,
-        initial_cup_height_mm: float = 0.0,
+        initial_cup_height_mm: float | None = 0.0,
         control_hz: float = 10.0,
         render_mode: str | None = None,
         max_wrist_speed: float = 1.0,

@@ -26,6 +26,9 @@ VOLUME_MARGIN_ML = 100.0
 #: and "the target height was at least 10 mm more than the initial liquid amount".
 PREFILL_RANGE_MM = (10.0, 30.0)
 PREFILL_GAP_MM = 10.0
+#: A drawn pre-fill (``initial_cup_height_mm=None``) is this likely to be non-zero; it is then
+#: uniform in :data:`PREFILL_RANGE_MM`.
+PREFILL_PROBABILITY = 0.5
 #: Targets must stay this far below the rim, mm (the paper's 70 mm in 10 cm deep cups).
 RIM_MARGIN_MM = 20.0
 
@@ -155,13 +158,17 @@ def draw_pair(rng: np.random.Generator, cup: Container, volumes, targets, pre_mm
 def sample_task(rng: np.random.Generator, fixed: dict) -> Task:
     """Draw the unset parts of a task from the paper's ranges.
 
-    Liquid, bottle and cup are uniform over the catalogs; volume and target are drawn from the
-    paper's values under the paper's rules (:func:`feasible`).
+    Liquid, bottle and cup are uniform over the catalogs; an unset pre-fill (None) is empty with
+    probability 1 - :data:`PREFILL_PROBABILITY`, else uniform in the paper's 10-30 mm; volume
+    and target are drawn from the paper's values under the paper's rules (:func:`feasible`).
     """
     liquid = fixed.get("liquid") or str(rng.choice(sorted(LIQUIDS)))
     bottle = fixed.get("bottle") or str(rng.choice(sorted(BOTTLES)))
     cup = fixed.get("cup") or str(rng.choice(sorted(CUPS)))
-    pre = float(fixed.get("initial_cup_height_mm") or 0.0)
+    pre = fixed.get("initial_cup_height_mm", 0.0)
+    if pre is None:
+        pre = float(rng.uniform(*PREFILL_RANGE_MM)) if rng.random() < PREFILL_PROBABILITY else 0.0
+    pre = float(pre)
     vol = fixed.get("initial_volume_ml")
     tgt = fixed.get("target_height_mm")
     vols = [vol] if vol is not None else PAPER_VOLUMES_ML
@@ -185,6 +192,13 @@ SPILL_PER_ML = -0.2
 TIME_PER_STEP = -0.01
 #: Terminal reward of a perfect pour; it falls linearly to 0 at twice the tolerance.
 TERMINAL_REWARD = 10.0
+#: Precision: each step earns the change of PRECISION_REWARD * exp(-|error| / PRECISION_MM), so
+#: an episode earns up to 10 for ending at the target, 3.7 at 1 mm off, 0.07 at 5 mm. Without
+#: it the error is worth ~1 per mm, no more than 10 s of the time term, and a policy would trade
+#: millimetres for seconds; the paper's measure is the millimetres. Paid as the height changes
+#: (a potential difference, so the total depends only on the final error), not at the end.
+PRECISION_REWARD = 10.0
+PRECISION_MM = 1.0
 #: Terminal reward of an overflow or a large spill.
 FAILURE_REWARD = -10.0
 #: The cup overflows when it holds this fraction of its capacity.
@@ -195,7 +209,13 @@ UPRIGHT_RAD = float(np.radians(2.0))
 QUIET_S = 0.5
 #: Poured: the cup gained this much (ml) or liquid is in flight.
 POURED_ML = 1.0
-REWARD_TERMS = ("reward_progress", "reward_spill", "reward_time", "reward_terminal")
+REWARD_TERMS = (
+    "reward_progress",
+    "reward_precision",
+    "reward_spill",
+    "reward_time",
+    "reward_terminal",
+)
 
 
 @dataclass(frozen=True)
@@ -264,6 +284,8 @@ class PourScore:
         err = abs(true_height_mm - self.target)
         terms = {
             "reward_progress": PROGRESS_PER_MM * (self._prev_error - err),
+            "reward_precision": PRECISION_REWARD
+            * float(np.exp(-err / PRECISION_MM) - np.exp(-self._prev_error / PRECISION_MM)),
             "reward_spill": SPILL_PER_ML * (volumes.spilled_ml - self._prev_spill),
             "reward_time": TIME_PER_STEP,
             "reward_terminal": 0.0,

@@ -99,6 +99,25 @@ def test_different_seeds_different_tasks():
     assert len(tasks) >= 4
 
 
+def test_drawn_prefill_is_empty_or_in_the_papers_range():
+    from pour_gym.task import sample_task
+
+    rng = np.random.default_rng(0)
+    pres = [sample_task(rng, {"initial_cup_height_mm": None}) for _ in range(200)]
+    filled = [t for t in pres if t.initial_cup_height_mm > 0]
+    assert 60 <= len(filled) <= 140  # about half
+    assert all(10.0 <= t.initial_cup_height_mm <= 30.0 for t in filled)
+    assert all(t.target_height_mm >= t.initial_cup_height_mm + 10.0 for t in filled)
+    assert len({t.initial_cup_height_mm for t in filled}) == len(filled)  # continuous
+    # The env draws it per reset when told to, and keeps the default empty cup otherwise.
+    env = gym.make("Pour-v0", liquid_model="flow", initial_cup_height_mm=None)
+    seen = {env.reset(seed=s)[1]["initial_cup_height_mm"] > 0 for s in range(8)}
+    assert seen == {True, False}
+    env = gym.make("Pour-v0", liquid_model="flow")
+    assert all(env.reset(seed=s)[1]["initial_cup_height_mm"] == 0.0 for s in range(3))
+    env.close()
+
+
 def test_mass_constant_and_close_twice():
     env = gym.make("Pour-v0", **FIXED)
     _, info = env.reset(seed=0)
@@ -296,7 +315,7 @@ def test_reward_terms_success_and_episode_ends():
     from pour_gym.task import FAILURE_REWARD, REWARD_TERMS, TIME_PER_STEP
 
     env = _fixed_env()
-    obs, _ = env.reset(seed=0)
+    obs, first = env.reset(seed=0)
     pc, st, done, total, terms = PController(), None, False, 0.0, []
     while not done:
         a, st = pc.predict(obs, st)
@@ -309,6 +328,11 @@ def test_reward_terms_success_and_episode_ends():
     err = abs(info["true_height_mm"] - info["target_height_mm"])
     assert term and info["is_success"] == (err <= 5.0)
     assert info["reward_terminal"] == pytest.approx(max(0.0, 10.0 * (1 - err / 10.0)))
+    # The precision terms sum to the change of 10 exp(-|error| / 1 mm) over the episode.
+    err0 = abs(info["target_height_mm"] - first["true_height_mm"])
+    precision = sum(t["reward_precision"] for t in terms)
+    assert precision == pytest.approx(10.0 * (np.exp(-err) - np.exp(-err0)), abs=1e-9)
+    assert precision > 0.5
     assert all(t["reward_terminal"] == 0.0 for t in terms[:-1])
     # Pouring everything into a small target overflows the text cup: -10, terminated, failure.
     env = _fixed_env(initial_volume_ml=450.0, target_height_mm=20.0)

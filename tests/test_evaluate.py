@@ -46,6 +46,15 @@ def test_grid_validation():
     bad["experiments"]["cups"]["vary"] = "colour"
     with pytest.raises(ValueError, match="vary must be one of"):
         validate_grid(bad)
+    for spec in ({"uniform": [30, 10]}, {"uniform": [10]}, {"range": [10, 30]}):
+        bad = yaml.safe_load(yaml.safe_dump(grid))
+        bad["experiments"]["prefilled"]["conditions"] = [spec]
+        with pytest.raises(ValueError, match=r"must be \{uniform: \[lo, hi\]\}"):
+            validate_grid(bad)
+    bad = yaml.safe_load(yaml.safe_dump(grid))
+    bad["experiments"]["cups"]["conditions"] = [{"uniform": [1, 2]}]
+    with pytest.raises(ValueError, match="cup as a mapping"):
+        validate_grid(bad)
 
 
 def test_grid_is_the_papers_and_fixed():
@@ -72,6 +81,10 @@ def test_grid_is_the_papers_and_fixed():
         assert s.initial_volume_ml >= need + 100.0
         if s.initial_cup_height_mm > 0:
             assert s.target_height_mm >= s.initial_cup_height_mm + 10.0
+    # The pre-fill is drawn continuously in the paper's 10-30 mm, not from a few values.
+    pre = [s.initial_cup_height_mm for s in specs if s.experiment == "prefilled"]
+    assert all(10.0 <= p <= 30.0 for p in pre) and len(set(pre)) >= 15
+    assert any(p % 5 != 0 for p in pre)
     # A subset draws the same pours as the full grid.
     assert expand(grid, ["cups"]) == [s for s in specs if s.experiment == "cups"]
 
@@ -191,6 +204,65 @@ def test_report_rebuilds_summary_and_figures(tmp_path):
     assert sb - sa == pytest.approx(2.0, abs=0.011)
     bad = _cli("report", tmp_path / "no")
     assert bad.returncode == 2 and "pours.csv not found" in bad.stderr
+
+
+def _grid_rows(error_of):
+    """Rows of the whole grid with the final error (mm) that ``error_of(spec)`` gives."""
+    rows = []
+    for s in expand(load_grid()):
+        err = float(error_of(s))
+        rows.append(
+            {
+                **s.__dict__,
+                "final_true_height_mm": s.target_height_mm + err,
+                "error_mm": err,
+                "abs_error_mm": abs(err),
+                "error_ml": 5 * err,
+                "abs_error_ml": abs(5 * err) * (2.0 if s.cup == "patterned" else 1.0),
+                "spill_ml": 0.0,
+                "duration_s": 12.0,
+                "success": abs(err) <= 5,
+                "steps": 120,
+                "terminated": True,
+            }
+        )
+    return rows
+
+
+def test_findings_table_from_a_grid_run(tmp_path):
+    from pour_gym.commands.evaluate.findings import FINDINGS, check_all
+
+    rng = np.random.default_rng(1)
+    transparent = {"water", "carbonated_water", "olive_oil"}
+
+    def paper_like(s):
+        # Over-pours ~2 mm, transparent liquids noisier, more error from a fuller bottle.
+        noise = 1.5 if s.liquid in transparent else 0.2
+        return 2.0 + (s.initial_volume_ml - 350) / 150 + abs(rng.normal(0, noise))
+
+    verdicts = {f.key: v.verdict for f, v in check_all(_grid_rows(paper_like))}
+    assert len(FINDINGS) == 13
+    assert verdicts["over-pour"] == "reproduced" and verdicts["opaque delay"] == "reproduced"
+    assert verdicts["transparent worse"] == "reproduced"
+    assert verdicts["volume rise"] == "reproduced" and verdicts["patterned widest"] == "reproduced"
+    assert verdicts["worst trials"] == "reproduced"
+    # A run that under-pours milk by 4 mm in the text cup, and everything else by 1 mm.
+    under = check_all(_grid_rows(lambda s: -4.0 if s.cup == "text" else -1.0))
+    v = {f.key: x.verdict for f, x in under}
+    assert (
+        v["over-pour"] == "not" and v["opaque delay"] == "not" and v["cups alike"] != "reproduced"
+    )
+    assert v["volume rise"] != "reproduced"
+    # report writes findings.md for a run, and --findings puts runs side by side.
+    cfg = {"args": {"agent": "p-controller", "workers": 1, "liquid_model": "flow"}}
+    write_outputs(tmp_path / "a", _grid_rows(paper_like), cfg, "pour-gym evaluate", 1.0)
+    text = (tmp_path / "a" / "findings.md").read_text()
+    assert text.count("\n| ") == 1 + 13 and "reproduced" in text
+    write_outputs(tmp_path / "b", _grid_rows(lambda s: -1.0), cfg, "pour-gym evaluate", 1.0)
+    r = _cli("report", tmp_path / "a", "--findings", tmp_path / "b")
+    assert r.returncode == 0, r.stderr
+    assert "p-controller, flow (a)" in r.stdout and "p-controller, flow (b)" in r.stdout
+    assert "**not**: 0 % above target" in r.stdout
 
 
 def test_interrupted_run_resumes_to_the_same_rows(tmp_path):

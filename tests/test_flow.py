@@ -198,6 +198,7 @@ def test_fit_flow_recovers_known_constants(tmp_path):
     best, rms = fit(loaded)
     assert best.discharge == pytest.approx(truth.discharge, rel=0.05)
     assert best.viscous_drag == pytest.approx(truth.viscous_drag, rel=0.2)
+    assert best.lag_s == pytest.approx(truth.lag_s, rel=0.3)
     assert max(rms.values()) < 1.0  # ml
 
 

@@ -10,9 +10,11 @@ def test_volume_height_inverse(name):
     c = {**CUPS, **BOTTLES}[name]
     h = np.linspace(0, c.inner_height * 1e3, 50)
     np.testing.assert_allclose(c.height_mm(c.volume_ml(h)), h, atol=1e-6)
-    # Exact for a frustum layer at the bottom.
+    # Exact for a frustum layer at the bottom: 1 mm of the first profile segment.
     r0 = c.bottom_radius
-    assert c.volume_ml(1.0) == pytest.approx(np.pi * r0**2 * 1e-3 * 1e6, rel=0.01)
+    r1 = float(np.interp(1e-3, c.profile_z, c.profile_r))
+    frustum = np.pi * 1e-3 * (r0 * r0 + r0 * r1 + r1 * r1) / 3.0
+    assert c.volume_ml(1.0) == pytest.approx(frustum * 1e6, rel=1e-6)
 
 
 def test_paper_dimensions():
@@ -21,6 +23,10 @@ def test_paper_dimensions():
     assert CUPS["patterned"].bottom_radius * 2 == pytest.approx(0.06)
     widest_top = {n: c.opening_radius for n, c in CUPS.items()}
     assert max(widest_top, key=widest_top.get) == "patterned"
+    # "The patterned cup is also the widest": at every height the grid fills (20-70 mm).
+    for h in np.linspace(0.020, 0.070, 11):
+        radius = {n: float(np.interp(h, c.profile_z, c.profile_r)) for n, c in CUPS.items()}
+        assert max(radius, key=radius.get) == "patterned", h
     assert BOTTLES["small_opening"].opening_radius * 2 == pytest.approx(0.025)
     assert BOTTLES["wide_opening"].opening_radius * 2 == pytest.approx(0.045)
     for b in BOTTLES.values():

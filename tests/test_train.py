@@ -30,15 +30,22 @@ def test_config_is_zoo_format_and_parses():
     assert cfg["env_kwargs"]["liquid_model"] == "flow"
     kw = ppo_kwargs(cfg)
     assert "n_envs" not in kw and "normalize" not in kw
-    assert kw["policy_kwargs"]["net_arch"] == [64, 64]
+    assert kw["policy_kwargs"]["net_arch"] == [128, 128]
 
 
 def test_eval_tasks_are_valid_and_off_the_grid():
+    from pour_gym.commands.tune import CONDITIONS
     from pour_gym.task import PAPER_TARGETS_MM, PAPER_VOLUMES_ML, Task
 
-    for liquid, bottle, cup, vol, tgt, _ in EVAL_TASKS:
-        Task(liquid, bottle, cup, vol, tgt).validate()
+    tuning = {
+        (c.liquid, c.bottle, c.cup, c.initial_volume_ml, c.target_height_mm) for c in CONDITIONS
+    }
+    for liquid, bottle, cup, vol, tgt, pre, _ in EVAL_TASKS:
+        Task(liquid, bottle, cup, vol, tgt, pre).validate()
         assert vol not in PAPER_VOLUMES_ML or tgt not in PAPER_TARGETS_MM
+        assert (liquid, bottle, cup, vol, tgt) not in tuning
+    assert len({t[:6] for t in EVAL_TASKS}) == len(EVAL_TASKS) >= 16
+    assert sum(t[5] > 0 for t in EVAL_TASKS) >= 4  # pre-filled cups too
 
 
 def test_train_writes_a_run_resumes_and_is_seeded(tmp_path):
@@ -74,6 +81,47 @@ def test_train_writes_a_run_resumes_and_is_seeded(tmp_path):
     assert len((out / "progress.csv").read_text().splitlines()) == 3
 
 
+def test_pretraining_clones_the_teacher(tmp_path):
+    from agents import pretrain as bc
+    from agents.loader import load_agent
+
+    cfg = _small_config(tmp_path)
+    out = tmp_path / "run"
+    model = train(
+        cfg,
+        out,
+        timesteps=256,
+        workers=1,
+        seed=1,
+        eval_tasks=ONE_TASK,
+        pretrain="p-controller",
+        pretrain_episodes=2,
+    )
+    used = yaml.safe_load((out / "config.yml").read_text())["pretrain"]
+    assert used["teacher"] == "p-controller" and used["episodes"] == 2 + 2 * 1
+    assert used["steps"] > 200 and used["teacher_mean_abs_error_mm"] < 5.0
+    rows = (out / "progress.csv").read_text().splitlines()
+    assert rows[1].startswith("0,") and len(rows) == 3  # the cloned policy's row, then PPO's
+    assert model.policy.log_std.item() == pytest.approx(bc.LOG_STD, abs=0.05)
+    # Cloning fits the teacher's actions on its states far better than doing nothing.
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from agents.train import make_env
+
+    venv = make_env("flow", 1, 5, {})
+    data = bc.collect(load_agent("p-controller"), venv, 2, 0.99, progress=False)
+    norm = VecNormalize(venv, norm_reward=False)
+    fresh = PPO("MlpPolicy", norm, n_steps=64, batch_size=64, seed=0, device="cpu")
+    fit = bc.clone(fresh, data, norm, epochs=100)
+    pred = bc.student_of(fresh, norm)(data["obs"])
+    venv.close()
+    mse = float(np.mean((pred - data["actions"]) ** 2))
+    assert mse == pytest.approx(fit["action_mse"], rel=0.5)
+    assert mse < 0.25 * float(np.mean(data["actions"] ** 2))
+    assert np.allclose(norm.obs_rms.mean, data["obs"].mean(axis=0), atol=1e-4)
+
+
 def test_train_bad_input(tmp_path):
     with pytest.raises(ValueError, match="unknown algo 'dqn'; valid: ppo"):
         train(CONFIG, tmp_path / "a", algo="dqn")
@@ -105,6 +153,24 @@ def test_train_bad_input(tmp_path):
         text=True,
     )
     assert r.returncode == 2 and "unknown algo 'sac'" in r.stderr and "Traceback" not in r.stderr
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pour_gym.commands.cli",
+            "train",
+            "--pretrain",
+            "teacher",
+            "--out",
+            str(tmp_path / "g"),
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 2 and "unknown agent 'teacher'" in r.stderr
+    assert not (tmp_path / "g").exists()
+    with pytest.raises(ValueError, match="--pretrain-episodes must be >= 1"):
+        train(CONFIG, tmp_path / "h", pretrain="p-controller", pretrain_episodes=0)
 
 
 @pytest.mark.skipif(importlib.util.find_spec("rl_zoo3") is None, reason="rl_zoo3 not installed")

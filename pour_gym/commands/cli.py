@@ -65,6 +65,8 @@ def _train(args: argparse.Namespace) -> int:
         resume=args.resume,
         algo=args.algo,
         tensorboard=args.tensorboard,
+        pretrain=args.pretrain,
+        pretrain_episodes=args.pretrain_episodes,
     )
     print(f"wrote {args.out}/model.zip")
     return 0
@@ -119,9 +121,14 @@ def _tune(args: argparse.Namespace) -> int:
 
 
 def _report(args: argparse.Namespace) -> int:
-    from pour_gym.commands.evaluate import compare, report
+    from pour_gym.commands.evaluate import compare, findings, report
 
-    print(compare(args.out, args.compare) if args.compare else report(args.out))
+    if args.findings is not None:
+        print(findings([args.out, *args.findings]))
+    elif args.compare:
+        print(compare(args.out, args.compare))
+    else:
+        print(report(args.out))
     return 0
 
 
@@ -208,6 +215,13 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser("report", help="rebuild summary.md and figures from a run's pours.csv")
     r.add_argument("out", help="the --out folder of a finished evaluate run")
     r.add_argument("--compare", metavar="OTHER", help="print a per-condition table beside OTHER")
+    r.add_argument(
+        "--findings",
+        metavar="OTHER",
+        nargs="*",
+        default=None,
+        help="print the paper's findings checked on this run and the OTHER runs, a column each",
+    )
     r.set_defaults(func=_report)
     tr = sub.add_parser("train", help="train a PPO policy (stable-baselines3) on Pour-v0")
     tr.add_argument("--algo", default="ppo", help="the algorithm (ppo)")
@@ -224,6 +238,18 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--out", default="runs/train", help="run folder")
     tr.add_argument("--resume", action="store_true", help="continue from the latest checkpoint")
     tr.add_argument("--tensorboard", action="store_true", help="also log to OUT/tensorboard")
+    tr.add_argument(
+        "--pretrain",
+        metavar="AGENT",
+        default=None,
+        help="clone this agent (as for evaluate, e.g. p-controller) before PPO starts",
+    )
+    tr.add_argument(
+        "--pretrain-episodes",
+        type=int,
+        default=None,
+        help="teacher episodes to clone (default 120)",
+    )
     tr.set_defaults(func=_train)
     rc = sub.add_parser("record", help="one pour as a video: side view, depth crop, heights")
     rc.add_argument("--out", required=True, help="FILE.gif or FILE.mp4")

@@ -1,7 +1,8 @@
 """The catalogs of the paper: its cups and bottles as radius profiles, and its liquids.
 
 Containers. The paper gives the bottom diameters of the cups (blue 7.5 cm, text 5 cm, patterned
-6 cm and the widest at the top) and the openings of the bottles (small 2.5 cm, wide 4.5 cm).
+6 cm and "the widest cup of the three": here the widest from 15 mm up) and the openings of the
+bottles (small 2.5 cm, wide 4.5 cm).
 Everything else here is a choice, made once:
 
 * cups are 10 cm deep inside, so a 70 mm target leaves 30 mm of margin below the rim;
@@ -49,8 +50,10 @@ CUPS: dict[str, Container] = {
     ),
     "patterned": Container(
         "patterned",
-        profile_z=(0.0, 0.050, 0.100),
-        profile_r=(0.0300, 0.0380, 0.0480),
+        # A 6 cm floor flaring within its first 15 mm into a bowl: the widest cup at every
+        # height the grid fills (20-70 mm) and at the rim, as the paper calls it "the widest".
+        profile_z=(0.0, 0.015, 0.100),
+        profile_r=(0.0300, 0.0400, 0.0480),
         empty_mass=0.25,
         color=(0.85, 0.55, 0.35, 1.0),
     ),

@@ -12,7 +12,13 @@ import time
 from pathlib import Path
 
 from pour_gym.commands.evaluate.grid import PourSpec, expand, load_grid, validate_grid
-from pour_gym.commands.evaluate.report import compare, report, summarize, write_outputs
+from pour_gym.commands.evaluate.report import (
+    compare,
+    findings,
+    report,
+    summarize,
+    write_outputs,
+)
 from pour_gym.commands.evaluate.runner import (
     CSV_COLUMNS,
     check_backend,
@@ -27,6 +33,7 @@ __all__ = [
     "PourSpec",
     "compare",
     "expand",
+    "findings",
     "load_grid",
     "main",
     "read_pours_csv",

@@ -3,7 +3,9 @@
 A grid (``configs/experiments.yml``, packaged as ``pour_gym/data/experiments.yml``) names per
 experiment the value it varies, its conditions and its liquids; list values are drawn per pour
 from the grid's fixed seed under the task's rules (:func:`pour_gym.task.feasible`), so a grid
-expands to the same pours on every run.
+expands to the same pours on every run. A numeric value may also be ``{uniform: [lo, hi]}``:
+drawn per pour, continuously in that range (rounded to 0.1), as the paper's pre-fill of
+"10-30 mm".
 """
 
 from __future__ import annotations
@@ -58,6 +60,22 @@ def load_grid(path: str | Path | None = None) -> dict:
 
 def _check_value(key: str, value, where: str) -> None:
     catalogs = {"liquid": LIQUIDS, "bottle": BOTTLES, "cup": CUPS}
+    if isinstance(value, dict):
+        rng = value.get("uniform")
+        ok = (
+            key not in catalogs
+            and set(value) == {"uniform"}
+            and isinstance(rng, list)
+            and len(rng) == 2
+            and all(isinstance(v, (int, float)) and np.isfinite(v) and v >= 0 for v in rng)
+            and rng[0] <= rng[1]
+        )
+        if not ok:
+            raise ValueError(
+                f"{where}: {key} as a mapping must be {{uniform: [lo, hi]}} with 0 <= lo <= hi, "
+                f"got {value!r}"
+            )
+        return
     values = value if isinstance(value, list) else [value]
     for v in values:
         if key in catalogs:
@@ -96,10 +114,13 @@ def validate_grid(grid: dict) -> None:
 def _draw(rng: np.random.Generator, task: dict) -> dict:
     """Resolve list values under the task's rules (pre-fill first, then volume and target)."""
     pres = task["initial_cup_height_mm"]
-    pres = pres if isinstance(pres, list) else [pres]
+    if isinstance(pres, dict):
+        pre = round(float(rng.uniform(*pres["uniform"])), 1)
+    else:
+        pres = pres if isinstance(pres, list) else [pres]
+        pre = float(pres[int(rng.integers(len(pres)))])
     vols = task["initial_volume_ml"]
     tgts = task["target_height_mm"]
-    pre = float(pres[int(rng.integers(len(pres)))])
     pair = draw_pair(
         rng,
         get_cup(task["cup"]),

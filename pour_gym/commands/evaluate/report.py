@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from pour_gym.commands.evaluate.findings import findings_table
 from pour_gym.commands.evaluate.runner import read_pours_csv, write_rows
 from pour_gym.world.catalog import CUPS
 
@@ -108,6 +109,10 @@ def write_report(out: Path, rows, config: dict, command: str, wall_s: float | No
         )
     text = "\n".join(lines)
     (out / "summary.md").write_text(text + "\n")
+    label = f"{args.get('agent', '?')}, {args.get('liquid_model', 'particles')}"
+    (out / "findings.md").write_text(
+        "# The paper's findings on this run\n\n" + findings_table({label: rows}) + "\n"
+    )
     _figures(out, table)
     return text
 
@@ -132,6 +137,34 @@ def report(out: str | Path) -> str:
         m = re.search(r"wall time ([0-9.]+) min", (out / "summary.md").read_text())
         wall = float(m.group(1)) * 60 if m else None
     return write_report(out, rows, config, command, wall)
+
+
+def _run_rows(folder: str | Path) -> list[dict]:
+    path = Path(folder) / "pours.csv"
+    if not path.exists():
+        raise FileNotFoundError(f"{path} not found: give the --out folder of a finished run")
+    return read_pours_csv(path)
+
+
+def _run_label(folder: str | Path) -> str:
+    """A run's column title: its agent and liquid model (from config.yml), else its folder."""
+    cfg = Path(folder) / "config.yml"
+    args = (yaml.safe_load(cfg.read_text()) or {}).get("args", {}) if cfg.exists() else {}
+    if "agent" in args:
+        return f"{args['agent']}, {args.get('liquid_model', 'particles')} ({Path(folder).name})"
+    return str(folder)
+
+
+def findings(folders: list[str | Path]) -> str:
+    """The paper's findings (:mod:`.findings`) on several finished runs, a column per run.
+
+    Raises:
+        FileNotFoundError: if a folder holds no ``pours.csv``.
+    """
+    runs = {}
+    for d in folders:
+        runs[_run_label(d)] = _run_rows(d)
+    return findings_table(runs)
 
 
 def compare(a: str | Path, b: str | Path) -> str:
