@@ -6,13 +6,14 @@ the policy's mean action is fitted to the teacher's actions (mean squared error)
 function to the episodes' discounted returns, the observation normalisation to the collected
 observations, and the action noise is set to ``log_std`` so that PPO explores around the
 teacher instead of drowning it. Then DAgger rounds: the clone acts, the teacher labels the
-states it visits, and the clone is refitted on everything. They matter here: the paper's
-controller latches its stop ("target reached -> rotate back", kept even when the next noisy
-height reads below the target again), which a memoryless policy sees only as an average of
-"tilt on" and "rotate back" near the target; cloned from the teacher's own episodes alone it
-hovers there until the time limit (held-out success 50 %), with two rounds it returns the
-bottle (100 %). PPO then optimises the env's reward from there. The policy still sees only the
-observation; the teacher is not used after the pretraining.
+states it visits, and the clone is refitted on everything; and the teacher's memory of its stop
+is read from the observation (:class:`ObservedLatch`). Both matter here: the paper's controller
+latches its stop ("target reached -> rotate back", kept even when the next noisy height reads
+below the target again), which a memoryless policy sees only as an average of "tilt on" and
+"rotate back" near the target; cloned from the teacher's own episodes alone it hovers there
+until the time limit (held-out success 50 % on 8 tasks), with DAgger it returns the bottle
+more often (38-100 %). PPO then optimises the env's reward from there. The policy still sees
+only the observation; the teacher is not used after the pretraining.
 """
 
 from __future__ import annotations
@@ -29,6 +30,36 @@ LEARNING_RATE = 1e-3
 LOG_STD = -3.0
 #: DAgger rounds after the teacher's own episodes.
 DAGGER_ROUNDS = 2
+#: The labelling teacher counts the stop as latched while the wrist turns back faster than this
+#: (rad/s, as observed): see :class:`ObservedLatch`.
+LATCH_SPEED = 0.5
+
+
+class ObservedLatch:
+    """A baseline controller whose "target reached" latch is read from the observation.
+
+    The paper's controller remembers that it stopped; a memoryless policy cannot, and cloned
+    from the remembering teacher it averages "tilt on" and "rotate back" where a noisy height
+    crosses the target again, and hovers there. This teacher takes the stop as latched while
+    the observed wrist velocity is below ``-LATCH_SPEED`` (it turns back at full speed once
+    stopped, and never that fast before), so every label is a function of the observation.
+    Other agents are used as they are.
+    """
+
+    def __init__(self, agent) -> None:
+        self.agent = agent
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        if not hasattr(self.agent, "_act"):
+            return self.agent.predict(observation, state, episode_start, deterministic)
+        from pour_gym.env import OBS_INDEX
+
+        obs = np.asarray(observation, np.float64).reshape(-1, len(OBS_INDEX))
+        latched = obs[:, OBS_INDEX["wrist_velocity"]] < -LATCH_SPEED
+        acts = np.array(
+            [[self.agent._act(o, bool(d))[0]] for o, d in zip(obs, latched, strict=True)]
+        )
+        return acts.astype(np.float32), None
 
 
 def collect(
@@ -167,6 +198,7 @@ def pretrain(
         ``student_mean_abs_error_mm`` (its last DAgger round), ``action_mse``, ``value_mse``.
     """
     gamma = float(model.gamma)
+    teacher = ObservedLatch(teacher)
     data = collect(teacher, venv, episodes, gamma)
     stats = {"teacher_mean_abs_error_mm": data["mean_abs_error_mm"]}
     fit = clone(model, data, vecnorm)

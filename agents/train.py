@@ -4,12 +4,13 @@
 The run folder gets ``model.zip`` (and ``vecnormalize.pkl`` when the config normalises),
 ``config.yml`` (the hyperparameters and arguments used), ``command.txt``, ``progress.csv`` (per
 evaluation: timesteps, wall time, mean abs height error mm, spill ml, success rate on the held-out
-tasks), ``learning_curve.png`` and ``checkpoints/``. ``--resume`` continues from the latest
-checkpoint.
+tasks), ``learning_curve.png``, ``checkpoints/`` and ``best_model.zip`` (with its statistics:
+the checkpoint of the highest held-out success rate, then the lowest held-out error,
+:func:`best_checkpoint`). ``--resume`` continues from the latest checkpoint.
 
 The periodic evaluation runs the deterministic policy on :data:`EVAL_TASKS`: volumes and targets
 between the paper's grid values (so neither the grid nor the P-controller's tuning pours), over
-all cups, both bottles and all liquids.
+all cups, both bottles and all liquids, empty and pre-filled cups.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import shutil
 import sys
 import time
 from pathlib import Path
@@ -220,6 +222,23 @@ def write_progress(out: Path, row: dict) -> None:
         w.writerow(row)
 
 
+def best_checkpoint(out: Path) -> int | None:
+    """Timesteps of the run's best evaluated checkpoint: the highest held-out success rate,
+    then the lowest held-out mean abs error (None before the first evaluation)."""
+    path = Path(out) / "progress.csv"
+    if not path.exists():
+        return None
+    with open(path, newline="") as fh:
+        rows = [r for r in csv.DictReader(fh) if int(r["timesteps"]) > 0]
+    if not rows:
+        return None
+    best = max(
+        rows,
+        key=lambda r: (float(r["eval_success_rate"]), -float(r["eval_mean_abs_error_mm"])),
+    )
+    return int(best["timesteps"])
+
+
 def save_checkpoint(model, out: Path, timesteps: int, wall_s: float) -> None:
     ck = out / "checkpoints"
     ck.mkdir(exist_ok=True)
@@ -414,4 +433,13 @@ def train(
     model.save(out / "model.zip")
     if model.get_vec_normalize_env() is not None:
         model.get_vec_normalize_env().save(str(out / "vecnormalize.pkl"))
+    best = best_checkpoint(out)
+    if best is not None:
+        ck = out / "checkpoints" / f"model_{best}"
+        shutil.copyfile(str(ck) + ".zip", out / "best_model.zip")
+        if Path(str(ck) + ".vecnormalize.pkl").exists():
+            shutil.copyfile(str(ck) + ".vecnormalize.pkl", out / "best_model.vecnormalize.pkl")
+        (out / "best_model.txt").write_text(
+            f"checkpoint {best}: highest held-out success, then lowest mean abs error\n"
+        )
     return model

@@ -4,12 +4,14 @@
 # Trained on the fast flow liquid; evaluate on either liquid. The small learning rate and
 # target_kl are for fine-tuning a pretrained policy (`pour-gym train --pretrain p-controller`,
 # which also sets the action noise to exp(-3)); log_std_init is what a run from scratch uses.
-# gamma 0.999: a pour lasts 150-300 steps, and at 0.99 its end (the error) is discounted to
-# 0.05-0.2 from its start, so PPO learns to pour fast rather than to the target.
+# gamma 0.995: a pour lasts 150-300 steps; at 0.99 its end (the error) is discounted to
+# 0.05-0.2 from its start and PPO learned to pour fast rather than to the target (held-out
+# error 0.9 -> 2.6 mm in 160k steps); at 0.999 the time term hardly pushes the bottle back
+# upright (held-out success stayed at 25-31 %).
 Pour-v0:
   policy: "MlpPolicy"
   n_envs: 2
-  n_timesteps: !!float 6e5
+  n_timesteps: !!float 4e5
   normalize: "dict(norm_obs=True, norm_reward=False)"
   env_kwargs:
     liquid_model: flow
@@ -17,7 +19,7 @@ Pour-v0:
   n_steps: 2048
   batch_size: 128
   n_epochs: 10
-  gamma: 0.999
+  gamma: 0.995
   gae_lambda: 0.95
   learning_rate: !!float 3e-5
   target_kl: 0.02

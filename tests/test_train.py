@@ -62,6 +62,8 @@ def test_train_writes_a_run_resumes_and_is_seeded(tmp_path):
         "progress.csv",
         "learning_curve.png",
         "checkpoints/latest.json",
+        "best_model.zip",
+        "best_model.vecnormalize.pkl",
     ):
         assert (out / f).stat().st_size > 0, f
     rows = (out / "progress.csv").read_text().splitlines()
@@ -79,6 +81,17 @@ def test_train_writes_a_run_resumes_and_is_seeded(tmp_path):
     resumed = train(cfg, out, timesteps=512, workers=1, seed=3, resume=True, eval_tasks=ONE_TASK)
     assert resumed.num_timesteps == 512
     assert len((out / "progress.csv").read_text().splitlines()) == 3
+
+
+def test_best_checkpoint_is_highest_success_then_lowest_error(tmp_path):
+    from agents.train import best_checkpoint
+
+    assert best_checkpoint(tmp_path) is None
+    (tmp_path / "progress.csv").write_text(
+        "timesteps,wall_s,eval_mean_abs_error_mm,eval_spill_ml,eval_success_rate\n"
+        "0,1,0.1,0,1.0\n100,2,0.9,0,0.9\n200,3,1.5,0,1.0\n300,4,1.2,0,1.0\n400,5,0.5,0,0.8\n"
+    )
+    assert best_checkpoint(tmp_path) == 300  # the pretrained row (0) has no checkpoint
 
 
 def test_pretraining_clones_the_teacher(tmp_path):
