@@ -94,6 +94,26 @@ def test_best_checkpoint_is_highest_success_then_lowest_error(tmp_path):
     assert best_checkpoint(tmp_path) == 300  # the pretrained row (0) has no checkpoint
 
 
+def test_labelling_teacher_reads_its_stop_from_the_observation():
+    from agents.p_controller import PController
+    from agents.pretrain import LATCH_SPEED, ObservedLatch
+    from pour_gym.env import OBS_INDEX
+
+    o = np.zeros((2, len(OBS_INDEX)))
+    o[:, OBS_INDEX["estimated_height"]] = 20.0
+    o[:, OBS_INDEX["remaining_height"]] = 5.0  # below target, a fresh height: tilt on
+    o[:, OBS_INDEX["measurement_valid"]] = 1.0
+    o[0, OBS_INDEX["wrist_velocity"]] = -LATCH_SPEED - 0.1  # turning back fast: stopped
+    teacher = ObservedLatch(PController())
+    a, state = teacher.predict(o)
+    assert a[0, 0] == -1.0 and a[1, 0] > 0.0 and state is None
+    # The paper's controller, once it has stopped, keeps rotating back; the labeller agrees
+    # only where the observation shows it.
+    pc = PController()
+    _, st = pc.predict(np.where(np.arange(len(OBS_INDEX)) == 3, -1.0, o[1]), None)
+    assert pc.predict(o[1], st)[0][0] == -1.0 and teacher.predict(o[1:])[0][0, 0] > 0.0
+
+
 def test_pretraining_clones_the_teacher(tmp_path):
     from agents import pretrain as bc
     from agents.loader import load_agent

@@ -74,19 +74,17 @@ grid:
       - milk
       vary: initial_cup_height_mm
       conditions:
-      - - 10
-        - 15
-        - 20
-        - 25
+      - uniform:
+        - 10
         - 30
       label: 10-30 mm
 args:
   agent: p-controller
   experiment: all
   pours: null
-  workers: 2
+  workers: 1
   out: runs/eval_flow_p-controller
   liquid_model: flow
   resume: false
   backend: local
-wall_s: 158.8
+wall_s: 325.7
