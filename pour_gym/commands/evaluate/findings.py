@@ -18,8 +18,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pour_gym.world.catalog import LIQUIDS
-
 TRANSPARENT = ("water", "carbonated_water", "olive_oil")
 OPAQUE = ("milk", "orange_juice")
 #: Schenck & Fox's mean error for water, ml (the paper's Sec. 4.7 comparison).
@@ -180,15 +178,9 @@ def _worst_trials(rows):
 
 def _worst_by_cup(rows) -> dict:
     """Per cup: (mean abs volume error of its worst 10-pour trial, ml; that trial's liquid)."""
-    groups: dict = {}
-    for r in rows:
-        groups.setdefault((r["experiment"], r["liquid"], r["condition"], r["cup"]), []).append(r)
-    worst: dict = {}
-    for (_, liq, _, cup), rs in groups.items():
-        ml = _mean(rs, "abs_error_ml")
-        if cup not in worst or ml > worst[cup][0]:
-            worst[cup] = (ml, liq)
-    return worst
+    from pour_gym.commands.evaluate.report import summarize  # report imports this module
+
+    return {w["cup"]: (w["worst_ml"], w["trial"]["liquid"]) for w in summarize(rows)[1]}
 
 
 def _patterned_widest(rows):
@@ -329,8 +321,6 @@ FINDINGS = (
 
 def check_all(rows: list[dict]) -> list[tuple[Finding, Verdict]]:
     """Every finding's verdict on a run's rows (those of :func:`read_pours_csv`)."""
-    known = set(LIQUIDS)
-    rows = [r for r in rows if r["liquid"] in known]
     return [(f, f.check(rows)) for f in FINDINGS]
 
 
