@@ -18,10 +18,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pour_gym.commands.evaluate.stats import SCHENCK_FOX_ML, summarize
+
 TRANSPARENT = ("water", "carbonated_water", "olive_oil")
 OPAQUE = ("milk", "orange_juice")
-#: Schenck & Fox's mean error for water, ml (the paper's Sec. 4.7 comparison).
-SCHENCK_FOX_ML = 38.0
 
 
 def _sel(rows, experiment=None, **eq):
@@ -178,7 +178,6 @@ def _worst_trials(rows):
 
 def _worst_by_cup(rows) -> dict:
     """Per cup: (mean abs volume error of its worst 10-pour trial, ml; that trial's liquid)."""
-    from pour_gym.commands.evaluate.report import summarize  # report imports this module
 
     return {w["cup"]: (w["worst_ml"], w["trial"]["liquid"]) for w in summarize(rows)[1]}
 
