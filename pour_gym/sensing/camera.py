@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pour_gym.liquid.base import LiquidView
-from pour_gym.sensing import raycast
+from pour_gym.sensing import liquid_kernels, raycast
 from pour_gym.world.catalog import Liquid
 from pour_gym.world.geometry import Container
 from pour_gym.world.scene import (
@@ -243,6 +243,8 @@ class RGBDSensor:
         colors = [(0, 0, 0), TABLE_RGBA[:3], self.cup.color[:3], scene.bottle.color[:3]]
         self._colors = 255.0 * np.array(colors)  # by body id + 1 (none, table, cup, bottle)
         self._trace_cache = None
+        self._static: dict = {}  # the ray caster's table and cup, by window
+        self._light = np.array(LIGHT_DIRECTION) / np.linalg.norm(LIGHT_DIRECTION)
 
     # ------------------------------------------------------------------ geometry
     def project(self, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -328,37 +330,90 @@ class RGBDSensor:
         invalid = ~np.isfinite(z)
 
         if view.surface_z is not None:
-            zs = view.surface_z
-            t = (zs - self.C[2]) / rays[..., 2]  # camera depth of the surface along each ray
-            hit = self.C + t[..., None] * rays
-            local = self.scene.cup_pose.inverse_apply(hit.reshape(-1, 3)).reshape(hit.shape)
-            rho = np.hypot(local[..., 0], local[..., 1])
-            r_in = self.cup.inner_radius(zs - self.scene.cup_pose.position[2] - self.cup.floor_z)
-            on = (t > 0) & (t < z - 1e-4) & (rho < r_in)
-            if self.liquid.transparent:
-                # The trace depends only on the surface height and the pixels: reuse it while
-                # the surface rests.
-                key = (round(zs, 7), win, on.tobytes())
-                if self._trace_cache is not None and self._trace_cache[0] == key:
-                    disp, nz = self._trace_cache[1]
-                else:
-                    disp, nz = self._trace_transparent(rays[on], zs)
-                    self._trace_cache = (key, (disp, nz))
-                disp_extra[on] = disp
-                normal[on] = nz
-                rgb[on] = (0.7 * rgb[on] + 0.3 * 255 * np.asarray(self.liquid.color)).astype(
-                    np.uint8
-                )
+            if cfg.renderer == "raycast":
+                self._surface_compiled(view.surface_z, win, rays, z, normal, rgb, disp_extra)
             else:
-                z[on] = t[on]
-                normal[on] = (0.0, 0.0, 1.0)
-                rgb[on] = (255 * np.asarray(self.liquid.color)).astype(np.uint8)
+                self._surface(view.surface_z, win, rays, z, normal, rgb, disp_extra)
         if len(view.stream):
             self._splat_stream(view, win, z, normal, rgb, invalid, disp_extra)
 
         depth = self._device(z, rays, normal, disp_extra, invalid, rng)
         return DepthFrame(
             rgb, depth.astype(np.float32), win, cfg.focal_px, cfg.cx, cfg.cy, self.R, self.C
+        )
+
+    def _surface(self, zs, win, rays, z, normal, rgb, disp_extra) -> None:
+        """Composite the liquid surface at world height ``zs`` (m) into the frame, in place
+        (the numpy reference of :meth:`_surface_compiled`)."""
+        t = (zs - self.C[2]) / rays[..., 2]  # camera depth of the surface along each ray
+        hit = self.C + t[..., None] * rays
+        local = self.scene.cup_pose.inverse_apply(hit.reshape(-1, 3)).reshape(hit.shape)
+        rho = np.hypot(local[..., 0], local[..., 1])
+        r_in = self.cup.inner_radius(zs - self.scene.cup_pose.position[2] - self.cup.floor_z)
+        on = (t > 0) & (t < z - 1e-4) & (rho < r_in)
+        if self.liquid.transparent:
+            # The trace depends only on the surface height and the pixels: reuse it while
+            # the surface rests.
+            key = (round(zs, 7), win, on.tobytes())
+            if self._trace_cache is not None and self._trace_cache[0] == key:
+                disp, nz = self._trace_cache[1]
+            else:
+                disp, nz = self._trace_transparent(rays[on], zs)
+                self._trace_cache = (key, (disp, nz))
+            disp_extra[on] = disp
+            normal[on] = nz
+            rgb[on] = (0.7 * rgb[on] + 0.3 * 255 * np.asarray(self.liquid.color)).astype(np.uint8)
+        else:
+            z[on] = t[on]
+            normal[on] = (0.0, 0.0, 1.0)
+            rgb[on] = (255 * np.asarray(self.liquid.color)).astype(np.uint8)
+
+    def _surface_compiled(self, zs, win, rays, z, normal, rgb, disp_extra) -> None:
+        """:meth:`_surface` by the compiled kernels of :mod:`pour_gym.sensing.liquid_kernels`."""
+        cp = self.scene.cup_pose
+        r_in = float(self.cup.inner_radius(zs - cp.position[2] - self.cup.floor_z))
+        on = np.empty(z.shape, np.bool_)
+        opaque = not self.liquid.transparent
+        color = 255 * np.asarray(self.liquid.color)
+        n_on = liquid_kernels.surface_pixels(
+            self.C,
+            rays,
+            z,
+            zs,
+            cp.rotation,
+            cp.position,
+            r_in,
+            on,
+            opaque,
+            color.astype(np.uint8),
+            normal,
+            rgb,
+        )
+        if opaque or not n_on:
+            return
+        # The trace depends only on the surface height and the pixels: reuse it while the
+        # surface rests.
+        key = (round(zs, 7), win, on.tobytes())
+        if self._trace_cache is not None and self._trace_cache[0] == key:
+            disp, nz = self._trace_cache[1]
+        else:
+            disp, nz = liquid_kernels.refraction_trace(
+                self.C,
+                rays[on],
+                zs,
+                self.liquid.refractive_index,
+                cp.position,
+                cp.position[2] + self.cup.floor_z,
+                self.cup.bottom_radius,
+                np.asarray(self.cup.profile_z, float),
+                np.asarray(self.cup.profile_r, float),
+                self.projector,
+                self.R,
+                self.config.focal_px,
+            )
+            self._trace_cache = (key, (disp, nz))
+        liquid_kernels.draw_refracted(
+            on, disp, nz, np.asarray(self.liquid.color), disp_extra, normal, rgb
         )
 
     def _cast(self, win: Window, cast_rays: np.ndarray, rays: np.ndarray):
@@ -368,31 +423,54 @@ class RGBDSensor:
         ``cast_rays`` are the rays TinyRenderer samples (see ``_TINY_SAMPLE``), ``rays`` the
         pixel-centre rays the rest of the capture uses with either renderer's depths.
         """
+        static = self._static.get(win)
+        if static is None:
+            # The table and the cup never move: cast them once per window.
+            cp = self.scene.cup_pose
+            z0 = np.empty((win.height, win.width))
+            body0 = np.empty((win.height, win.width), np.int64)
+            raycast.cast_table(self.C, cast_rays, _TABLE_LO, _TABLE_HI, z0, body0)
+            raycast.cast_bodies(
+                self.C,
+                cast_rays,
+                self._segs[:1],
+                self._nseg[:1],
+                cp.rotation[None],
+                cp.position[None],
+                self._bound[:1],
+                1,
+                z0,
+                body0,
+            )
+            normal0, rgb0 = self._shaded(z0, body0, rays)
+            static = self._static[win] = (z0, body0, normal0, rgb0)
+        z0, body0, normal0, rgb0 = static
         bp = self.scene.bottle_pose()
-        cp = self.scene.cup_pose
-        rot = np.stack([cp.rotation, bp.rotation])
-        pos = np.stack([cp.position, bp.position])
-        z = np.empty((win.height, win.width))
-        body = np.empty((win.height, win.width), np.int64)
-        raycast.cast(
+        z, body = z0.copy(), body0.copy()
+        raycast.cast_bodies(
             self.C,
             cast_rays,
-            _TABLE_LO,
-            _TABLE_HI,
-            self._segs,
-            self._nseg,
-            rot,
-            pos,
-            self._bound,
+            self._segs[1:],
+            self._nseg[1:],
+            bp.rotation[None],
+            bp.position[None],
+            self._bound[1:],
+            2,
             z,
             body,
         )
-        normal = np.empty((win.height, win.width, 3))
-        raycast.normals(self.C, z, rays, normal)
-        light = np.array(LIGHT_DIRECTION) / np.linalg.norm(LIGHT_DIRECTION)
-        shade = 0.45 + 0.55 * np.clip(normal @ light, 0.0, 1.0)
-        rgb = (self._colors[body + 1] * shade[..., None]).astype(np.uint8)
+        if np.array_equal(body, body0):  # the bottle is not in the window
+            return rgb0.copy(), z, normal0.copy()
+        normal, rgb = self._shaded(z, body, rays)
         return rgb, z, normal
+
+    def _shaded(self, z: np.ndarray, body: np.ndarray, rays: np.ndarray):
+        """Normals (H, W, 3) from the depth map and the Lambert-shaded colour (H, W, 3) uint8."""
+        normal = np.empty((*z.shape, 3))
+        raycast.normals(self.C, z, rays, normal)
+        rgb = np.empty((*z.shape, 3), np.uint8)
+        raycast.shade(normal, body, self._colors, self._light, rgb)
+        return normal, rgb
 
     def _normals(self, z: np.ndarray, rays: np.ndarray) -> np.ndarray:
         pts = self.C + np.where(np.isfinite(z), z, 0.0)[..., None] * rays

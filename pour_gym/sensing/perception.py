@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
+from pour_gym.sensing import perception_kernels
 from pour_gym.sensing.camera import DepthFrame
 
 
@@ -273,19 +274,27 @@ class LiquidHeightEstimator:
             return Measurement(None, None, 0.0, 0)
         cfg = self.config
         cup = self.cup
-        pts = frame.points_camera()
-        h = cup.height(pts)
         e1, e2 = self._basis
-        rel = pts - cup.center
-        rho = np.hypot(rel @ e1, rel @ e2)
-        sel = (rho < cfg.reduced_diameter * cup.radius) & (h < cup.rim_height) & (h > -0.01)
-        k = int(sel.sum())
+        win = frame.window
+        k, mean_h, ray = perception_kernels.liquid_region(
+            frame.depth,
+            win.u0,
+            win.v0,
+            frame.cx,
+            frame.cy,
+            frame.focal_px,
+            cup.normal,
+            cup.offset,
+            cup.center,
+            e1,
+            e2,
+            cfg.reduced_diameter * cup.radius,
+            cup.rim_height,
+        )
         if k < cfg.min_points:
             return Measurement(None, None, 0.0, k)
-        region = pts[sel]
-        h_r = float(np.mean(h[sel])) - self.floor_height
+        h_r = mean_h - self.floor_height
         # Incidence angle of the viewing ray on the surface normal (the table normal).
-        ray = region.mean(0)
         alpha = float(np.arccos(abs(ray @ cup.normal) / np.linalg.norm(ray)))
         if h_r < cfg.min_height:
             return Measurement(None, None, alpha, k)

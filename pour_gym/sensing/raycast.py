@@ -74,21 +74,17 @@ def _hit_revolved(ox, oy, oz, dx, dy, dz, segs, nseg, t_best):
 
 
 @njit(cache=True)
-def cast(C, rays, table_lo, table_hi, segs, nseg, rot, pos, bound, out_z, out_body):
-    """Cast every pixel's ray into the scene.
+def cast_table(C, rays, table_lo, table_hi, out_z, out_body):
+    """Cast every pixel's ray onto the table top (the plane z = 0), nothing else.
 
     Args:
         C: (3,) camera centre, world, m.
         rays: (H, W, 3) world ray directions with unit forward component (point = C + z ray).
-        table_lo, table_hi: (2,) x, y bounds of the table top (the plane z = 0), m.
-        segs: (B, S, 4) wall cross-sections (rho0, z0, rho1, z1) of the B revolved bodies.
-        nseg: (B,) segments per body. rot: (B, 3, 3) body-to-world rotations. pos: (B, 3).
-        bound: (B, 3) bounding cylinder per body: radius, z min, z max (body frame), m.
+        table_lo, table_hi: (2,) x, y bounds of the table top, m.
         out_z: (H, W) depth along the optical axis, m (inf: nothing).
-        out_body: (H, W) 0 table, 1 + b for body b, -1 nothing.
+        out_body: (H, W) ``BODY_TABLE`` where the table is hit, ``BODY_NONE`` elsewhere.
     """
     h, w = out_z.shape
-    nb = segs.shape[0]
     for i in range(h):
         for j in range(w):
             dxw, dyw, dzw = rays[i, j, 0], rays[i, j, 1], rays[i, j, 2]
@@ -99,6 +95,32 @@ def cast(C, rays, table_lo, table_hi, segs, nseg, rot, pos, bound, out_z, out_bo
                 px, py = C[0] + t * dxw, C[1] + t * dyw
                 if table_lo[0] <= px <= table_hi[0] and table_lo[1] <= py <= table_hi[1]:
                     best, body = t, BODY_TABLE
+            out_z[i, j] = best
+            out_body[i, j] = body
+
+
+@njit(cache=True)
+def cast_bodies(C, rays, segs, nseg, rot, pos, bound, first_id, z, body):
+    """Cast every pixel's ray at revolved bodies over what is already in ``z``: a body's hit
+    replaces a pixel only when it is nearer (so casting the table, then the cup, then the
+    bottle gives the same frame as casting all at once).
+
+    Args:
+        C: (3,) camera centre, world, m. rays: (H, W, 3) as :func:`cast_table`.
+        segs: (B, S, 4) wall cross-sections (rho0, z0, rho1, z1) of the B revolved bodies.
+        nseg: (B,) segments per body. rot: (B, 3, 3) body-to-world rotations. pos: (B, 3).
+        bound: (B, 3) bounding cylinder per body: radius, z min, z max (body frame), m.
+        first_id: Body id of the first body (the others follow).
+        z: (H, W) depth along the optical axis, m, updated in place.
+        body: (H, W) body id per pixel, updated in place.
+    """
+    h, w = z.shape
+    nb = segs.shape[0]
+    for i in range(h):
+        for j in range(w):
+            dxw, dyw, dzw = rays[i, j, 0], rays[i, j, 1], rays[i, j, 2]
+            best = z[i, j]
+            hit = body[i, j]
             for b in range(nb):
                 R = rot[b]
                 # Ray in the body frame: o = R^T (C - pos), d = R^T ray.
@@ -124,9 +146,9 @@ def cast(C, rays, table_lo, table_hi, segs, nseg, rot, pos, bound, out_z, out_bo
                 t, s = _hit_revolved(ox, oy, oz, dx, dy, dz, segs[b], nseg[b], best)
                 if s < 0:
                     continue
-                best, body = t, 1 + b
-            out_z[i, j] = best
-            out_body[i, j] = body
+                best, hit = t, first_id + b
+            z[i, j] = best
+            body[i, j] = hit
 
 
 @njit(cache=True)
@@ -158,6 +180,26 @@ def normals(C, z, rays, out):
             if nx * rays[i, j, 0] + ny * rays[i, j, 1] + nz * rays[i, j, 2] > 0.0:
                 nx, ny, nz = -nx, -ny, -nz
             out[i, j, 0], out[i, j, 1], out[i, j, 2] = nx, ny, nz
+
+
+@njit(cache=True)
+def shade(normal, body, colors, light, out_rgb):
+    """Flat Lambert colour: ``colors[body + 1] * (0.45 + 0.55 max(0, n . light))``, truncated
+    to uint8 as ``ndarray.astype`` does.
+
+    Args:
+        normal: (H, W, 3) unit normals. body: (H, W) body ids (-1 none).
+        colors: (B + 2, 3) colour per body id + 1, 0-255. light: (3,) unit light direction.
+        out_rgb: (H, W, 3) uint8.
+    """
+    h, w = body.shape
+    for i in range(h):
+        for j in range(w):
+            c = normal[i, j, 0] * light[0] + normal[i, j, 1] * light[1] + normal[i, j, 2] * light[2]
+            s = 0.45 + 0.55 * min(max(c, 0.0), 1.0)
+            k = body[i, j] + 1
+            for ch in range(3):
+                out_rgb[i, j, ch] = np.uint8(colors[k, ch] * s)
 
 
 @njit(cache=True)

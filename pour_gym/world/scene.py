@@ -89,6 +89,7 @@ class Scene:
         p.setTimeStep(self.substep, physicsClientId=c)
         self._build()
         self._v_cmd = 0.0
+        self._motor_cmd: float | None = None  # the last velocity sent to the motor, rad/s
         self.payload_kg = 0.0
 
     # ------------------------------------------------------------------ construction
@@ -188,6 +189,7 @@ class Scene:
         """Put the wrist at ``angle`` rad, at rest, bottle empty. Returns the bottle pose."""
         p.resetJointState(self.wrist_id, 0, float(angle), 0.0, physicsClientId=self._cid)
         self._v_cmd = 0.0
+        self._motor_cmd = 0.0
         self.set_payload(0.0)
         p.setJointMotorControl2(
             self.wrist_id,
@@ -220,7 +222,10 @@ class Scene:
     def bottle_pose_at(self, angle: float) -> Pose:
         """Pose of the bottle frame (outer bottom centre, axis +z) at a wrist angle."""
         rot = rot_x(angle)
-        pos = np.asarray(self.wrist.pivot) + rot @ np.array([0.0, 0.0, -self.wrist.grasp_height])
+        # pivot + rot @ (0, 0, -grasp_height), written out (called every substep).
+        g = self.wrist.grasp_height
+        px, py, pz = self.wrist.pivot
+        pos = np.array([px, py + rot[2, 1] * g, pz - rot[2, 2] * g])
         return Pose(pos, rot)
 
     def bottle_pose(self) -> Pose:
@@ -248,14 +253,16 @@ class Scene:
             if (angle >= w.upper_limit and cmd > 0) or (angle <= w.lower_limit and cmd < 0):
                 cmd = 0.0
                 self._v_cmd = 0.0
-            p.setJointMotorControl2(
-                self.wrist_id,
-                0,
-                p.VELOCITY_CONTROL,
-                targetVelocity=cmd,
-                force=w.max_torque,
-                physicsClientId=self._cid,
-            )
+            if cmd != self._motor_cmd:  # the motor keeps its last command
+                p.setJointMotorControl2(
+                    self.wrist_id,
+                    0,
+                    p.VELOCITY_CONTROL,
+                    targetVelocity=cmd,
+                    force=w.max_torque,
+                    physicsClientId=self._cid,
+                )
+                self._motor_cmd = cmd
             p.stepSimulation(physicsClientId=self._cid)
             poses.append(self.bottle_pose())
         return poses

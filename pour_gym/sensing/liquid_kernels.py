@@ -1,0 +1,172 @@
+"""Compiled kernels of the fast camera path for the liquid in the cup: which pixels see its
+surface, and the refraction trace of a transparent liquid.
+
+They are the per-pixel loops of the numpy reference in :class:`~pour_gym.sensing.camera.RGBDSensor`
+(used with ``CameraConfig(renderer="tinyrenderer")``), same formulas in the same order, so the
+two paths give the same frames (``tests/test_sensing.py`` holds them together). Speed tricks
+live only here: numba, one pass per pixel, the bisection and Newton loops per ray instead of
+over arrays.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def _interp(x, xp, fp):
+    """``np.interp`` for one value (numba's allocates per call): clamped to the ends, the same
+    formula, so the same results."""
+    n = xp.shape[0]
+    if x <= xp[0]:
+        return fp[0]
+    if x >= xp[n - 1]:
+        return fp[n - 1]
+    j = 0
+    while xp[j + 1] <= x:
+        j += 1
+    slope = (fp[j + 1] - fp[j]) / (xp[j + 1] - xp[j])
+    return slope * (x - xp[j]) + fp[j]
+
+
+@njit(cache=True)
+def surface_pixels(C, rays, z, zs, cup_rot, cup_pos, r_in, out_on, opaque, color, normal, rgb):
+    """The pixels whose ray meets the liquid surface inside the cup before the rigid scene; an
+    opaque surface is drawn into the frame on the way (depth, normal +z, flat colour).
+
+    Args:
+        C: (3,) camera centre, world, m. rays: (H, W, 3) pixel rays (unit forward component).
+        z: (H, W) depth of the rigid scene along the optical axis, m (inf: nothing).
+        zs: World height of the liquid surface, m.
+        cup_rot, cup_pos: The cup's pose (body-to-world rotation (3, 3), origin (3,)).
+        r_in: Inner radius of the cup at the surface, m.
+        out_on: (H, W) bool, whether the pixel sees the surface.
+        opaque: Whether to draw the surface into ``z``, ``normal`` and ``rgb`` (in place).
+        color: (3,) uint8 colour of the liquid. normal: (H, W, 3). rgb: (H, W, 3) uint8.
+
+    Returns:
+        The number of pixels that see it.
+    """
+    h, w = z.shape
+    n = 0
+    for i in range(h):
+        for j in range(w):
+            t = (zs - C[2]) / rays[i, j, 2]
+            ex = C[0] + t * rays[i, j, 0] - cup_pos[0]
+            ey = C[1] + t * rays[i, j, 1] - cup_pos[1]
+            ez = C[2] + t * rays[i, j, 2] - cup_pos[2]
+            lx = ex * cup_rot[0, 0] + ey * cup_rot[1, 0] + ez * cup_rot[2, 0]
+            ly = ex * cup_rot[0, 1] + ey * cup_rot[1, 1] + ez * cup_rot[2, 1]
+            on = t > 0.0 and t < z[i, j] - 1e-4 and math.hypot(lx, ly) < r_in
+            out_on[i, j] = on
+            n += on
+            if on and opaque:
+                z[i, j] = t
+                normal[i, j, 0], normal[i, j, 1], normal[i, j, 2] = 0.0, 0.0, 1.0
+                for ch in range(3):
+                    rgb[i, j, ch] = color[ch]
+    return n
+
+
+@njit(cache=True)
+def draw_refracted(on, disp, nrm, color, disp_extra, normal, rgb):
+    """Draw a transparent surface into the frame, in place: the traced disparities and normals
+    of the pixels that see it (in raster order) and the colour blended 70/30 with the scene's.
+
+    Args:
+        on: (H, W) bool, the pixels that see the surface. disp: (M,) px. nrm: (M, 3).
+        color: (3,) liquid colour, 0-1. disp_extra: (H, W) px. normal: (H, W, 3).
+        rgb: (H, W, 3) uint8.
+    """
+    h, w = on.shape
+    k = 0
+    for i in range(h):
+        for j in range(w):
+            if on[i, j]:
+                disp_extra[i, j] = disp[k]
+                normal[i, j, 0], normal[i, j, 1], normal[i, j, 2] = nrm[k, 0], nrm[k, 1], nrm[k, 2]
+                for ch in range(3):
+                    rgb[i, j, ch] = np.uint8(0.7 * rgb[i, j, ch] + 0.3 * 255 * color[ch])
+                k += 1
+
+
+@njit(cache=True)
+def refraction_trace(
+    C, rays, zs, n_l, cup_pos, floor, bottom_radius, prof_z, prof_r, projector, R, focal
+):
+    """Disparity (px) the device measures for camera rays entering a transparent liquid, and the
+    normal of the surface each refracted ray reaches (see ``RGBDSensor._trace_transparent``).
+
+    Args:
+        C: (3,) camera centre, world, m. rays: (M, 3) camera rays that meet the surface.
+        zs: World height of the liquid surface, m. n_l: Refractive index of the liquid.
+        cup_pos: (3,) cup origin, world, m (the cup stands upright). floor: World height of the
+            cup's inner floor, m. bottom_radius: Inner radius at the floor, m.
+        prof_z, prof_r: The cup's inner profile (height above the floor, radius), m.
+        projector: (3,) projector centre, world, m. R: (3, 3) camera-to-world rotation.
+        focal: Focal length, px.
+
+    Returns:
+        disp: (M,) disparities, px. nrm: (M, 3) unit normals of the floor or wall hit.
+    """
+    m = rays.shape[0]
+    disp = np.empty(m)
+    nrm = np.empty((m, 3))
+    eta = 1.0 / n_l
+    H1 = projector[2] - zs
+    for k in range(m):
+        ln = math.sqrt(rays[k, 0] ** 2 + rays[k, 1] ** 2 + rays[k, 2] ** 2)
+        dx, dy, dz = rays[k, 0] / ln, rays[k, 1] / ln, rays[k, 2] / ln
+        t = (zs - C[2]) / dz
+        sx, sy, sz = C[0] + t * dx, C[1] + t * dy, C[2] + t * dz
+        # Snell at the horizontal surface, normal +z.
+        cos_i = -dz
+        sin2_t = eta**2 * (1.0 - cos_i**2)
+        tx, ty = eta * dx, eta * dy
+        tz = eta * dz + (eta * cos_i - math.sqrt(1.0 - sin2_t))
+        # Meet the floor, or the wall if it comes first.
+        s_floor = (floor - sz) / tz
+        px, py, pz = sx + s_floor * tx, sy + s_floor * ty, sz + s_floor * tz
+        nx, ny, nz = 0.0, 0.0, 1.0
+        if math.hypot(px - cup_pos[0], py - cup_pos[1]) > bottom_radius:
+            lo, hi = 0.0, s_floor
+            for _ in range(18):  # 2^-18 of a <= 10 cm segment: sub-micrometre
+                mid = 0.5 * (lo + hi)
+                qx, qy, qz = sx + mid * tx, sy + mid * ty, sz + mid * tz
+                if math.hypot(qx - cup_pos[0], qy - cup_pos[1]) > _interp(
+                    qz - floor, prof_z, prof_r
+                ):
+                    hi = mid
+                else:
+                    lo = mid
+            px, py, pz = sx + hi * tx, sy + hi * ty, sz + hi * tz
+            rx, ry = px - cup_pos[0], py - cup_pos[1]
+            lr = math.sqrt(rx * rx + ry * ry)
+            nx, ny, nz = -rx / lr, -ry / lr, 0.0
+        nrm[k, 0], nrm[k, 1], nrm[k, 2] = nx, ny, nz
+        # Projector ray to P through the surface (Fermat): in the vertical plane through the
+        # projector and P, find the crossing x with x / |(x, H1)| = n (D - x) / |(D - x, H2)|;
+        # g(x) = sin(a) - n sin(b) rises monotonically: Newton from the straight-line crossing.
+        H2s = max(max(zs - pz, 0.0), 1e-9)
+        hx, hy = px - projector[0], py - projector[1]
+        D = math.sqrt(hx * hx + hy * hy)
+        x = D * H1 / (H1 + H2s)
+        for _ in range(6):
+            r1 = math.hypot(x, H1)
+            r2 = math.hypot(D - x, H2s)
+            g = x / r1 - n_l * (D - x) / r2
+            dg = H1**2 / r1**3 + n_l * H2s**2 / r2**3
+            x = min(max(x - g / dg, 0.0), D)
+        f = x / max(D, 1e-12)
+        qx, qy, qz = f * hx, f * hy, zs - projector[2]  # projector -> surface crossing
+        xc = (dx * R[0, 0] + dy * R[1, 0] + dz * R[2, 0]) / (
+            dx * R[0, 2] + dy * R[1, 2] + dz * R[2, 2]
+        )
+        xp = (qx * R[0, 0] + qy * R[1, 0] + qz * R[2, 0]) / (
+            qx * R[0, 2] + qy * R[1, 2] + qz * R[2, 2]
+        )
+        disp[k] = focal * (xc - xp)
+    return disp, nrm
