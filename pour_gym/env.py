@@ -231,6 +231,7 @@ class PourEnv(gym.Env):
         self.sensing: HeightSensing | None = None
         self.task: Task | None = None
         self._world_key: tuple | None = None
+        self._worlds: dict[tuple, tuple[PourWorld, HeightSensing]] = {}
 
     # ------------------------------------------------------------------ gym API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -257,12 +258,17 @@ class PourEnv(gym.Env):
         t = self.task
         key = (t.liquid, t.bottle, t.cup)
         if key != self._world_key:
-            if self.world is not None:
-                self.world.close()
-            self.world = PourWorld(t.liquid, t.bottle, t.cup, self._world_config)
-            self.sensing = HeightSensing(
-                self.world, dropout=self.sensor_dropout, latency_steps=self._sense_lag
-            )
+            # A world per liquid, bottle and cup (30 at most), built once: reset() puts every
+            # part of it back (wrist, liquid, filter, latency queues), so a world carries
+            # nothing from one episode to the next (tests/test_env.py runs a seed after others).
+            if key not in self._worlds:
+                world = PourWorld(t.liquid, t.bottle, t.cup, self._world_config)
+                sensing = HeightSensing(
+                    world, dropout=self.sensor_dropout, latency_steps=self._sense_lag
+                )
+                sensing.whole_crop = self.observe_depth  # the observation shows the crop
+                self._worlds[key] = (world, sensing)
+            self.world, self.sensing = self._worlds[key]
             self._world_key = key
         self.world.reset(t.initial_volume_ml, t.initial_cup_height_mm)
         self._actions = deque([0.0] * self._act_lag)
@@ -324,12 +330,13 @@ class PourEnv(gym.Env):
         return frame.rgb
 
     def close(self) -> None:
-        if self.world is not None:
-            self.world.close()
-            self.world = None
-            self.sensing = None
-            self._side = None
-            self._world_key = None
+        for world, _ in self._worlds.values():
+            world.close()
+        self._worlds.clear()
+        self.world = None
+        self.sensing = None
+        self._side = None
+        self._world_key = None
 
     # ------------------------------------------------------------------ helpers
     def _obs(self, r: HeightReading):

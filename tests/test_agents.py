@@ -66,14 +66,24 @@ def test_anticipating_controller_pours_to_target_but_in_the_text_cup(baseline_ro
 
 
 TEXT_CUP = (
-    "known: in the narrow text cup our anticipating stop fires early for water "
-    "(-8.9 mm measured; the level rises fastest per ml there)"
+    "known: in the narrow text cup our anticipating stop fires early for water (mean -3.6 mm, "
+    "5 of 16 pours beyond 5 mm, seeds 20-35; the level rises fastest per ml there)"
 )
 
 
 @pytest.mark.xfail(strict=True, reason=TEXT_CUP)
-def test_anticipating_controller_within_5_mm_for_water_in_the_text_cup(baseline_rows):
-    assert baseline_rows["p-controller-lead"]["water/text"]["abs_error_mm"] <= 5.0
+def test_anticipating_controller_unbiased_for_water_in_the_text_cup():
+    """A fix (or a worse bias) shows: the mean of 8 pours is held to +-2 mm (its standard
+    error is ~0.5 mm)."""
+    errs = [
+        run_pour(
+            PourSpec("t", "water/text", "water", "small_opening", "text", 400.0, 40.0, 0.0, s),
+            "p-controller-lead",
+            "flow",
+        )["error_mm"]
+        for s in range(20, 28)
+    ]
+    assert abs(np.mean(errs)) <= 2.0, errs
 
 
 def test_agent_specs_and_bad_ones(tmp_path):

@@ -64,6 +64,34 @@ def test_same_seed_same_everything():
     assert a != _pour_rollout(6)[0]
 
 
+def _episode(env, seed, steps=60):
+    obs, info = env.reset(seed=seed)
+    out = [obs.tobytes()]
+    for k in range(steps):
+        obs, r, term, trunc, info = env.step(np.array([0.7 if k < 35 else -1.0], np.float32))
+        out += [obs.tobytes(), repr(r), repr(sorted(info.items()))]
+        if term or trunc:
+            break
+    return out
+
+
+def test_an_episode_does_not_depend_on_the_episodes_before():
+    """The env keeps a world per (liquid, bottle, cup) across resets: a seed's episode is the
+    same in a fresh env and after episodes in the same and in other worlds."""
+    fresh = gym.make("Pour-v0", liquid_model="flow")
+    first = _episode(fresh, 11)
+    fresh.close()
+    used = gym.make("Pour-v0", liquid_model="flow")
+    keys = set()
+    for seed in (11, 3, 4, 5, 11, 7):
+        out = _episode(used, seed)
+        keys.add((used.unwrapped.task.liquid, used.unwrapped.task.cup))
+        if seed == 11:
+            assert out == first
+    assert len(keys) >= 3  # other worlds came between
+    used.close()
+
+
 def test_same_seed_same_everything_across_processes():
     code = (
         "import hashlib, sys; sys.path.insert(0, 'tests');"

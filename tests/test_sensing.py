@@ -253,3 +253,150 @@ def test_compiled_device_model_is_the_numpy_one_on_a_full_frame():
     fa = a.capture(view, np.random.default_rng(3), full=True)
     fb = b.capture(view, np.random.default_rng(3), full=True)
     assert np.mean(fa.depth == fb.depth) > 0.999
+
+
+def _flow_world(liquid, cup, pre_mm=30.0, volume=400.0):
+    from pour_gym.world.world import WorldConfig
+
+    world = PourWorld(liquid, "small_opening", cup, WorldConfig(liquid_model="flow"))
+    world.reset(volume, pre_mm)
+    return world
+
+
+@pytest.mark.parametrize("liquid", ["water", "milk"])
+@pytest.mark.parametrize("cup", ["text", "patterned"])
+def test_per_step_window_measures_what_the_whole_crop_does(liquid, cup):
+    """The per-step capture covers only the liquid region (and the device model's reach): with
+    the noise off it measures exactly what the whole crop gives, the bottle upright and over
+    the cup; with noise, the same distribution."""
+    from pour_gym.sensing.height import HeightSensing
+
+    world = _flow_world(liquid, cup)
+    sensing = HeightSensing(world, camera=CameraConfig(noise=False))
+    sensing.reset(np.random.default_rng(0))
+    win, crop = sensing._window, sensing.sensor.crop
+    assert win.width * win.height < 0.8 * crop.width * crop.height
+    for angle in (0.0, 1.9):
+        world.scene.reset(angle)
+        view = world.liquid.view()
+        a = sensing.estimator.measure(sensing.sensor.capture(view, None, window=win))
+        b = sensing.estimator.measure(sensing.sensor.capture(view, None))
+        assert a.n_points == b.n_points > 30
+        assert a.raw_mm == b.raw_mm and a.alpha_rad == b.alpha_rad
+    world.scene.reset(0.0)
+    noisy = HeightSensing(world)
+    rng = np.random.default_rng(1)
+    noisy.reset(rng)
+    view = world.liquid.view()
+    heights = {
+        w: [
+            noisy.estimator.measure(noisy.sensor.capture(view, rng, window=w)).height_mm
+            for _ in range(80)
+        ]
+        for w in (noisy._window, noisy.sensor.crop)
+    }
+    (ha, hb) = (np.array(h, float) for h in heights.values())
+    se = np.hypot(ha.std(), hb.std()) / np.sqrt(80)
+    assert abs(ha.mean() - hb.mean()) < 4 * se + 0.05
+    assert 0.7 < ha.std() / hb.std() < 1.4
+    world.close()
+
+
+@pytest.mark.parametrize("liquid", ["water", "milk"])
+def test_compiled_liquid_compositing_is_the_numpy_one(liquid):
+    world = _flow_world(liquid, "blue", 40.0)
+    s = RGBDSensor(world.scene, world.liquid_props, CameraConfig(noise=False))
+    win = s.crop
+    rays = s._rays_of(win)
+    zs = world.liquid.view().surface_z
+    base = s._cast(win, s._rays_of(win, -0.5, 0.5), rays)
+    out = []
+    for fn in (s._surface_compiled, s._surface):
+        rgb, z, normal = (a.copy() for a in base)
+        disp = np.zeros_like(z)
+        s._trace_cache = None
+        fn(zs, win, rays, z, normal, rgb, disp)
+        out.append((rgb, z, normal, disp))
+    (ra, za, na, da), (rb, zb, nb_, db) = out
+    assert not np.array_equal(za if liquid == "milk" else da, base[1] * 0)  # the liquid is drawn
+    np.testing.assert_allclose(za, zb, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(na, nb_, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(da, db, rtol=0, atol=1e-9)
+    assert np.abs(ra.astype(int) - rb.astype(int)).max() <= 1
+    if liquid == "water":
+        assert np.count_nonzero(da) > 500  # refracted pixels
+    world.close()
+
+
+@pytest.mark.parametrize("liquid", ["water", "milk"])
+def test_compiled_stream_splat_draws_the_numpy_ones_pixels(liquid):
+    world = _flow_world(liquid, "blue", 0.0)
+    for _ in range(25):
+        world.step(1.0)
+    view = world.liquid.view()
+    assert len(view.stream) > 5
+    s = RGBDSensor(world.scene, world.liquid_props, CameraConfig(noise=False))
+    win = s.crop
+    rays = s._rays_of(win)
+    rgb, z, normal = s._cast(win, s._rays_of(win, -0.5, 0.5), rays)
+    z0 = z.copy()
+    frames = []
+    for compiled in (True, False):
+        zz, nn, cc = z.copy(), normal.copy(), rgb.copy()
+        inv, de = ~np.isfinite(zz), np.zeros_like(zz)
+        if compiled:
+            u, v, d = s.project(view.stream)
+            from pour_gym.sensing import liquid_kernels
+
+            liquid_kernels.splat_stream(
+                u,
+                v,
+                d,
+                np.maximum(1, np.round(view.particle_radius * 570.3 / d)),
+                win.u0,
+                win.v0,
+                world.liquid_props.transparent,
+                (255 * np.asarray(world.liquid_props.color)).astype(np.uint8),
+                -s.R[:, 2],
+                zz,
+                nn,
+                cc,
+                inv,
+                de,
+            )
+        else:
+            s._splat_stream(view, win, zz, nn, cc, inv, de)
+        frames.append((zz, inv))
+    (za, ia), (zb, ib) = frames
+    if world.liquid_props.transparent:
+        assert np.array_equal(ia, ib) and np.count_nonzero(ia & np.isfinite(z0)) > 5
+    else:
+        touched = za != z0
+        assert np.array_equal(touched, zb != z0) and touched.sum() > 5
+        assert np.all(za <= zb)  # where splats overlap, the nearest is kept
+    world.close()
+
+
+def test_full_frame_at_rest_is_the_whole_device_model():
+    """The reset's full frame keeps the noise-free device model of the scene at rest and redoes
+    the crop: the same depths as the device model over the whole frame, same noise draws."""
+    from pour_gym.sensing import camera as cam
+    from pour_gym.sensing.camera import Window
+
+    for liquid, pre in (("water", 30.0), ("milk", 20.0)):
+        world = _flow_world(liquid, "text", pre)
+        s = RGBDSensor(world.scene, world.liquid_props)
+        view = world.liquid.view()
+        s.capture(view, np.random.default_rng(0), full=True)  # the render is kept from here
+        a = s.capture(view, np.random.default_rng(5), full=True)
+        key = next(k for k in cam._RENDERS if k[0] is world.scene.bottle and k[1] is world.cup)
+        rgb, z, normal = (x.copy() for x in cam._RENDERS[key])
+        full = Window(0, 0, 640, 480)
+        rays, de = s._rays_of(full), np.zeros_like(z)
+        inv = ~np.isfinite(z)
+        s._surface_compiled(view.surface_z, full, rays, z, normal, rgb, de)
+        b = s._device(z, rays, normal, de, inv, np.random.default_rng(5))
+        assert np.array_equal(a.depth, b.astype(np.float32))
+        assert np.array_equal(a.rgb, rgb)
+        assert np.mean(a.depth > 0) > 0.8
+        world.close()

@@ -86,42 +86,80 @@ def print_physics(r: dict) -> None:
 
 
 def bench_sensing(frames: int = 50) -> dict:  # the sensor sees the same view of either model
-    """Capture (crop and full frame) and perception + filter times on a 40 mm water pre-fill."""
+    """Capture, perception and filter times on a 40 mm water pre-fill in the blue cup: the
+    per-step capture (the part of the crop the measurement reads), the whole crop, the reset's
+    full frame and cup detection."""
     from pour_gym.sensing.height import HeightSensing
 
-    world = PourWorld("water", "small_opening", "blue")
+    world = PourWorld("water", "small_opening", "blue", WorldConfig(liquid_model="flow"))
     world.reset(300.0, 40.0)
     rng = np.random.default_rng(0)
     sensing = HeightSensing(world)
-    sensing.reset(rng)
-    view = world.liquid.view()
-    t0 = time.perf_counter()
-    for _ in range(5):
-        sensing.sensor.capture(view, rng, full=True)
-    full = (time.perf_counter() - t0) / 5
-    t0 = time.perf_counter()
-    crops = [sensing.sensor.capture(view, rng) for _ in range(frames)]
-    crop = (time.perf_counter() - t0) / frames
-    # While liquid pours the surface moves every step and the refraction trace is redone.
-    t0 = time.perf_counter()
-    for _ in range(frames):
-        sensing.sensor._trace_cache = None
-        sensing.sensor.capture(view, rng)
-    crop_traced = (time.perf_counter() - t0) / frames
-    t0 = time.perf_counter()
-    for fr in crops:
-        m = sensing.estimator.measure(fr)
-        sensing.filter.step(m.height_mm)
-    perc = (time.perf_counter() - t0) / frames
-    w = sensing.sensor.crop
-    world.close()
-    return {
-        "capture_full_ms": full * 1e3,
-        "capture_crop_ms": crop * 1e3,
-        "capture_crop_traced_ms": crop_traced * 1e3,
-        "crop": f"{w.width}x{w.height}",
-        "perception_filter_ms": perc * 1e3,
+    sensing.reset(rng)  # finds the cup: the per-step window
+    sensor, view, win = sensing.sensor, world.liquid.view(), sensing._window
+
+    def per_frame(fn, n=frames):
+        fn()
+        t0 = time.perf_counter()
+        for _ in range(n):
+            fn()
+        return (time.perf_counter() - t0) / n * 1e3
+
+    def traced(**kw):
+        sensor._trace_cache = None  # while liquid pours the surface moves every step
+        return sensor.capture(view, rng, **kw)
+
+    full = sensor.capture(view, rng, full=True)
+    out = {
+        "window": f"{win.width}x{win.height}",
+        "crop": f"{sensor.crop.width}x{sensor.crop.height}",
+        "step_ms": per_frame(lambda: sensor.capture(view, rng, window=win)),
+        "step_traced_ms": per_frame(lambda: traced(window=win)),
+        "crop_ms": per_frame(lambda: sensor.capture(view, rng)),
+        "crop_traced_ms": per_frame(traced),
+        "full_ms": per_frame(lambda: sensor.capture(view, rng, full=True), 10),
+        "find_cup_ms": per_frame(lambda: sensing.estimator.find_cup(full, rng), 10),
     }
+    frame = sensor.capture(view, rng, window=win)
+    out["perception_filter_ms"] = per_frame(
+        lambda: sensing.filter.step(sensing.estimator.measure(frame).height_mm)
+    )
+    world.close()
+    return out
+
+
+def bench_reset(resets: int = 20, liquid_model: str = "flow", seed: int = 0) -> dict:
+    """``Pour-v0.reset`` over random tasks, once every world has been built (and, for the
+    particles, every settled fill is cached), ms."""
+    import gymnasium as gym
+
+    import pour_gym  # noqa: F401
+
+    env = gym.make("Pour-v0", liquid_model=liquid_model)
+    for k in range(resets):  # the same tasks, first visit: worlds built, settles cached
+        env.reset(seed=seed + k)
+    times = []
+    for k in range(resets):
+        t0 = time.perf_counter()
+        env.reset(seed=seed + k)
+        times.append(time.perf_counter() - t0)
+    env.close()
+    t = np.array(times) * 1e3
+    return {
+        "liquid_model": liquid_model,
+        "resets": resets,
+        "mean_ms": float(t.mean()),
+        "median_ms": float(np.median(t)),
+        "max_ms": float(t.max()),
+    }
+
+
+def print_reset(r: dict) -> None:
+    print(f"reset: Pour-v0 liquid_model={r['liquid_model']}, {r['resets']} random tasks, warm")
+    print(
+        f"  reset ms (mean, median, max) {r['mean_ms']:.1f}, {r['median_ms']:.1f}, "
+        f"{r['max_ms']:.1f}"
+    )
 
 
 def _episodes(env, episodes: int, seed: int, policy: str) -> tuple[int, float, list, float]:
@@ -225,12 +263,41 @@ def print_vec(r: dict) -> None:
 
 def print_sensing(r: dict) -> None:
     print("sensing: water 40 mm in the blue cup")
-    print(f"  capture full 640x480 ms     {r['capture_full_ms']:.1f}")
     print(
-        f"  capture crop {r['crop']:<8} ms   {r['capture_crop_ms']:.1f} surface at rest, "
-        f"{r['capture_crop_traced_ms']:.1f} surface moving"
+        f"  capture per step {r['window']:<7} ms {r['step_ms']:.2f} surface at rest, "
+        f"{r['step_traced_ms']:.2f} surface moving"
     )
-    print(f"  perception + filter ms      {r['perception_filter_ms']:.2f}")
+    print(
+        f"  capture crop {r['crop']:<8}    ms {r['crop_ms']:.2f} surface at rest, "
+        f"{r['crop_traced_ms']:.2f} surface moving"
+    )
+    print(f"  capture full 640x480       ms {r['full_ms']:.1f}")
+    print(f"  cup detection (full frame) ms {r['find_cup_ms']:.1f}")
+    print(f"  perception + filter        ms {r['perception_filter_ms']:.2f}")
+
+
+#: The speed targets ``pour-gym bench`` checks: (label, result key, value key, bound, at least).
+TARGETS = (
+    ("Pour-v0 flow, P-controller, env steps/s", "env_flow_p-controller", "steps_per_s", 1000, True),
+    ("Pour-v0 flow, random actions, env steps/s", "env_flow_random", "steps_per_s", 1000, True),
+    ("reset, flow, ms (mean)", "reset_flow", "mean_ms", 50, False),
+    ("reset, particles, ms (mean, settle cached)", "reset_particles", "mean_ms", 300, False),
+    ("particle liquid, control steps/s", "physics_particles", "control_steps_per_s", 13.5, True),
+    ("2-process vector env / 1 process", "vec", "scaling", 1.8, True),
+)
+
+
+def print_targets(results: dict) -> None:
+    """The targets measured in this run, the value and whether it is met."""
+    rows = [t for t in TARGETS if t[1] in results]
+    if not rows:
+        return
+    print("targets")
+    for label, key, field, bound, at_least in rows:
+        v = results[key][field]
+        ok = v >= bound if at_least else v <= bound
+        sign = ">=" if at_least else "<="
+        print(f"  {label:<44} {v:9.2f}  ({sign} {bound}: {'met' if ok else 'NOT met'})")
 
 
 def print_env(r: dict) -> None:

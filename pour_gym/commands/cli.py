@@ -10,22 +10,33 @@ import sys
 def _bench(args: argparse.Namespace) -> int:
     from pour_gym.commands import bench
 
-    parts = ["physics", "sensing", "env", "vec"] if args.part == "all" else [args.part]
+    parts = ["physics", "sensing", "env", "reset", "vec"] if args.part == "all" else [args.part]
+    # The whole bench measures both liquid models; one part, the model asked for.
+    models = ["flow", "particles"] if args.part == "all" else [args.liquid_model]
+    res: dict = {}
     if "physics" in parts:
-        bench.print_physics(
-            bench.bench_physics(volume_ml=args.volume, liquid_model=args.liquid_model)
-        )
+        for m in models:
+            r = res[f"physics_{m}"] = bench.bench_physics(volume_ml=args.volume, liquid_model=m)
+            bench.print_physics(r)
     if "sensing" in parts:
         bench.print_sensing(bench.bench_sensing())
     if "env" in parts:
-        for policy in ("p-controller", "random"):
-            bench.print_env(
-                bench.bench_env(
-                    episodes=args.episodes, liquid_model=args.liquid_model, policy=policy
-                )
-            )
+        for m in models:
+            for policy in ("p-controller", "random"):
+                if m == "particles" and args.part == "all" and policy == "random":
+                    continue  # minutes per episode: the P-controller's say enough
+                eps = 1 if m == "particles" and args.part == "all" else args.episodes
+                r = bench.bench_env(episodes=eps, liquid_model=m, policy=policy)
+                res[f"env_{m}_{policy}"] = r
+                bench.print_env(r)
+    if "reset" in parts:
+        for m in models:
+            r = res[f"reset_{m}"] = bench.bench_reset(20 if m == "flow" else 6, liquid_model=m)
+            bench.print_reset(r)
     if "vec" in parts:
-        bench.print_vec(bench.bench_vec(liquid_model="flow"))
+        r = res["vec"] = bench.bench_vec(liquid_model="flow")
+        bench.print_vec(r)
+    bench.print_targets(res)
     return 0
 
 
@@ -154,10 +165,17 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="pour-gym", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     b = sub.add_parser("bench", help="measure the speed of the simulation")
-    b.add_argument("--part", choices=["all", "physics", "sensing", "env", "vec"], default="all")
-    b.add_argument("--episodes", type=int, default=2, help="env episodes to time")
+    b.add_argument(
+        "--part", choices=["all", "physics", "sensing", "env", "reset", "vec"], default="all"
+    )
+    b.add_argument("--episodes", type=int, default=5, help="env episodes to time")
     b.add_argument("--volume", type=float, default=400.0, help="initial volume, ml")
-    b.add_argument("--liquid-model", default="particles", choices=["particles", "flow"])
+    b.add_argument(
+        "--liquid-model",
+        default="flow",
+        choices=["particles", "flow"],
+        help="liquid model of a single part (the whole bench runs both)",
+    )
     b.set_defaults(func=_bench)
     s = sub.add_parser("static", help="the paper's Table 1: static height error at 60 mm")
     s.add_argument("--liquid", action="append", help="liquid (repeatable; default water, milk)")

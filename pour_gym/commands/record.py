@@ -78,6 +78,7 @@ def record(
     )
     obs, info = env.reset(seed=seed)
     u = env.unwrapped
+    u.sensing.whole_crop = True  # the figure shows the whole crop every frame
     side = SideView(u.world, 320, 320)
     fig, axes = _figure(*size)
     hist: dict[str, list] = {k: [] for k in ("t", "true", "raw", "eq1", "est", "angle")}

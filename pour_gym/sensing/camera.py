@@ -29,9 +29,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import special
 
 from pour_gym.liquid.base import LiquidView
-from pour_gym.sensing import liquid_kernels, raycast
+from pour_gym.sensing import liquid_kernels, perception_kernels, raycast
 from pour_gym.world.catalog import Liquid
 from pour_gym.world.geometry import Container
 from pour_gym.world.scene import (
@@ -158,13 +159,9 @@ class DepthFrame:
         )
 
     def points_camera(self) -> np.ndarray:
-        """(M, 3) valid points in the camera frame, m."""
-        v, u = np.nonzero(self.valid)
-        z = self.depth[v, u].astype(np.float64)
-        uu = u + self.window.u0
-        vv = v + self.window.v0
-        return np.stack(
-            [(uu - self.cx) * z / self.focal_px, (vv - self.cy) * z / self.focal_px, z], 1
+        """(M, 3) valid points in the camera frame, m (raster order)."""
+        return perception_kernels.valid_points(
+            self.depth, self.window.u0, self.window.v0, self.cx, self.cy, self.focal_px
         )
 
     def points_world(self) -> np.ndarray:
@@ -200,6 +197,8 @@ _RAYS: dict = {}
 #: window, wrist angle).
 _RENDERS: dict = {}
 _RENDERS_MAX = 8  # ~11 MB each: every bottle and cup of the catalogs
+#: The noise-free part of the device model on those renders (``RGBDSensor._capture_at_rest``).
+_GEOMETRY: dict = {}
 
 
 class RGBDSensor:
@@ -244,6 +243,7 @@ class RGBDSensor:
         self._colors = 255.0 * np.array(colors)  # by body id + 1 (none, table, cup, bottle)
         self._trace_cache = None
         self._static: dict = {}  # the ray caster's table and cup, by window
+        self._rays: dict = {}  # pixel rays by (window, sample offset)
         self._light = np.array(LIGHT_DIRECTION) / np.linalg.norm(LIGHT_DIRECTION)
 
     # ------------------------------------------------------------------ geometry
@@ -271,11 +271,26 @@ class RGBDSensor:
         return Window(u0, v0, u1 - u0, v1 - v0)
 
     def _rays_of(self, win: Window, du: float = 0.0, dv: float = 0.0) -> np.ndarray:
-        """The pixel rays of a window, computed once per camera placement (all sensors)."""
-        key = (self.config, win, du, dv)
-        if key not in _RAYS:
-            _RAYS[key] = self._pixel_rays(win, du, dv)
-        return _RAYS[key]
+        """The pixel rays of a window: the full frame's and the crop's computed once per camera
+        placement (all sensors), those of windows inside the crop sliced from the crop's (per
+        sensor, the last few)."""
+        key = (win, du, dv)
+        rays = self._rays.get(key)
+        if rays is not None:
+            return rays
+        if win != self.crop and win.width < self.config.width:
+            c = self._rays_of(self.crop, du, dv)
+            v, u = win.v0 - self.crop.v0, win.u0 - self.crop.u0
+            rays = np.ascontiguousarray(c[v : v + win.height, u : u + win.width])
+        else:
+            shared = (self.config, win, du, dv)
+            if shared not in _RAYS:
+                _RAYS[shared] = self._pixel_rays(win, du, dv)
+            rays = _RAYS[shared]
+        self._rays[key] = rays
+        while len(self._rays) > 12:  # the full frame's, the crop's, the last windows'
+            del self._rays[next(k for k in self._rays if k[0].width != self.crop.width)]
+        return rays
 
     def _pixel_rays(self, win: Window, du: float = 0.0, dv: float = 0.0) -> np.ndarray:
         """(H, W, 3) world directions (unnormalised, unit forward component) of the pixels,
@@ -291,32 +306,58 @@ class RGBDSensor:
         return d @ self.R.T
 
     # ------------------------------------------------------------------ capture
-    def capture(self, view: LiquidView, rng: np.random.Generator, full: bool = False) -> DepthFrame:
+    def capture(
+        self,
+        view: LiquidView,
+        rng: np.random.Generator,
+        full: bool = False,
+        window: Window | None = None,
+    ) -> DepthFrame:
         """Capture one RGB-D frame.
 
         Args:
             view: The liquid's surface and stream.
             rng: Random generator for the noise (hand down the env's ``np_random``).
             full: The full 640x480 frame instead of the crop around the cup.
+            window: A window inside the crop to capture instead of the whole crop (the device
+                model then sees only it: its first and last rows and columns lack neighbours).
         """
         cfg = self.config
-        win = Window(0, 0, cfg.width, cfg.height) if full else self.crop
-        n, f = self.near, self.far
-        fx = cfg.focal_px
-        left = (win.u0 - 0.5 - cfg.cx) / fx * n
-        right = (win.u0 + win.width - 0.5 - cfg.cx) / fx * n
-        top = (cfg.cy - (win.v0 - 0.5)) / fx * n
-        bottom = (cfg.cy - (win.v0 + win.height - 0.5)) / fx * n
+        if full:
+            win = Window(0, 0, cfg.width, cfg.height)
+        else:
+            win = self.crop if window is None else window
+            c = self.crop
+            if not (
+                c.u0 <= win.u0
+                and c.v0 <= win.v0
+                and win.u0 + win.width <= c.u0 + c.width
+                and win.v0 + win.height <= c.v0 + c.height
+            ):
+                raise ValueError(f"window {win} is not inside the crop {c}")
+        # The frame is drawn to the crop's right edge: the surfaces there can shadow the window
+        # from the projector (to the camera's right). The device reports the window alone.
+        asked = win
+        if not full:
+            win = Window(win.u0, win.v0, self.crop.u0 + self.crop.width - win.u0, win.height)
         rays = self._rays_of(win)  # forward component 1: point = C + z * ray
         if not full and cfg.renderer == "raycast":
             rgb, z, normal = self._cast(win, self._rays_of(win, *_TINY_SAMPLE), rays)
         else:
             # The rigid scene moves only with the wrist: at rest (every reset: the bottle
             # upright) the full frame's render and normals are reused; the noise is drawn afresh.
+            n, f = self.near, self.far
             key = (self.scene.bottle, self.cup, cfg, n, f, win, round(self.scene.wrist_angle(), 9))
+            if key in _RENDERS and cfg.renderer == "raycast" and not len(view.stream):
+                return self._capture_at_rest(key, view, rng)
             if key in _RENDERS:
                 rgb, z, normal = (a.copy() for a in _RENDERS[key])
             else:
+                fx = cfg.focal_px
+                left = (win.u0 - 0.5 - cfg.cx) / fx * n
+                right = (win.u0 + win.width - 0.5 - cfg.cx) / fx * n
+                top = (cfg.cy - (win.v0 - 0.5)) / fx * n
+                bottom = (cfg.cy - (win.v0 + win.height - 0.5)) / fx * n
                 proj = self.scene.projection_matrix(left, right, bottom, top, n, f)
                 rgb, buf, seg = self.scene.render(win.width, win.height, self._view, proj)
                 z = (f * n / (f - (f - n) * buf.astype(np.float64))).astype(np.float64)
@@ -334,12 +375,37 @@ class RGBDSensor:
                 self._surface_compiled(view.surface_z, win, rays, z, normal, rgb, disp_extra)
             else:
                 self._surface(view.surface_z, win, rays, z, normal, rgb, disp_extra)
-        if len(view.stream):
+        if len(view.stream) and cfg.renderer == "raycast":
+            u, v, zz = self.project(view.stream)
+            liquid_kernels.splat_stream(
+                u,
+                v,
+                zz,
+                np.maximum(1, np.round(view.particle_radius * cfg.focal_px / zz)),
+                win.u0,
+                win.v0,
+                self.liquid.transparent,
+                (255 * np.asarray(self.liquid.color)).astype(np.uint8),
+                -self.R[:, 2],
+                z,
+                normal,
+                rgb,
+                invalid,
+                disp_extra,
+            )
+        elif len(view.stream):
             self._splat_stream(view, win, z, normal, rgb, invalid, disp_extra)
 
-        depth = self._device(z, rays, normal, disp_extra, invalid, rng)
+        depth = self._device(z, rays, normal, disp_extra, invalid, rng, asked.width)
         return DepthFrame(
-            rgb, depth.astype(np.float32), win, cfg.focal_px, cfg.cx, cfg.cy, self.R, self.C
+            np.ascontiguousarray(rgb[:, : asked.width]),
+            depth.astype(np.float32),
+            asked,
+            cfg.focal_px,
+            cfg.cx,
+            cfg.cy,
+            self.R,
+            self.C,
         )
 
     def _surface(self, zs, win, rays, z, normal, rgb, disp_extra) -> None:
@@ -370,6 +436,11 @@ class RGBDSensor:
 
     def _surface_compiled(self, zs, win, rays, z, normal, rgb, disp_extra) -> None:
         """:meth:`_surface` by the compiled kernels of :mod:`pour_gym.sensing.liquid_kernels`."""
+        c = self.crop
+        if win.width > c.width:  # the full frame: the cup and its liquid lie in the crop
+            sl = (slice(c.v0, c.v0 + c.height), slice(c.u0, c.u0 + c.width))
+            self._surface_compiled(zs, c, rays[sl], z[sl], normal[sl], rgb[sl], disp_extra[sl])
+            return
         cp = self.scene.cup_pose
         r_in = float(self.cup.inner_radius(zs - cp.position[2] - self.cup.floor_z))
         on = np.empty(z.shape, np.bool_)
@@ -424,6 +495,15 @@ class RGBDSensor:
         pixel-centre rays the rest of the capture uses with either renderer's depths.
         """
         static = self._static.get(win)
+        if static is None and win != self.crop:
+            # A window inside the crop: the crop's table and cup, sliced.
+            c = self.crop
+            self._cast(c, self._rays_of(c, *_TINY_SAMPLE), self._rays_of(c))
+            v, u = win.v0 - c.v0, win.u0 - c.u0
+            sl = (slice(v, v + win.height), slice(u, u + win.width))
+            static = self._static[win] = tuple(a[sl].copy() for a in self._static[c])
+            while len(self._static) > 5:  # the crop's and the last few windows'
+                del self._static[next(k for k in self._static if k != c)]
         if static is None:
             # The table and the cup never move: cast them once per window.
             cp = self.scene.cup_pose
@@ -572,25 +652,20 @@ class RGBDSensor:
                     disp_extra[vv, uu] = 0.0
                     rgb[vv, uu] = (255 * np.asarray(self.liquid.color)).astype(np.uint8)
 
-    def _device(self, z, rays, normal, disp_extra, invalid, rng) -> np.ndarray:
+    def _device(self, z, rays, normal, disp_extra, invalid, rng, w_out=None) -> np.ndarray:
         """Triangulate as the device: disparity, noise, quantisation, invalid pixels.
+
+        Reports the first ``w_out`` columns (default all); the others only shadow them.
 
         The compiled kernel (:func:`pour_gym.sensing.raycast.device`) by default; the numpy
         version below with ``CameraConfig(renderer="tinyrenderer")``, the reference the tests
         hold the kernel to.
         """
         cfg = self.config
+        w_out = z.shape[1] if w_out is None else w_out
         if cfg.renderer == "raycast":
-            h, w = z.shape
             b = cfg.noise_block
-            if cfg.noise:  # the same draws, in the same order, as the numpy version
-                block = rng.standard_normal(((h + b - 1) // b, (w + b - 1) // b))
-                white = rng.standard_normal((h, w))
-                ndu = rng.standard_normal((h, w))
-                ndv = rng.standard_normal((h, w))
-            else:
-                block = np.zeros((1, 1))
-                white = ndu = ndv = np.zeros((1, 1))
+            block, white, bits = self._noise(z.shape[0], w_out, rng)
             return raycast.device(
                 z,
                 rays,
@@ -607,8 +682,8 @@ class RGBDSensor:
                 block,
                 b,
                 white,
-                ndu,
-                ndv,
+                bits,
+                w_out,
             )
         fb = cfg.focal_px * cfg.baseline
         finite = np.isfinite(z) & (z > 0)
@@ -628,9 +703,15 @@ class RGBDSensor:
             white = rng.standard_normal((h, w))
             disp = disp + sig_d * (0.8 * block + 0.6 * white)
             # Lateral noise: each pixel reports a neighbour's measurement.
-            sl = sigma_lateral(theta)
-            du = np.clip(np.round(rng.standard_normal((h, w)) * sl * 0.5), -1, 1).astype(int)
-            dv = np.clip(np.round(rng.standard_normal((h, w)) * sl * 0.5), -1, 1).astype(int)
+            # The sample position jitters by round(N(0, (sigma_L / 2)^2)) px, clipped to +-1:
+            # one pixel to a side with probability P(N(0, 1) > 1 / sigma_L), drawn from 32
+            # random bits per axis.
+            p = 0.5 * special.erfc(1.0 / (sigma_lateral(theta) * np.sqrt(2.0)))
+            bits = rng.bit_generator.random_raw((h, w))
+            u_ = (bits & np.uint64(0xFFFFFFFF)) * 2.0**-32
+            v_ = (bits >> np.uint64(32)) * 2.0**-32
+            du = np.where(u_ < p, -1, np.where(u_ >= 1.0 - p, 1, 0))
+            dv = np.where(v_ < p, -1, np.where(v_ >= 1.0 - p, 1, 0))
             vv = np.clip(np.arange(h)[:, None] + dv, 0, h - 1)
             uu = np.clip(np.arange(w)[None, :] + du, 0, w - 1)
             disp = disp[vv, uu]
@@ -644,7 +725,109 @@ class RGBDSensor:
         bad |= (depth < cfg.z_min) | (depth > cfg.z_max)
         bad |= shadow
         bad |= self._edges(np.where(finite, fb / np.maximum(disp_q, 1e-6), np.inf))
-        return np.where(bad, 0.0, depth)
+        return np.where(bad, 0.0, depth)[:, :w_out]
+
+    def _noise(self, h: int, w: int, rng: np.random.Generator):
+        """The device's random numbers for an (h, w) frame, in the order both paths draw them:
+        correlated blocks and white disparity noise (standard normals), and 64 random bits per
+        pixel for the lateral jitter (32 for u, 32 for v)."""
+        b = self.config.noise_block
+        if not self.config.noise:
+            return np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1), np.uint64)
+        block = rng.standard_normal(((h + b - 1) // b, (w + b - 1) // b))
+        white = rng.standard_normal((h, w))
+        bits = rng.bit_generator.random_raw((h, w))
+        return block, white, bits
+
+    def _capture_at_rest(self, key, view: LiquidView, rng: np.random.Generator) -> DepthFrame:
+        """:meth:`capture` of a full frame of the scene at rest (the bottle upright, no stream),
+        its render cached under ``key``: the noise-free part of the device model is kept per
+        scene, and only the crop (where the liquid is) and the shadows along the crop's rows
+        are redone; the noise is drawn afresh, as on every frame."""
+        cfg = self.config
+        fb, grazing = cfg.focal_px * cfg.baseline, float(np.radians(cfg.grazing_deg))
+        rgb0, z0, normal0 = _RENDERS[key]
+        h, w = z0.shape
+        full = Window(0, 0, w, h)
+        if key not in _GEOMETRY:
+            geo = tuple(np.empty((h, w)) for _ in range(3)) + tuple(
+                np.empty((h, w), np.bool_) for _ in range(3)
+            )
+            disp, sig, jump, flag, finite, shadow = geo
+            raycast.device_geometry(
+                z0,
+                self._rays_of(full),
+                normal0,
+                np.zeros((h, w)),
+                ~np.isfinite(z0),
+                fb,
+                grazing,
+                disp,
+                sig,
+                jump,
+                flag,
+                finite,
+            )
+            raycast.device_shadow(disp, finite, shadow)
+            _GEOMETRY[key] = geo
+            while len(_GEOMETRY) > _RENDERS_MAX:
+                del _GEOMETRY[next(iter(_GEOMETRY))]
+        # The liquid in the crop, drawn on copies of the crop's part of the render.
+        c = self.crop
+        rows, cols = slice(c.v0, c.v0 + c.height), slice(c.u0, c.u0 + c.width)
+        rgb = rgb0.copy()
+        z, normal = z0[rows, cols].copy(), normal0[rows, cols].copy()
+        disp_extra, invalid = np.zeros_like(z), ~np.isfinite(z)
+        rays = self._rays_of(c)
+        if view.surface_z is not None:
+            self._surface_compiled(view.surface_z, c, rays, z, normal, rgb[rows, cols], disp_extra)
+        # The kept arrays, with the crop's pixels and rows redone (restored after: they are
+        # shared by every sensor of this scene).
+        geo = _GEOMETRY[key]
+        saved = [a[rows].copy() for a in geo]
+        try:
+            disp, sig, jump, flag, finite, shadow = geo
+            raycast.device_geometry(
+                z,
+                rays,
+                normal,
+                disp_extra,
+                invalid,
+                fb,
+                grazing,
+                disp[rows, cols],
+                sig[rows, cols],
+                jump[rows, cols],
+                flag[rows, cols],
+                finite[rows, cols],
+            )
+            raycast.device_shadow(disp[rows], finite[rows], shadow[rows])
+            block, white, bits = self._noise(h, w, rng)
+            depth = raycast.device_report(
+                disp,
+                sig,
+                jump,
+                flag,
+                finite,
+                shadow,
+                fb,
+                cfg.subpixel,
+                cfg.z_min,
+                cfg.z_max,
+                cfg.edge_jump,
+                cfg.noise,
+                block,
+                cfg.noise_block,
+                white,
+                bits,
+                w,
+            )
+        finally:
+            for a, b in zip(geo, saved, strict=True):
+                a[rows] = b
+        return DepthFrame(
+            rgb, depth.astype(np.float32), full, cfg.focal_px, cfg.cx, cfg.cy, self.R, self.C
+        )
 
     @staticmethod
     def _shadow(disp: np.ndarray, finite: np.ndarray) -> np.ndarray:

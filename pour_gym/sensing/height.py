@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pour_gym.sensing.camera import CameraConfig, DepthFrame, RGBDSensor
+from pour_gym.sensing.camera import CameraConfig, DepthFrame, RGBDSensor, Window
 from pour_gym.sensing.kalman import HeightFilter, KalmanParams, load_params
 from pour_gym.sensing.perception import (
     CupNotFound,
@@ -16,6 +16,10 @@ from pour_gym.sensing.perception import (
     PerceptionConfig,
 )
 from pour_gym.world.world import PourWorld
+
+#: Pixels around the liquid region that the per-step capture includes (see
+#: ``HeightSensing._measure_window``).
+_WINDOW_MARGIN_PX = 5
 
 
 @dataclass(frozen=True)
@@ -83,6 +87,10 @@ class HeightSensing:
         self.cup_found = False
         self.age_s = 0.0
         self._pending: deque[HeightReading] = deque()
+        #: Capture the whole crop every step (the depth observation, recordings); otherwise
+        #: only the part the measurement reads (:meth:`_measure_window`).
+        self.whole_crop = False
+        self._window: Window = self.sensor.crop
 
     def reset(self, rng: np.random.Generator) -> HeightReading:
         """Find the cup in a full frame (looking again up to ``detect_tries`` times) and start
@@ -105,6 +113,7 @@ class HeightSensing:
             break
         else:
             self.estimator.cup = None
+        self._window = self._measure_window()
         # The first height from the crop around the cup of this full frame (the pipeline's
         # region lies inside it), as every later frame is measured.
         return self._read(self.estimator.measure(frame.window_of(self.sensor.crop)), frame)
@@ -112,11 +121,28 @@ class HeightSensing:
     def step(self, rng: np.random.Generator) -> HeightReading:
         """Capture the crop around the cup, measure, filter; returns the reading that reaches
         the agent now (the one captured ``latency_steps`` steps ago)."""
-        frame = self.sensor.capture(self.world.liquid.view(), rng)
+        win = self.sensor.crop if self.whole_crop else self._window
+        frame = self.sensor.capture(self.world.liquid.view(), rng, window=win)
         m = self.estimator.measure(frame)
         if self.dropout and rng.random() < self.dropout:
             m = Measurement(None, None, m.alpha_rad, 0)
         return self._read(m, frame)
+
+    def _measure_window(self) -> Window:
+        """The part of the crop the measurement reads: the liquid region's pixels, with the
+        margin the device model reaches from a pixel (lateral noise 1 px, then the depth-edge
+        test 1 px; 3 px more against rounding). The whole crop when no cup was found."""
+        crop = self.sensor.crop
+        if self.estimator.cup is None:
+            return crop
+        cfg = self.sensor.config
+        u_lo, v_lo, u_hi, v_hi = self.estimator.region_bounds(cfg.focal_px, cfg.cx, cfg.cy)
+        m = _WINDOW_MARGIN_PX
+        u0 = min(max(crop.u0, int(np.floor(u_lo)) - m), crop.u0 + crop.width - 1)
+        v0 = min(max(crop.v0, int(np.floor(v_lo)) - m), crop.v0 + crop.height - 1)
+        u1 = max(min(crop.u0 + crop.width, int(np.ceil(u_hi)) + m + 1), u0 + 1)
+        v1 = max(min(crop.v0 + crop.height, int(np.ceil(v_hi)) + m + 1), v0 + 1)
+        return Window(u0, v0, u1 - u0, v1 - v0)
 
     def _read(self, m: Measurement, frame: DepthFrame) -> HeightReading:
         self.last_frame = frame

@@ -131,14 +131,14 @@ def refraction_trace(
         s_floor = (floor - sz) / tz
         px, py, pz = sx + s_floor * tx, sy + s_floor * ty, sz + s_floor * tz
         nx, ny, nz = 0.0, 0.0, 1.0
-        if math.hypot(px - cup_pos[0], py - cup_pos[1]) > bottom_radius:
+        ex, ey = px - cup_pos[0], py - cup_pos[1]
+        if ex * ex + ey * ey > bottom_radius * bottom_radius:
             lo, hi = 0.0, s_floor
             for _ in range(18):  # 2^-18 of a <= 10 cm segment: sub-micrometre
                 mid = 0.5 * (lo + hi)
-                qx, qy, qz = sx + mid * tx, sy + mid * ty, sz + mid * tz
-                if math.hypot(qx - cup_pos[0], qy - cup_pos[1]) > _interp(
-                    qz - floor, prof_z, prof_r
-                ):
+                qx, qy, qz = sx + mid * tx - cup_pos[0], sy + mid * ty - cup_pos[1], sz + mid * tz
+                r = _interp(qz - floor, prof_z, prof_r)
+                if qx * qx + qy * qy > r * r:  # squared: no root per iteration
                     hi = mid
                 else:
                     lo = mid
@@ -154,11 +154,13 @@ def refraction_trace(
         hx, hy = px - projector[0], py - projector[1]
         D = math.sqrt(hx * hx + hy * hy)
         x = D * H1 / (H1 + H2s)
+        h1sq, h2sq = H1 * H1, H2s * H2s
         for _ in range(6):
-            r1 = math.hypot(x, H1)
-            r2 = math.hypot(D - x, H2s)
+            # sqrt and products, not hypot and pow: the arguments are far from overflow.
+            r1 = math.sqrt(x * x + h1sq)
+            r2 = math.sqrt((D - x) * (D - x) + h2sq)
             g = x / r1 - n_l * (D - x) / r2
-            dg = H1**2 / r1**3 + n_l * H2s**2 / r2**3
+            dg = h1sq / (r1 * r1 * r1) + n_l * h2sq / (r2 * r2 * r2)
             x = min(max(x - g / dg, 0.0), D)
         f = x / max(D, 1e-12)
         qx, qy, qz = f * hx, f * hy, zs - projector[2]  # projector -> surface crossing
@@ -170,3 +172,39 @@ def refraction_trace(
         )
         disp[k] = focal * (xc - xp)
     return disp, nrm
+
+
+@njit(cache=True)
+def splat_stream(
+    u, v, zz, rad, u0, v0, transparent, color, facing, z, normal, rgb, invalid, disp_extra
+):
+    """Draw the falling stream's particles as up-to-3x3-pixel discs nearer than the scene.
+
+    Args:
+        u, v: (K,) full-frame pixel coordinates of the particles; zz: (K,) their depths, m.
+        rad: (K,) disc radius, px (1 px or more: a 3x3 square at most).
+        u0, v0: Full-frame pixel of the frame's (0, 0).
+        transparent: A transparent stream scatters the pattern (its pixels become invalid); an
+            opaque one returns its surface (depth, ``facing`` normal, flat colour).
+        color: (3,) uint8. facing: (3,) normal toward the camera.
+        z, normal, rgb, invalid, disp_extra: The frame, drawn into in place.
+    """
+    h, w = z.shape
+    for k in range(u.shape[0]):
+        ui = int(np.round(u[k])) - u0
+        vi = int(np.round(v[k])) - v0
+        for du in range(-1, 2):
+            for dv in range(-1, 2):
+                if abs(du) > rad[k] or abs(dv) > rad[k]:
+                    continue
+                uu, vv = ui + du, vi + dv
+                if uu < 0 or uu >= w or vv < 0 or vv >= h or not zz[k] < z[vv, uu]:
+                    continue
+                if transparent:
+                    invalid[vv, uu] = True
+                else:
+                    z[vv, uu] = zz[k]
+                    disp_extra[vv, uu] = 0.0
+                    for ch in range(3):
+                        normal[vv, uu, ch] = facing[ch]
+                        rgb[vv, uu, ch] = color[ch]

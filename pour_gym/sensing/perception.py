@@ -105,25 +105,14 @@ def _plane_ransac(pts, rng, iters, tol, sample=4000):
     # thousand points rank them as well as all of them), then refined on all inliers.
     m = len(pts)
     sub = pts[rng.choice(m, min(sample, m), replace=False)] if m > sample else pts
-    best, best_n = None, -1
-    for _ in range(iters):
-        a, b, c = pts[rng.choice(m, 3, replace=False)]
-        nrm = np.cross(b - a, c - a)
-        ln = np.linalg.norm(nrm)
-        if ln < 1e-9:
-            continue
-        nrm /= ln
-        count = int(np.sum(np.abs((sub - a) @ nrm) < tol))
-        if count > best_n:
-            best, best_n = (nrm, float(a @ nrm)), count
-    nrm, off = best
-    inl = np.abs(pts @ nrm - off) < tol
-    # Least-squares refinement on the inliers (every k-th of them: tens of thousands are plenty).
-    q = pts[inl]
-    q = q[:: max(1, len(q) // 20000)]
-    cen = q.mean(0)
-    _, _, vt = np.linalg.svd(q - cen, full_matrices=False)
-    nrm = vt[2]
+    # Triples drawn with replacement: a repeated point makes a degenerate triple, skipped.
+    nrm, off, n_in = perception_kernels.ransac_plane(pts, sub, rng.integers(0, m, (iters, 3)), tol)
+    if n_in < 0:
+        raise CupNotFound("no plane in the frame")
+    # Least-squares refinement on the inliers (every k-th of them: tens of thousands are plenty):
+    # the normal is the least principal axis of their scatter.
+    used, cen, scatter = perception_kernels.plane_inlier_moments(pts, nrm, off, tol, 20000)
+    nrm = np.linalg.eigh(scatter)[1][:, 0]
     return nrm, float(cen @ nrm)
 
 
@@ -146,31 +135,13 @@ def _circle_fit(xy: np.ndarray) -> tuple[np.ndarray, float]:
     return c, float(r)
 
 
-def _circumcircle(p: np.ndarray) -> tuple[np.ndarray, float]:
-    """The circle through three points (centre, radius); radius inf when they are collinear."""
-    (ax, ay), (bx, by), (cx, cy) = p
-    d = 2.0 * (ax * (by - cy) + bx * (cy - ay) + cx * (ay - by))
-    if abs(d) < 1e-15:
-        return np.zeros(2), float("inf")
-    a2, b2, c2 = ax * ax + ay * ay, bx * bx + by * by, cx * cx + cy * cy
-    ux = (a2 * (by - cy) + b2 * (cy - ay) + c2 * (ay - by)) / d
-    uy = (a2 * (cx - bx) + b2 * (ax - cx) + c2 * (bx - ax)) / d
-    return np.array([ux, uy]), float(np.hypot(ax - ux, ay - uy))
-
-
 def _circle_ransac(xy, rng, iters, tol):
-    best, best_n = None, -1
-    m = len(xy)
-    for _ in range(iters):
-        c, r = _circumcircle(xy[rng.choice(m, 3, replace=False)])
-        if not np.isfinite(r) or r <= 0.01 or r > 0.1:
-            continue
-        count = int(np.sum(np.abs(np.linalg.norm(xy - c, axis=1) - r) < tol))
-        if count > best_n:
-            best, best_n = (c, r), count
-    if best is None:
+    # Radii 1-10 cm: the cups of the catalog with room to spare, no splinter of an edge.
+    idx = rng.integers(0, len(xy), (iters, 3))
+    cx, cy, r, n_in = perception_kernels.ransac_circle(xy, idx, tol, 0.01, 0.1)
+    if n_in < 0:
         raise CupNotFound("no cup rim found")
-    c, r = best
+    c = np.array([cx, cy])
     inl = np.abs(np.linalg.norm(xy - c, axis=1) - r) < tol
     return _circle_fit(xy[inl])
 
@@ -266,6 +237,31 @@ class LiquidHeightEstimator:
         self._basis = (e1, e2)
         self.cup = CupModel(nrm, off, center, r, float(top))
         return self.cup
+
+    def region_bounds(
+        self, focal: float, cx: float, cy: float
+    ) -> tuple[float, float, float, float]:
+        """Where the liquid region of the cup found by :meth:`find_cup` lies in the image: the
+        full-frame pixel bounds (u_min, v_min, u_max, v_max) of the cylinder :meth:`measure`
+        selects points in (reduced diameter, from 1 cm below the table plane to the rim).
+
+        A cylinder's outline is made of its end circles and the lines between them, so the
+        bounds of 128 points on the end circles are its bounds to within 0.1 % of its radius.
+        """
+        cup = self.cup
+        if cup is None:
+            raise CupNotFound("no cup found yet")
+        e1, e2 = self._basis
+        phi = np.linspace(0.0, 2.0 * np.pi, 64, endpoint=False)
+        ring = (
+            self.config.reduced_diameter
+            * cup.radius
+            * (np.cos(phi)[:, None] * e1 + np.sin(phi)[:, None] * e2)
+        )
+        pts = np.concatenate([cup.center + h * cup.normal + ring for h in (-0.01, cup.rim_height)])
+        u = focal * pts[:, 0] / pts[:, 2] + cx
+        v = focal * pts[:, 1] / pts[:, 2] + cy
+        return float(u.min()), float(v.min()), float(u.max()), float(v.max())
 
     def measure(self, frame: DepthFrame) -> Measurement:
         """This frame's liquid height in the cup found by :meth:`find_cup` (no detection when

@@ -22,6 +22,7 @@ import numpy as np
 from numba import njit
 
 BODY_NONE, BODY_TABLE = -1, 0
+_TWO_M32 = 2.0**-32
 
 
 @njit(cache=True)
@@ -235,11 +236,14 @@ def device(
     block,
     nb,
     white,
-    ndu,
-    ndv,
+    bits_uv,
+    w_out,
 ):
     """The structured-light device on a frame: the numpy path of ``RGBDSensor._device`` in one
     compiled pass (same formulas, same random numbers, drawn by the caller).
+
+    Only the first ``w_out`` columns are reported; the columns to their right are the surfaces
+    that can shadow them from the projector (it sits to the camera's right), read for that alone.
 
     Args:
         z: (H, W) depth along the optical axis, m (inf: nothing). rays: (H, W, 3) pixel rays.
@@ -248,65 +252,142 @@ def device(
         fb: focal length x baseline, px m. subpixel: disparity step, px. grazing: rad.
         z_min, z_max: valid range, m. edge_jump: depth jump of an edge, m.
         noise: whether to add noise. block: (H / nb, W / nb) standard normals of the correlated
-            noise, nb its block size; white, ndu, ndv: (H, W) standard normals (white disparity
-            noise and the lateral jitter in u and v).
+            noise, nb its block size; white: (H, W) standard normals (white disparity noise);
+            bits_uv: (H, W) uint64 random bits (the lateral jitter: low 32 in u, high 32 in v);
+            both ``w_out`` columns wide.
+        w_out: Columns reported (<= W).
 
     Returns:
-        (H, W) reported depth, m (0 = invalid).
+        (H, w_out) reported depth, m (0 = invalid).
     """
     h, w = z.shape
-    disp = np.empty((h, w))
-    theta = np.empty((h, w))
-    finite = np.empty((h, w), np.bool_)
+    disp, sig, jump = np.empty((h, w)), np.empty((h, w)), np.empty((h, w))
+    flag, finite = np.empty((h, w), np.bool_), np.empty((h, w), np.bool_)
+    shadow = np.empty((h, w), np.bool_)
+    device_geometry(
+        z, rays, normal, disp_extra, invalid, fb, grazing, disp, sig, jump, flag, finite
+    )
+    device_shadow(disp, finite, shadow)
+    return device_report(
+        disp,
+        sig,
+        jump,
+        flag,
+        finite,
+        shadow,
+        fb,
+        subpixel,
+        z_min,
+        z_max,
+        edge_jump,
+        noise,
+        block,
+        nb,
+        white,
+        bits_uv,
+        w_out,
+    )
+
+
+@njit(cache=True)
+def device_geometry(
+    z, rays, normal, disp_extra, invalid, fb, grazing, disp, sig, jump, flag, finite
+):
+    """The noise-free part of the device model, per pixel (it depends on the scene alone, so a
+    static scene's can be kept and only the pixels that change redone).
+
+    Args:
+        z, rays, normal, disp_extra, invalid, fb, grazing: As :func:`device`.
+        disp: (H, W) out: disparity, px. sig: (H, W) out: axial noise as disparity, px.
+        jump: (H, W) out: probability that the lateral noise moves the sample by one pixel to
+            either side, along each axis. flag: (H, W) out: invalid whatever the noise
+            (invalid before the device, nothing there, grazing). finite: (H, W) out: a surface.
+    """
+    h, w = z.shape
     for i in range(h):
         for j in range(w):
             f = np.isfinite(z[i, j]) and z[i, j] > 0.0
             finite[i, j] = f
-            disp[i, j] = (
-                disp_extra[i, j] if disp_extra[i, j] > 0.0 else fb / (z[i, j] if f else 1.0)
-            )
+            d = disp_extra[i, j] if disp_extra[i, j] > 0.0 else fb / (z[i, j] if f else 1.0)
+            disp[i, j] = d
             rx, ry, rz = rays[i, j, 0], rays[i, j, 1], rays[i, j, 2]
             ln = math.sqrt(rx * rx + ry * ry + rz * rz)
             c = -(normal[i, j, 0] * rx + normal[i, j, 1] * ry + normal[i, j, 2] * rz) / ln
-            theta[i, j] = math.acos(min(1.0, max(-1.0, c)))
-    # Shadows are geometry, on the noise-free disparity: the projector sits to the camera's
-    # right, a point's projector column is u - disparity; scanning right to left, a point whose
-    # projector column lies beyond the smallest one seen to its right is hidden.
-    shadow = np.zeros((h, w), np.bool_)
+            th = math.acos(min(1.0, max(-1.0, c)))
+            za = fb / max(d, 1e-6)
+            sig[i, j] = _sigma_axial(za, th) * fb / (za * za)
+            # The sample position jitters by round(N(0, (sigma_L / 2)^2)) px, clipped to +-1:
+            # one pixel to a side with probability P(N(0, 1) > 1 / sigma_L).
+            jump[i, j] = 0.5 * math.erfc(1.0 / (_sigma_lateral(th) * math.sqrt(2.0)))
+            flag[i, j] = invalid[i, j] or not f or th > grazing
+
+
+@njit(cache=True)
+def device_shadow(disp, finite, shadow):
+    """Projector shadows (out: ``shadow``), on the noise-free disparity: the projector sits to
+    the camera's right, a point's projector column is u - disparity; scanning right to left, a
+    point whose projector column lies beyond the smallest one seen to its right is hidden."""
+    h, w = disp.shape
     for i in range(h):
         run = np.inf
         for j in range(w - 1, -1, -1):
             up = j - (disp[i, j] if finite[i, j] else -1e9)
             shadow[i, j] = up > run + 1.0
             run = min(run, up)
-    out = np.empty((h, w))
-    edge_d = np.empty((h, w))
+
+
+@njit(cache=True)
+def device_report(
+    disp,
+    sig,
+    jump,
+    flag,
+    finite,
+    shadow,
+    fb,
+    subpixel,
+    z_min,
+    z_max,
+    edge_jump,
+    noise,
+    block,
+    nb,
+    white,
+    bits_uv,
+    w_out,
+):
+    """What the device reports from :func:`device_geometry` and :func:`device_shadow`: lateral
+    and axial noise, quantisation, range, depth edges (arguments as :func:`device`)."""
+    h, w = disp.shape
+    out = np.empty((h, w_out))
+    edge_d = np.empty((h, w_out))
     for i in range(h):
-        for j in range(w):
+        for j in range(w_out):
             ii, jj = i, j
             if noise:
                 # Lateral noise: the pixel reports a neighbour's (noisy) measurement.
-                sl = _sigma_lateral(theta[i, j])
-                du = min(1.0, max(-1.0, np.round(ndu[i, j] * sl * 0.5)))
-                dv = min(1.0, max(-1.0, np.round(ndv[i, j] * sl * 0.5)))
-                ii = min(h - 1, max(0, i + int(dv)))
-                jj = min(w - 1, max(0, j + int(du)))
+                # 32 random bits per axis: below p one pixel back, above 1 - p one forward.
+                p = jump[i, j]
+                bits = bits_uv[i, j]
+                uu = (bits & 0xFFFFFFFF) * _TWO_M32
+                uv = (bits >> 32) * _TWO_M32
+                du = -1 if uu < p else (1 if uu >= 1.0 - p else 0)
+                dv = -1 if uv < p else (1 if uv >= 1.0 - p else 0)
+                ii = min(h - 1, max(0, i + dv))
+                jj = min(w - 1, max(0, j + du))  # may read a shadowing column
             d = disp[ii, jj]
             if noise:
-                za = fb / max(d, 1e-6)
-                sig = _sigma_axial(za, theta[ii, jj]) * fb / (za * za)
-                d += sig * (0.8 * block[ii // nb, jj // nb] + 0.6 * white[ii, jj])
+                d += sig[ii, jj] * (0.8 * block[ii // nb, jj // nb] + 0.6 * white[ii, jj])
             dq = np.round(d / subpixel) * subpixel
             depth = fb / max(dq, 1e-6)
-            bad = invalid[ii, jj] or not finite[ii, jj] or theta[ii, jj] > grazing
-            bad = bad or depth < z_min or depth > z_max or shadow[ii, jj]
+            bad = flag[ii, jj] or depth < z_min or depth > z_max or shadow[ii, jj]
             out[i, j] = 0.0 if bad else depth
             edge_d[i, j] = depth if finite[ii, jj] else 1e3
     # Depth edges: neighbours whose depths (1e3 where nothing) jump by more than edge_jump.
     res = out.copy()
     for i in range(h):
-        for j in range(w):
-            if j + 1 < w and abs(edge_d[i, j] - edge_d[i, j + 1]) > edge_jump:
+        for j in range(w_out):
+            if j + 1 < w_out and abs(edge_d[i, j] - edge_d[i, j + 1]) > edge_jump:
                 res[i, j] = 0.0
                 res[i, j + 1] = 0.0
             if i + 1 < h and abs(edge_d[i, j] - edge_d[i + 1, j]) > edge_jump:

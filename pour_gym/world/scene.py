@@ -88,8 +88,8 @@ class Scene:
         p.setGravity(0, 0, -9.81, physicsClientId=c)
         p.setTimeStep(self.substep, physicsClientId=c)
         self._build()
-        self._v_cmd = 0.0
-        self._motor_cmd: float | None = None  # the last velocity sent to the motor, rad/s
+        self._v_cmd = 0.0  # the ramped speed command, rad/s
+        self._angle, self._velocity = 0.0, 0.0  # the joint's state (PyBullet holds a copy)
         self.payload_kg = 0.0
 
     # ------------------------------------------------------------------ construction
@@ -187,9 +187,8 @@ class Scene:
     # ------------------------------------------------------------------ state
     def reset(self, angle: float = 0.0) -> Pose:
         """Put the wrist at ``angle`` rad, at rest, bottle empty. Returns the bottle pose."""
-        p.resetJointState(self.wrist_id, 0, float(angle), 0.0, physicsClientId=self._cid)
+        self._set_joint(angle, 0.0)
         self._v_cmd = 0.0
-        self._motor_cmd = 0.0
         self.set_payload(0.0)
         p.setJointMotorControl2(
             self.wrist_id,
@@ -213,11 +212,11 @@ class Scene:
 
     def wrist_angle(self) -> float:
         """Wrist angle, rad (0 upright, positive toward pouring)."""
-        return float(p.getJointState(self.wrist_id, 0, physicsClientId=self._cid)[0])
+        return self._angle
 
     def wrist_velocity(self) -> float:
         """Wrist angular velocity, rad/s."""
-        return float(p.getJointState(self.wrist_id, 0, physicsClientId=self._cid)[1])
+        return self._velocity
 
     def bottle_pose_at(self, angle: float) -> Pose:
         """Pose of the bottle frame (outer bottom centre, axis +z) at a wrist angle."""
@@ -237,35 +236,73 @@ class Scene:
         """Drive the wrist toward ``target_velocity`` (rad/s) for ``n_substeps`` substeps.
 
         The commanded speed is clipped to the wrist's maximum, ramps at most ``max_accel``, and is
-        zeroed at a joint limit when it would push past it.
+        zeroed at a joint limit when it would push past it. The joint follows the command
+        exactly: PyBullet's velocity motor does (to 1e-15 rad, ``tests/test_world.py`` steps
+        both), since the torque it may use (``max_torque``, 10 N m) is several times what the
+        full bottle needs (~1.3 N m against gravity, ~0.1 N m to accelerate), so the substeps
+        are integrated here and the joint is set once per call.
 
         Returns:
             The bottle pose at the end of each substep.
         """
         w = self.wrist
-        target = float(np.clip(target_velocity, -w.max_speed, w.max_speed))
-        poses = []
+        target = min(max(float(target_velocity), -w.max_speed), w.max_speed)
+        angles = np.empty(n_substeps)
         dv = w.max_accel * self.substep
-        for _ in range(n_substeps):
-            self._v_cmd += float(np.clip(target - self._v_cmd, -dv, dv))
-            angle = self.wrist_angle()
+        angle, cmd = self._angle, self._velocity
+        for k in range(n_substeps):
+            self._v_cmd += min(max(target - self._v_cmd, -dv), dv)
             cmd = self._v_cmd
             if (angle >= w.upper_limit and cmd > 0) or (angle <= w.lower_limit and cmd < 0):
                 cmd = 0.0
                 self._v_cmd = 0.0
-            if cmd != self._motor_cmd:  # the motor keeps its last command
-                p.setJointMotorControl2(
-                    self.wrist_id,
-                    0,
-                    p.VELOCITY_CONTROL,
-                    targetVelocity=cmd,
-                    force=w.max_torque,
-                    physicsClientId=self._cid,
-                )
-                self._motor_cmd = cmd
+            angle += cmd * self.substep
+            angles[k] = angle
+        self._set_joint(angle, cmd)
+        return self.bottle_poses_at(angles)
+
+    def _step_motor(self, target_velocity: float, n_substeps: int) -> None:
+        """:meth:`step` by PyBullet's velocity motor and its time stepping (the reference the
+        tests hold :meth:`step` to)."""
+        w = self.wrist
+        target = min(max(float(target_velocity), -w.max_speed), w.max_speed)
+        dv = w.max_accel * self.substep
+        for _ in range(n_substeps):
+            self._v_cmd += min(max(target - self._v_cmd, -dv), dv)
+            angle = float(p.getJointState(self.wrist_id, 0, physicsClientId=self._cid)[0])
+            cmd = self._v_cmd
+            if (angle >= w.upper_limit and cmd > 0) or (angle <= w.lower_limit and cmd < 0):
+                cmd = 0.0
+                self._v_cmd = 0.0
+            p.setJointMotorControl2(
+                self.wrist_id,
+                0,
+                p.VELOCITY_CONTROL,
+                targetVelocity=cmd,
+                force=w.max_torque,
+                physicsClientId=self._cid,
+            )
             p.stepSimulation(physicsClientId=self._cid)
-            poses.append(self.bottle_pose())
-        return poses
+        self._angle, self._velocity = (
+            float(x) for x in p.getJointState(self.wrist_id, 0, physicsClientId=self._cid)[:2]
+        )
+
+    def _set_joint(self, angle: float, velocity: float) -> None:
+        self._angle, self._velocity = float(angle), float(velocity)
+        p.resetJointState(self.wrist_id, 0, self._angle, self._velocity, physicsClientId=self._cid)
+
+    def bottle_poses_at(self, angles: np.ndarray) -> list[Pose]:
+        """:meth:`bottle_pose_at` for several wrist angles (rad), at once."""
+        c, s = np.cos(angles), np.sin(angles)
+        rot = np.zeros((len(angles), 3, 3))
+        rot[:, 0, 0] = 1.0
+        rot[:, 1, 1], rot[:, 1, 2], rot[:, 2, 1], rot[:, 2, 2] = c, -s, s, c
+        g = self.wrist.grasp_height
+        pos = np.empty((len(angles), 3))
+        pos[:] = self.wrist.pivot
+        pos[:, 1] += s * g
+        pos[:, 2] -= c * g
+        return [Pose(pos[k], rot[k]) for k in range(len(angles))]
 
     # ------------------------------------------------------------------ images
     def render(

@@ -3,6 +3,7 @@ centre of the cup's outer bottom on the table top."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -35,5 +36,5 @@ class Pose:
 
 def rot_x(angle: float) -> np.ndarray:
     """Rotation about the world x axis by ``angle`` rad."""
-    c, s = np.cos(angle), np.sin(angle)
+    c, s = math.cos(angle), math.sin(angle)
     return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])

@@ -1,0 +1,53 @@
+"""The rigid world: the wrist joint the liquid and the camera follow."""
+
+import numpy as np
+import pytest
+
+from pour_gym.world.catalog import get_bottle, get_cup
+from pour_gym.world.scene import Scene
+
+
+def _commands(seed, n):
+    rng = np.random.default_rng(seed)
+    # Control steps of 24 substeps: random speeds (past both joint limits), sudden reversals.
+    return np.clip(rng.normal(0.4, 0.9, n), -1.0, 1.0)
+
+
+@pytest.mark.parametrize("payload_kg", [0.0, 0.6])
+def test_wrist_integration_is_pybullets_velocity_motor(payload_kg):
+    """``Scene.step`` integrates the ramped, limited command itself; PyBullet's motor (stepped
+    24 times a control step) gives the same joint trajectory."""
+    a = Scene(get_bottle("small_opening"), get_cup("blue"))
+    b = Scene(get_bottle("small_opening"), get_cup("blue"))
+    a.reset(0.0)
+    b.reset(0.0)
+    a.set_payload(payload_kg)
+    b.set_payload(payload_kg)
+    reached_limit = False
+    for cmd in _commands(0, 150):
+        poses = a.step(float(cmd), 24)
+        b._step_motor(float(cmd), 24)
+        assert len(poses) == 24
+        assert abs(a.wrist_angle() - b.wrist_angle()) < 1e-12
+        assert abs(a.wrist_velocity() - b.wrist_velocity()) < 1e-12
+        np.testing.assert_allclose(poses[-1].position, b.bottle_pose().position, atol=1e-12)
+        reached_limit |= a.wrist_angle() >= a.wrist.upper_limit - 1e-9
+        assert a.wrist.lower_limit - 1e-9 <= a.wrist_angle() <= a.wrist.upper_limit + 0.01
+    assert reached_limit
+    a.close()
+    b.close()
+
+
+def test_substep_poses_follow_the_ramp():
+    s = Scene(get_bottle("small_opening"), get_cup("blue"))
+    s.reset(0.0)
+    poses = s.step(1.0, 24)
+    angles = [np.arctan2(p.rotation[2, 1], p.rotation[1, 1]) for p in poses]
+    # The speed ramps by max_accel * substep per substep from rest: angles grow quadratically.
+    dv = s.wrist.max_accel * s.substep
+    expect = np.cumsum(dv * np.arange(1, 25)) * s.substep
+    np.testing.assert_allclose(angles, expect, atol=1e-12)
+    for p, ang in zip(poses, angles, strict=True):
+        np.testing.assert_allclose(p.position, s.bottle_pose_at(ang).position, atol=1e-12)
+        np.testing.assert_allclose(p.rotation, s.bottle_pose_at(ang).rotation, atol=1e-12)
+    s.close()
