@@ -6,11 +6,11 @@ paper:
     max_rate_mm_s: 15.0
     search_speed: 0.15
     hold_timeout_s: 2.0
-  score_mm: 0.913
-  opaque_signed_mm: 0.103
-  transparent_signed_mm: 1.37
-  command: pour-gym tune --calibrate-latency --workers 2 --out runs/latency2.yml (the
-    gains tuned at 0.2 s sensing + 0.1 s actuation)
+  score_mm: 1.126
+  opaque_signed_mm: 0.15
+  transparent_signed_mm: 2.102
+  command: pour-gym tune --calibrate-latency --liquid-model flow --workers 2 --out
+    runs/latency.yml (the gains tuned at 0.2 s sensing + 0.1 s actuation)
 lead:
   gains:
     kh: 0.3
@@ -20,10 +20,10 @@ lead:
     stop_margin_mm: 1.0
     lead_s: 0.3
     hold_timeout_s: 2.0
-  score_mm: 2.724
-  mean_signed_mm: -1.3301
+  score_mm: 3.46
+  mean_signed_mm: -1.7601
   command: pour-gym tune --agent p-controller-lead --liquid-model flow --workers 2
-    --out runs/p_controller_tuned2.yml
+    --out runs/p_controller_lead.yml
   grid:
     kh:
     - 0.3

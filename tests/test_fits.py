@@ -30,12 +30,6 @@ def test_flow_constants_are_the_refit_of_the_particle_pours():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="known: kalman.yml predates the ray-cast sensor; the opaque refit gives R 0.065 "
-    "(committed 0.100) and q 7.5 (13.3); transparent R 0.81 (0.86), q 4.2 (4.2). Refit with "
-    "`pour-gym fit-kalman` together with a rerun of the grids",
-)
 def test_kalman_parameters_are_the_refit_of_the_sensed_pours():
     from pour_gym.commands.fit_kalman import main
 

@@ -230,8 +230,37 @@ def bench_env(
     }
 
 
-def bench_vec(steps: int = 2000, liquid_model: str = "flow", seed: int = 0) -> dict:
-    """A 2-process async vector env against one process, random actions, steps/s."""
+def _warm_env(liquid_model: str, seed: int):
+    import gymnasium as gym
+
+    import pour_gym  # noqa: F401
+
+    env = gym.make("Pour-v0", liquid_model=liquid_model)
+    for k in range(40):  # every task's world built: the steady state of a long run
+        env.reset(seed=seed + k)
+    return env
+
+
+def _solo_steps_per_s(steps: int, liquid_model: str, seed: int) -> float:
+    """One env in this process, random actions, resets included, steps/s."""
+    env = _warm_env(liquid_model, seed)
+    rng = np.random.default_rng(seed)
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        _, _, term, trunc, _ = env.step(rng.uniform(-1, 1, (1,)).astype(np.float32))
+        if term or trunc:
+            env.reset()
+    rate = steps / (time.perf_counter() - t0)
+    env.close()
+    return rate
+
+
+def bench_vec(steps: int = 3000, liquid_model: str = "flow", seed: int = 0) -> dict:
+    """A 2-process async vector env against a 1-process one, random actions, resets
+    included, every world built first; beside it, what two independent processes stepping an
+    env each give against one (the machine's own ceiling for two processes)."""
+    from concurrent.futures import ProcessPoolExecutor
+
     import gymnasium as gym
 
     import pour_gym  # noqa: F401
@@ -241,24 +270,42 @@ def bench_vec(steps: int = 2000, liquid_model: str = "flow", seed: int = 0) -> d
         venv = gym.make_vec(
             "Pour-v0", num_envs=n, vectorization_mode="async", liquid_model=liquid_model
         )
-        venv.reset(seed=seed)
+        for k in range(40):
+            venv.reset(seed=seed + n * k)
         rng = np.random.default_rng(seed)
-        venv.step(rng.uniform(-1, 1, (n, 1)).astype(np.float32))
         t0 = time.perf_counter()
         for _ in range(steps // n):
             venv.step(rng.uniform(-1, 1, (n, 1)).astype(np.float32))
         out[n] = (steps // n) * n / (time.perf_counter() - t0)
         venv.close()
-    return {"liquid_model": liquid_model, "one": out[1], "two": out[2], "scaling": out[2] / out[1]}
+    with ProcessPoolExecutor(2) as pool:
+        solo = pool.submit(_solo_steps_per_s, steps, liquid_model, seed).result()
+        pair = sum(
+            f.result()
+            for f in [pool.submit(_solo_steps_per_s, steps, liquid_model, seed + k) for k in (1, 2)]
+        )
+    return {
+        "liquid_model": liquid_model,
+        "one": out[1],
+        "two": out[2],
+        "scaling": out[2] / out[1],
+        "solo": solo,
+        "independent_pair": pair,
+        "independent_scaling": pair / solo,
+    }
 
 
 def print_vec(r: dict) -> None:
     print(
         f"vector env: gym.make_vec(async) liquid_model={r['liquid_model']}, random actions, "
-        "resets included"
+        "resets included, worlds built"
     )
     print(f"  1 process steps/s           {r['one']:.1f}")
     print(f"  2 processes steps/s         {r['two']:.1f}  ({r['scaling']:.2f}x)")
+    print(
+        f"  2 independent envs steps/s  {r['independent_pair']:.1f}  "
+        f"({r['independent_scaling']:.2f}x one alone, {r['solo']:.1f}: the machine's ceiling)"
+    )
 
 
 def print_sensing(r: dict) -> None:

@@ -1,0 +1,219 @@
+"""Break the build on purpose, once per test that guards a behaviour, and check the test fails.
+
+Each entry changes one line of the code (the behaviour a test names), runs that test, and
+restores the file; a test that still passes on the broken build is reported as MISSED. Not
+collected by pytest (it edits the source tree); run it by hand on a clean checkout:
+
+    python tests/break_checks.py [--only NAME ...] [--out docs/break_checks.md]
+
+It prints a table and writes it (markdown) to ``--out``; exit code 1 if any break is missed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+#: (name, file, the code, the broken code, the test that must fail).
+BREAKS = [
+    (
+        "resume refuses another run's rows",
+        "pour_gym/commands/evaluate/runner.py",
+        "            if old != info:",
+        "            if False:",
+        "tests/test_evaluate.py::test_interrupted_run_resumes_to_the_same_rows",
+    ),
+    (
+        "--pours outside the grid's range is refused",
+        "pour_gym/commands/evaluate/grid.py",
+        "    if not 1 <= n_pours <= per:",
+        "    if False:",
+        "tests/test_evaluate.py -k bad_input",
+    ),
+    (
+        "a bad agent option is one line",
+        "agents/loader.py",
+        '                    f"bad {name} option {item!r}; valid: key=value with key one of "',
+        '                    f"option {item!r} not understood "',
+        "tests/test_agents.py::test_agent_specs_and_bad_ones",
+    ),
+    (
+        "particle region labels are the geometry's",
+        "pour_gym/liquid/pbf_kernels.py",
+        "                r = REGION_BOTTLE if c == 0 else REGION_CUP",
+        "                r = REGION_BOTTLE",
+        "tests/test_liquid.py::test_region_labels_match_an_independent_geometric_test_mid_pour",
+    ),
+    (
+        "the bottle occludes the cup",
+        "pour_gym/sensing/camera.py",
+        "            bp.position[None],",
+        "            bp.position[None] + 1.0,",
+        "tests/test_sensing.py::test_occluding_bottle_gives_height_or_honest_nothing",
+    ),
+    (
+        "noise-free depth is quantised to 1/8 px",
+        "pour_gym/sensing/raycast.py",
+        "            dq = np.round(d / subpixel) * subpixel",
+        "            dq = d",
+        "tests/test_sensing.py::test_noise_free_camera_is_quantised_only",
+    ),
+    (
+        "Eq. 1 brings the water back (Table 1)",
+        "pour_gym/sensing/perception.py",
+        "    return float(s / (s - c))",
+        "    return float(s / (s - c)) * 1.05",
+        "tests/test_sensing.py::test_table1_water",
+    ),
+    (
+        "the per-step window holds the liquid region",
+        "pour_gym/sensing/height.py",
+        "_WINDOW_MARGIN_PX = 5",
+        "_WINDOW_MARGIN_PX = -4",
+        "tests/test_sensing.py -k window",
+    ),
+    (
+        "the compiled liquid surface is the numpy one",
+        "pour_gym/sensing/liquid_kernels.py",
+        "                z[i, j] = t",
+        "                z[i, j] = t + 0.001",
+        "tests/test_sensing.py -k compiled_liquid",
+    ),
+    (
+        "the reset's full frame redoes the crop's shadows",
+        "pour_gym/sensing/camera.py",
+        "            raycast.device_shadow(disp[rows], finite[rows], shadow[rows])",
+        "            pass",
+        "tests/test_sensing.py::test_full_frame_at_rest_is_the_whole_device_model",
+    ),
+    (
+        "the wrist follows the ramped command",
+        "pour_gym/world/scene.py",
+        "            angle += cmd * self.substep",
+        "            angle += target * self.substep",
+        "tests/test_world.py",
+    ),
+    (
+        "the same seed draws the same task",
+        "pour_gym/task.py",
+        '    liquid = fixed.get("liquid") or str(rng.choice(sorted(LIQUIDS)))',
+        '    liquid = fixed.get("liquid") or str(np.random.default_rng().choice(sorted(LIQUIDS)))',
+        "tests/test_env.py -k depend",
+    ),
+    (
+        "a kept world starts each episode afresh",
+        "pour_gym/sensing/height.py",
+        "        self.filter.reset(0.0)",
+        "        pass",
+        "tests/test_env.py::test_an_episode_does_not_depend_on_the_episodes_before",
+    ),
+    (
+        "the actuation latency delays the action",
+        "pour_gym/env.py",
+        "            world.step(self._actions.popleft() * self.max_wrist_speed)",
+        "            self._actions.popleft(); world.step(a * self.max_wrist_speed)",
+        "tests/test_env.py::test_latency_zero_is_no_delay_and_delays_shift_the_readings",
+    ),
+    (
+        "an overflow is -10",
+        "pour_gym/task.py",
+        "FAILURE_REWARD = -10.0",
+        "FAILURE_REWARD = -5.0",
+        "tests/test_env.py::test_reward_terms_success_and_episode_ends",
+    ),
+    (
+        "episodes are cut at 600 steps",
+        "pour_gym/__init__.py",
+        "    max_episode_steps=600,",
+        "    max_episode_steps=700,",
+        "tests/test_env.py::test_large_spill_ends_and_wrist_limit_and_time_limit",
+    ),
+    (
+        "sensor dropout drops frames",
+        "pour_gym/sensing/height.py",
+        "        if self.dropout and rng.random() < self.dropout:",
+        "        if False:",
+        "tests/test_env.py::test_env_arguments_act",
+    ),
+    (
+        "a user's Liquid is used, not a catalog one",
+        "pour_gym/world/catalog.py",
+        "    if isinstance(liquid, Liquid):\n        return liquid",
+        "    if isinstance(liquid, Liquid):\n        return LIQUIDS['water']",
+        "tests/test_env.py::test_a_custom_cup_and_liquid_pour_and_are_seen",
+    ),
+    (
+        "cup capacity is the frustum volume",
+        "pour_gym/world/geometry.py",
+        "rs[:-1] ** 2 + rs[:-1] * rs[1:] + rs[1:] ** 2",
+        "rs[:-1] ** 2 + rs[:-1] * rs[:-1] + rs[1:] ** 2",
+        "tests/test_geometry.py::test_capacity_is_the_closed_form_frustum_volume",
+    ),
+]
+
+
+def run(only: list[str] | None = None) -> list[tuple[str, str, str, float]]:
+    results = []
+    for name, rel, code, broken, test in BREAKS:
+        if only and not any(o in name for o in only):
+            continue
+        path = ROOT / rel
+        text = path.read_text()
+        if text.count(code) != 1:
+            results.append((name, test, f"code not found once in {rel}", 0.0))
+            continue
+        t0 = time.perf_counter()
+        try:
+            path.write_text(text.replace(code, broken))
+            proc = subprocess.run(
+                [
+                    sys.executable,
+                    "-m",
+                    "pytest",
+                    "-q",
+                    "-x",
+                    "-p",
+                    "no:cacheprovider",
+                    *test.split(),
+                ],
+                cwd=ROOT,
+                capture_output=True,
+                text=True,
+                timeout=900,
+            )
+            verdict = "caught" if proc.returncode != 0 else "MISSED"
+        finally:
+            path.write_text(text)
+        results.append((name, test, verdict, time.perf_counter() - t0))
+        print(f"{verdict:7s} {name}  ({test}, {results[-1][3]:.0f} s)", flush=True)
+    return results
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--only", nargs="*", help="breaks whose name contains any of these")
+    ap.add_argument("--out", help="write the table (markdown) here")
+    args = ap.parse_args()
+    results = run(args.only)
+    table = ["| behaviour broken | test | result |", "|---|---|---|"]
+    table += [f"| {n} | `{t}` | {v} |" for n, t, v, _ in results]
+    text = "\n".join(table)
+    print(text)
+    if args.out:
+        Path(args.out).write_text(
+            "# Break checks\n\nWritten by `python tests/break_checks.py"
+            + (f" --out {args.out}`" if args.out else "`")
+            + ": each row changes one line of the code and runs the test that guards it.\n\n"
+            + text
+            + "\n"
+        )
+    return 0 if all(v == "caught" for _, _, v, _ in results) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
