@@ -371,7 +371,7 @@ def test_reward_terms_success_and_episode_ends():
         _, r, term, trunc, info = env.step(np.array([a], np.float32))
         if term:
             break
-    assert term and not info["is_success"] and info["reward_terminal"] == FAILURE_REWARD
+    assert term and not info["is_success"] and info["reward_terminal"] == FAILURE_REWARD == -10.0
     assert info["cup_ml"] >= 0.98 * env.world.cup.capacity_ml
     env.close()
 
@@ -434,6 +434,16 @@ def test_env_arguments_act():
     _, info = env.reset(seed=0)
     assert info["cup"] == FIXED["cup"]
     env.close()
+    # sensor_dropout: that share of the frames gives no measurement (the cup is pre-filled, so
+    # every frame sees liquid).
+    valid = {}
+    for drop in (0.0, 0.5):
+        env = _fixed_env(sensor_dropout=drop, initial_cup_height_mm=20.0)
+        env.reset(seed=0)
+        flags = [env.step(np.array([0.0], np.float32))[0][6] for _ in range(120)]
+        valid[drop] = float(np.mean(flags[5:]))  # after the loop delay
+        env.close()
+    assert valid[0.0] > 0.95 and 0.35 < valid[0.5] < 0.65, valid
     # particle_spacing: a finer liquid has more particles.
     fine = gym.make("Pour-v0", particle_spacing=0.004, **FIXED).unwrapped
     coarse = gym.make("Pour-v0", particle_spacing=0.006, **FIXED).unwrapped

@@ -1,5 +1,6 @@
 """Sensor geometry, Table 1 in simulation, perception accuracy, filter, determinism."""
 
+import dataclasses
 import functools
 
 import numpy as np
@@ -132,10 +133,12 @@ def test_occluding_bottle_gives_height_or_honest_nothing():
     d0 = sensor.capture(world.liquid.view(), rng).depth
     while world.wrist_angle < np.radians(100):  # the neck passes over the cup and pours
         world.step(1.0)
-        frame = sensor.capture(world.liquid.view(), rng)
+        view = world.liquid.view()
+        frame = sensor.capture(view, rng)
         m = est.measure(frame)
-        # Occluded: the bottle covers (is 2 cm nearer than) part of what was seen upright.
-        d = frame.depth
+        # Occluded: the bottle covers (is 2 cm nearer than) part of what was seen upright; the
+        # same frame without the stream, so that the stream does not count as the bottle.
+        d = sensor.capture(dataclasses.replace(view, stream=view.stream[:0]), rng).depth
         covered = np.mean((d > 0) & (d0 > 0) & (d < d0 - 0.02)) > 0.02
         occluded += covered
         if m.detected:
@@ -157,9 +160,10 @@ def test_same_seed_same_depth_image():
     world.close()
 
 
-def test_noise_free_camera_is_quantised_only():
+@pytest.mark.parametrize("renderer", ["raycast", "tinyrenderer"])
+def test_noise_free_camera_is_quantised_only(renderer):
     world = _settled("milk", "blue", 40.0)
-    cfg = CameraConfig(noise=False, renderer="tinyrenderer")
+    cfg = CameraConfig(noise=False, renderer=renderer)
     sensor = RGBDSensor(world.scene, world.liquid_props, cfg)
     view = world.liquid.view()
     a = sensor.capture(view, np.random.default_rng(1)).depth
