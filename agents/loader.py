@@ -37,14 +37,63 @@ class SB3Agent:
     def __init__(self, model, vecnormalize=None) -> None:
         self.model = model
         self.vecnormalize = vecnormalize
+        self._actor = _numpy_actor(model)
 
     def predict(self, observation, state=None, episode_start=None, deterministic=True):
         obs = np.asarray(observation, np.float32)
         if self.vecnormalize is not None:
             obs = self.vecnormalize.normalize_obs(obs)
+        if deterministic and self._actor is not None and not isinstance(obs, dict):
+            return self._actor(obs), state
         return self.model.predict(
             obs, state=state, episode_start=episode_start, deterministic=deterministic
         )
+
+
+def _numpy_actor(model):
+    """The deterministic action of an MLP actor-critic policy as a numpy function (the same
+    layers and the clipping of ``model.predict``, ~50x faster per call than a torch forward for
+    one observation); None for any other policy, which then goes through ``model.predict``."""
+    try:
+        from gymnasium import spaces
+        from stable_baselines3.common.policies import ActorCriticPolicy
+        from stable_baselines3.common.torch_layers import FlattenExtractor
+        from torch import nn
+    except ImportError:
+        return None
+    pol = model.policy
+    box = model.action_space
+    if not (
+        isinstance(pol, ActorCriticPolicy)
+        and isinstance(pol.pi_features_extractor, FlattenExtractor)
+        and isinstance(box, spaces.Box)
+        and isinstance(model.observation_space, spaces.Box)
+        and not pol.squash_output
+        and isinstance(pol.action_net, nn.Linear)
+    ):
+        return None
+    acts = {nn.Tanh: np.tanh, nn.ReLU: lambda x: np.maximum(x, 0.0)}
+    layers = []
+    for m in [*pol.mlp_extractor.policy_net, pol.action_net]:
+        if isinstance(m, nn.Linear):
+            w = m.weight.detach().cpu().numpy().astype(np.float32).T
+            b = m.bias.detach().cpu().numpy().astype(np.float32)
+            layers.append(lambda x, w=w, b=b: x @ w + b)
+        elif type(m) in acts:
+            layers.append(acts[type(m)])
+        else:
+            return None
+    low, high = box.low, box.high
+    n_obs = model.observation_space.shape[0]
+
+    def act(obs: np.ndarray) -> np.ndarray:
+        x = obs.reshape(-1, n_obs).astype(np.float32)
+        for f in layers:
+            x = f(x)
+        x = np.clip(x.reshape(-1, *box.shape), low, high)
+        return x[0] if obs.ndim == 1 else x
+
+    return act
 
 
 def _find_model(path: Path) -> tuple[Path, Path | None]:

@@ -134,3 +134,17 @@ def test_shipped_policy_loads_and_pours_to_target():
         assert row["terminated"], row
         assert row["abs_error_mm"] <= 5.0, row
         assert row["spill_ml"] == 0.0, row
+
+
+def test_numpy_actor_is_the_models_deterministic_action():
+    agent = load_agent("ppo")
+    assert agent._actor is not None
+    obs = np.random.default_rng(0).normal(0.0, 20.0, (200, 9)).astype(np.float32)
+    fast = np.array([agent.predict(o)[0] for o in obs])
+    batch = agent.predict(obs)[0]
+    norm = agent.vecnormalize.normalize_obs(obs)
+    ref = agent.model.predict(norm, deterministic=True)[0]
+    assert fast.shape == ref.shape == batch.shape == (200, 1)
+    np.testing.assert_allclose(fast, ref, atol=1e-5)
+    np.testing.assert_allclose(batch, ref, atol=1e-5)
+    assert np.ptp(ref) > 0.1  # the actions vary: a real comparison
