@@ -130,10 +130,11 @@ def evaluate_policy_on_tasks(
                 "initial_cup_height_mm": pre,
             },
         )
-        done = False
+        done, state = False, None
         while not done:
             o = vecnorm.normalize_obs(obs) if vecnorm is not None else obs
-            action, _ = model.predict(o, deterministic=True)
+            # The state is what a recurrent policy (or the P-controller's latch) carries.
+            action, state = model.predict(o, state=state, deterministic=True)
             obs, _, term, trunc, info = env.step(action)
             done = term or trunc
         errs.append(abs(info["true_height_mm"] - tgt))

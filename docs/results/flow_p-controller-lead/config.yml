@@ -83,8 +83,8 @@ args:
   experiment: all
   pours: null
   workers: 1
-  out: runs/eval_flow_p-controller-lead
+  out: runs/flow_p-controller-lead
   liquid_model: flow
   resume: false
   backend: local
-wall_s: 261.5
+wall_s: 68.6

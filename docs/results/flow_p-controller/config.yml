@@ -83,8 +83,8 @@ args:
   experiment: all
   pours: null
   workers: 1
-  out: runs/eval_flow_p-controller
+  out: runs/flow_p-controller
   liquid_model: flow
   resume: false
   backend: local
-wall_s: 325.7
+wall_s: 109.3

@@ -20,11 +20,11 @@ hyperparams:
   policy_kwargs: dict(net_arch=[128, 128], log_std_init=0.0)
 config_file: configs/ppo.yml
 args:
-  timesteps: 400000
+  timesteps: 300000
   workers: 2
   seed: 0
   liquid_model: flow
-  eval_freq: 40000
+  eval_freq: 30000
 eval_tasks:
 - - water
   - small_opening
@@ -144,8 +144,8 @@ pretrain:
   dagger_rounds: 2
   log_std: -3.0
   episodes: 200
-  steps: 43747
-  teacher_mean_abs_error_mm: 1.67366
-  student_mean_abs_error_mm: 3.26193
-  action_mse: 0.00156
-  value_mse: 2.463
+  steps: 55061
+  teacher_mean_abs_error_mm: 2.17999
+  student_mean_abs_error_mm: 1.89849
+  action_mse: 0.0014
+  value_mse: 4.63693
