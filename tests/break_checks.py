@@ -154,6 +154,27 @@ BREAKS = [
         "rs[:-1] ** 2 + rs[:-1] * rs[:-1] + rs[1:] ** 2",
         "tests/test_geometry.py::test_capacity_is_the_closed_form_frustum_volume",
     ),
+    (
+        "a comparison shows the other run's shift",
+        "pour_gym/commands/evaluate/report.py",
+        'f"B {eb.mean():.2f} mm; mean signed A {sa.mean():+.2f}, B {sb.mean():+.2f} mm; "',
+        'f"B {eb.mean():.2f} mm; mean signed A {sa.mean():+.2f}, B {sa.mean():+.2f} mm; "',
+        "tests/test_evaluate.py::test_report_rebuilds_summary_and_figures",
+    ),
+    (
+        "the stream takes time to fall (after-flow)",
+        "pour_gym/liquid/flow_kernels.py",
+        "        V[i, 2] -= G * dt",
+        "        V[i, 2] -= 50.0 * G * dt",
+        "tests/test_flow.py::test_pouring_behaviour",
+    ),
+    (
+        "a pour's duration follows the control rate",
+        "pour_gym/commands/evaluate/runner.py",
+        '        "duration_s": round(steps * dt, 2),',
+        '        "duration_s": round(steps * 0.1, 2),',
+        "tests/test_evaluate.py::test_pour_duration_is_steps_times_the_control_period",
+    ),
 ]
 
 

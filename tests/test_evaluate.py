@@ -314,3 +314,13 @@ def test_ray_backend_gives_the_rows_of_the_process_pool(tmp_path):
 def test_backend_bad_input_is_one_line_exit_2(tmp_path, args, match):
     r = _cli("evaluate", "--liquid-model", "flow", "--out", tmp_path / "x", *args)
     assert r.returncode == 2 and match in r.stderr and "Traceback" not in r.stderr
+
+
+def test_pour_duration_is_steps_times_the_control_period():
+    from pour_gym.commands.evaluate import PourSpec, run_pour
+
+    spec = PourSpec("t", "milk/blue", "milk", "small_opening", "blue", 400.0, 30.0, 0.0, 3)
+    for hz in (10.0, 20.0):
+        row = run_pour(spec, "p-controller", "flow", {"control_hz": hz})
+        assert row["steps"] > 50
+        assert row["duration_s"] == pytest.approx(row["steps"] / hz, abs=0.006)

@@ -83,8 +83,8 @@ args:
   experiment: all
   pours: null
   workers: 1
-  out: runs/eval_flow_ppo
+  out: runs/flow_ppo
   liquid_model: flow
   resume: false
   backend: local
-wall_s: 594.4
+wall_s: 92.0
