@@ -205,7 +205,7 @@ def shade(normal, body, colors, light, out_rgb):
 
 @njit(cache=True)
 def _sigma_axial(z, th):
-    # Nguyen, Izadi & Lovell (2012), as camera.sigma_axial.
+    # Nguyen, Izadi & Lovell (2012), as camera_numpy.sigma_axial.
     th = min(th, math.radians(89.0))
     s = 0.0012 + 0.0019 * (z - 0.4) ** 2
     if th > math.radians(60.0):
