@@ -290,6 +290,7 @@ def train(
     eval_tasks=EVAL_TASKS,
     pretrain: str | None = None,
     pretrain_episodes: int | None = None,
+    init: str | Path | None = None,
 ):
     """Train (or resume) a policy; returns the model. See the module docstring for the outputs.
 
@@ -309,6 +310,9 @@ def train(
         pretrain: Agent spec of a teacher to clone before PPO starts (see
             :mod:`agents.pretrain`), or None.
         pretrain_episodes: Teacher episodes to clone (default :data:`agents.pretrain.EPISODES`).
+        init: Start from this stable-baselines3 PPO zip (or run folder; its weights and
+            observation statistics, e.g. a shipped policy) instead of a new policy; the
+            config's hyperparameters apply from there.
 
     Raises:
         ValueError: on an unknown algorithm, a bad config, or bad numbers.
@@ -341,6 +345,13 @@ def train(
         raise FileExistsError(
             f"{out} holds another run: pass --resume to continue it, or choose another --out"
         )
+    if init is not None and (pretrain or resume):
+        raise ValueError("--init starts a new run from a policy: not with --pretrain or --resume")
+    start = None
+    if init is not None:
+        from agents.loader import load_sb3
+
+        start = load_sb3(init)  # a bad path fails before anything is written
     teacher = None
     if pretrain and not resume:
         from agents.loader import load_agent
@@ -388,6 +399,20 @@ def train(
             },
             "eval_tasks": [list(t) for t in eval_tasks],
         }
+        if start is not None:
+            model.set_parameters(start.model.get_parameters(), exact_match=True, device="cpu")
+            if normalize and start.vecnormalize is not None:
+                venv.obs_rms = start.vecnormalize.obs_rms
+            used["init"] = str(init)
+            res = evaluate_policy_on_tasks(
+                model, model.get_vec_normalize_env(), liquid_model, env_kwargs, eval_tasks
+            )
+            write_progress(out, {"timesteps": 0, "wall_s": 0.0, **res})
+            print(
+                f"starting from {init}: held-out abs err {res['eval_mean_abs_error_mm']:.2f} mm,"
+                f" success {res['eval_success_rate']:.0%}",
+                flush=True,
+            )
         if teacher is not None:
             from agents import pretrain as bc
 

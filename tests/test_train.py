@@ -83,6 +83,29 @@ def test_train_writes_a_run_resumes_and_is_seeded(tmp_path):
     assert len((out / "progress.csv").read_text().splitlines()) == 3
 
 
+def test_train_init_starts_from_a_policy(tmp_path):
+    """``--init`` starts a new run from a policy's weights and statistics: its row 0 is that
+    policy's held-out score, and the run moves on from there."""
+    from agents.loader import SHIPPED_PPO, load_agent
+    from agents.train import evaluate_policy_on_tasks
+
+    cfg = _small_config(tmp_path)
+    shipped = load_agent("ppo")
+    ref = evaluate_policy_on_tasks(shipped.model, shipped.vecnormalize, "flow", tasks=ONE_TASK)
+    out = tmp_path / "ft"
+    model = train(cfg, out, timesteps=256, workers=1, seed=3, eval_tasks=ONE_TASK, init=SHIPPED_PPO)
+    first = (out / "progress.csv").read_text().splitlines()[1].split(",")
+    assert first[0] == "0"
+    assert float(first[2]) == pytest.approx(ref["eval_mean_abs_error_mm"], abs=1e-9)
+    moved = model.policy.state_dict()
+    start = shipped.model.policy.state_dict()
+    assert any(not np.array_equal(moved[k].numpy(), start[k].numpy()) for k in start)
+    with pytest.raises(ValueError, match="not with --pretrain"):
+        train(cfg, tmp_path / "x", timesteps=256, init=SHIPPED_PPO, pretrain="p-controller")
+    with pytest.raises(FileNotFoundError):
+        train(cfg, tmp_path / "y", timesteps=256, init=tmp_path / "missing.zip")
+
+
 def test_best_checkpoint_is_highest_success_then_lowest_error(tmp_path):
     from agents.train import best_checkpoint
 

@@ -78,6 +78,7 @@ def _train(args: argparse.Namespace) -> int:
         tensorboard=args.tensorboard,
         pretrain=args.pretrain,
         pretrain_episodes=args.pretrain_episodes,
+        init=args.init,
     )
     print(f"wrote {args.out}/model.zip")
     return 0
@@ -267,6 +268,12 @@ def build_parser() -> argparse.ArgumentParser:
         type=int,
         default=None,
         help="teacher episodes to clone (default 120)",
+    )
+    tr.add_argument(
+        "--init",
+        metavar="PATH",
+        default=None,
+        help="start from this SB3 PPO zip or run folder (e.g. agents/ppo/Pour-v0.zip)",
     )
     tr.set_defaults(func=_train)
     rc = sub.add_parser("record", help="one pour as a video: side view, depth crop, heights")
