@@ -175,6 +175,34 @@ BREAKS = [
         '        "duration_s": round(steps * 0.1, 2),',
         "tests/test_evaluate.py::test_pour_duration_is_steps_times_the_control_period",
     ),
+    (
+        "the depth observation is the whole crop",
+        "pour_gym/env.py",
+        "                sensing.whole_crop = self.observe_depth",
+        "                sensing.whole_crop = False",
+        "tests/test_env.py::test_depth_observation",
+    ),
+    (
+        "a pour is seeded (the same rows from 1 or 2 workers)",
+        "pour_gym/commands/evaluate/runner.py",
+        "    obs, info = env.reset(seed=spec.seed)",
+        "    obs, info = env.reset(seed=None)",
+        "tests/test_evaluate.py::test_evaluate_flow_cli_same_rows_with_one_and_two_workers",
+    ),
+    (
+        "a row cut short by a kill is not resumed",
+        "pour_gym/commands/evaluate/runner.py",
+        "            if None in r.values() or None in r:\n                continue",
+        "            pass",
+        "tests/test_evaluate.py::test_interrupted_run_resumes_to_the_same_rows",
+    ),
+    (
+        "the bench prints the pour it ran",
+        "pour_gym/commands/bench.py",
+        "{r['volume_ml']:.0f} ml water, small_opening bottle",
+        "400 ml water, small_opening bottle",
+        "tests/test_bench.py",
+    ),
 ]
 
 

@@ -250,10 +250,21 @@ def test_record_video_wrapper_writes_an_episode(tmp_path):
 
 
 def test_depth_observation():
-    env = gym.make("Pour-v0", observe_depth=True, **FIXED)
+    env = gym.make("Pour-v0", observe_depth=True, liquid_model="flow", **FIXED)
     obs, _ = env.reset(seed=0)
     assert obs["depth"].shape == (64, 64) and obs["state"].shape == (9,)
     assert env.observation_space.contains(obs)
+    for _ in range(3):
+        obs, *_ = env.step(np.array([0.0], np.float32))
+    u = env.unwrapped
+    assert u.sensing.last_frame.window == u.sensing.sensor.crop  # the whole crop, every step
+    d = obs["depth"]
+    # The crop's corners see the table, 0.75-0.85 m from the camera along its axis; the cup's
+    # inside (its floor, 4 mm above the table at the centre) reads nearer than the table around.
+    corners = np.concatenate([d[:4, :4].ravel(), d[:4, -4:].ravel(), d[-4:, :4].ravel()])
+    corners = corners[corners > 0]
+    assert len(corners) > 20 and 0.7 < np.median(corners) < 0.9
+    assert np.mean(d > 0) > 0.6
     env.close()
 
 

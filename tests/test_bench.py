@@ -1,0 +1,28 @@
+"""``pour-gym bench``: what it prints is what it ran (speeds themselves are not asserted)."""
+
+from pour_gym.commands import bench
+
+
+def test_physics_bench_reports_the_pour_it_ran(capsys):
+    r = bench.bench_physics(volume_ml=300.0, angle_deg=95.0, hold_s=1.0, liquid_model="flow")
+    assert r["volume_ml"] == 300.0 and r["angle_deg"] == 95.0
+    assert r["control_steps"] > 20 and r["control_steps_per_s"] > 0
+    assert 0.0 < r["poured_ml"] < 300.0
+    bench.print_physics(r)
+    out = capsys.readouterr().out
+    assert "300 ml water" in out and "tilt 95 deg" in out
+
+
+def test_targets_say_met_or_not(capsys):
+    bench.print_targets(
+        {
+            "env_flow_random": {"steps_per_s": 1200.0},
+            "reset_flow": {"mean_ms": 80.0},
+            "vec": {"scaling": 1.9},
+        }
+    )
+    out = capsys.readouterr().out.splitlines()
+    assert any("random actions" in x and "met)" in x and "NOT" not in x for x in out)
+    assert any("reset, flow" in x and "NOT met" in x for x in out)
+    assert any("vector env" in x and "met)" in x and "NOT" not in x for x in out)
+    assert not any("P-controller" in x for x in out)  # only the parts that ran
