@@ -206,15 +206,16 @@ BREAKS = [
 ]
 
 
-def run(only: list[str] | None = None) -> list[tuple[str, str, str, float]]:
+def run(only: list[str] | None = None) -> list[tuple[str, str, str, float, str]]:
     results = []
     for name, rel, code, broken, test in BREAKS:
         if only and not any(o in name for o in only):
             continue
         path = ROOT / rel
         text = path.read_text()
+        change = f"{rel}: `{' '.join(code.split())}` -> `{' '.join(broken.split())}`"
         if text.count(code) != 1:
-            results.append((name, test, f"code not found once in {rel}", 0.0))
+            results.append((name, test, f"code not found once in {rel}", 0.0, change))
             continue
         t0 = time.perf_counter()
         try:
@@ -238,7 +239,7 @@ def run(only: list[str] | None = None) -> list[tuple[str, str, str, float]]:
             verdict = "caught" if proc.returncode != 0 else "MISSED"
         finally:
             path.write_text(text)
-        results.append((name, test, verdict, time.perf_counter() - t0))
+        results.append((name, test, verdict, time.perf_counter() - t0, change))
         print(f"{verdict:7s} {name}  ({test}, {results[-1][3]:.0f} s)", flush=True)
     return results
 
@@ -249,8 +250,8 @@ def main() -> int:
     ap.add_argument("--out", help="write the table (markdown) here")
     args = ap.parse_args()
     results = run(args.only)
-    table = ["| behaviour broken | test | result |", "|---|---|---|"]
-    table += [f"| {n} | `{t}` | {v} |" for n, t, v, _ in results]
+    table = ["| behaviour broken | the break | test | result |", "|---|---|---|---|"]
+    table += [f"| {n} | {c.replace('|', '/')} | `{t}` | {v} |" for n, t, v, _, c in results]
     text = "\n".join(table)
     print(text)
     if args.out:
@@ -261,7 +262,7 @@ def main() -> int:
             + text
             + "\n"
         )
-    return 0 if all(v == "caught" for _, _, v, _ in results) else 1
+    return 0 if all(r[2] == "caught" for r in results) else 1
 
 
 if __name__ == "__main__":
