@@ -83,8 +83,8 @@ args:
   experiment: all
   pours: 1
   workers: 1
-  out: runs/eval_part1_p-controller
+  out: runs/particles_all1_p-controller
   liquid_model: particles
   resume: false
   backend: local
-wall_s: 2560.4
+wall_s: 2700.5

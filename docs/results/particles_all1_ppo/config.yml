@@ -83,8 +83,8 @@ args:
   experiment: all
   pours: 1
   workers: 1
-  out: runs/eval_part1_ppo
+  out: runs/particles_all1_ppo
   liquid_model: particles
   resume: false
   backend: local
-wall_s: 2076.7
+wall_s: 1975.1
