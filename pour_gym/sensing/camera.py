@@ -274,7 +274,7 @@ class RGBDSensor(NumpyReference):
             rays = _RAYS[shared]
         self._rays[key] = rays
         while len(self._rays) > 12:  # the full frame's, the crop's, the last windows'
-            del self._rays[next(k for k in self._rays if k[0].width != self.crop.width)]
+            del self._rays[next(k for k in self._rays if k[0] != self.crop)]
         return rays
 
     def _pixel_rays(self, win: Window, du: float = 0.0, dv: float = 0.0) -> np.ndarray:
