@@ -6,8 +6,12 @@ This is the one place in pour_gym where speed tricks are allowed. They are:
   counting a call with array arguments costs ~3 ns instead of ~50 ns (measured);
 * all substeps of one control step run inside a single compiled call (the container poses of
   every substep are passed in), so Python is entered once per control step;
-* neighbours are found once per substep with a hashed cell list (bounded memory however far a
-  droplet flies) and kept in a fixed-width table for the solver iterations;
+* neighbours are found once per substep and kept in a fixed-width table for the solver
+  iterations: on a dense cell grid over the particles' bounding box, with the positions copied in
+  cell order so the 9 columns of 3 cells around a particle are 9 contiguous runs (4x faster than
+  hashing 27 cells, measured), or, when a droplet far away makes the box too large, on a hashed
+  cell list (bounded memory). Both list a particle's neighbours in the same order (cells by
+  offset, then particles by index), so the physics does not depend on which one ran;
 * containers are analytic: a particle is tested against the wall cross-section of a surface of
   revolution in the container's own frame, never against a mesh;
 * walls take part in the density constraint and in viscosity through the closed-form integral
@@ -193,6 +197,28 @@ def _collide(p, i, c, mode, R, t, rp, prof_z, prof_r, nprof, scal, segs, segn, s
 
 
 @njit(cache=True, _nrt=False)
+def _far(p, i, c, mode, R, t, reach, prof_z, prof_r, nprof, scal):
+    """True when container c's wall is surely beyond ``reach`` of particle i: the early exits of
+    :func:`_collide`, with ``reach`` given (so a particle found farther than its reach plus a
+    margin stays out of reach while it moves less than the margin)."""
+    dx = p[i, 0] - t[c, 0]
+    dy = p[i, 1] - t[c, 1]
+    dz = p[i, 2] - t[c, 2]
+    lx = R[c, 0, 0] * dx + R[c, 1, 0] * dy + R[c, 2, 0] * dz
+    ly = R[c, 0, 1] * dx + R[c, 1, 1] * dy + R[c, 2, 1] * dz
+    lz = R[c, 0, 2] * dx + R[c, 1, 2] * dy + R[c, 2, 2] * dz
+    rho = math.sqrt(lx * lx + ly * ly)
+    rim = scal[c, 2]
+    if mode == 0 and lz > rim:
+        mode = 2
+    if mode != 0:
+        return rho > scal[c, 3] + reach or lz < -reach or lz > rim + reach
+    if not _in_cavity(rho, lz, c, prof_z, prof_r, nprof, scal) or lz - scal[c, 1] <= reach:
+        return False
+    return (_interp(lz, prof_z, prof_r, c, nprof[c]) - rho) * scal[c, 4] > reach
+
+
+@njit(cache=True, _nrt=False)
 def _poly6_slab(u, h2):
     # Antiderivative of (h^2 - u^2)^4, expanded.
     u2 = u * u
@@ -263,6 +289,21 @@ def _collide_all(
 
 
 @njit(cache=True, _nrt=False)
+def _collide_table(p, i, rp, wd, wn, wid):
+    """What :func:`_collide_all` does for a particle out of reach of both containers."""
+    wd[i] = 1e30
+    wid[i] = _NO_WALL
+    if p[i, 2] < rp:
+        p[i, 2] = rp
+    if p[i, 2] < wd[i]:
+        wd[i] = p[i, 2]
+        wn[i, 0] = 0.0
+        wn[i, 1] = 0.0
+        wn[i, 2] = 1.0
+        wid[i] = _TABLE
+
+
+@njit(cache=True, _nrt=False)
 def _hash(ix, iy, iz, mask):
     return ((ix * 73856093) ^ (iy * 19349663) ^ (iz * 83492791)) & mask
 
@@ -274,7 +315,7 @@ def _cell_code(ix, iy, iz):
 
 
 @njit(cache=True)
-def _build_neighbours(
+def _build_neighbours_hashed(
     p, act_idx, n_act, h, table_size, nb, nbc, cell_start, cell_items, keys, codes
 ):
     mask = table_size - 1
@@ -322,6 +363,96 @@ def _build_neighbours(
                         if dx * dx + dy * dy + dz * dz < h2 and cnt < cap:
                             nb[i, cnt] = j
                             cnt += 1
+        nbc[i] = cnt
+
+
+#: Largest dense cell grid per active particle before the hashed cell list takes over.
+_GRID_CELLS_PER_PARTICLE = 64
+
+
+@njit(cache=True)
+def _build_neighbours(
+    p, act_idx, n_act, h, table_size, nb, nbc, cell_start, cell_items, keys, codes
+):
+    """Neighbours within ``h`` of every active particle into ``nb``/``nbc`` (see the module
+    docstring: a dense grid over the bounding box, else the hashed cell list)."""
+    if n_act == 0:
+        return
+    inv = 1.0 / h
+    lo = np.empty(3, np.int64)
+    hi = np.empty(3, np.int64)
+    for d in range(3):
+        lo[d] = 1 << 62
+        hi[d] = -(1 << 62)
+    for a in range(n_act):
+        i = act_idx[a]
+        for d in range(3):
+            c = int(math.floor(p[i, d] * inv))
+            lo[d] = min(lo[d], c)
+            hi[d] = max(hi[d], c)
+    nx = hi[0] - lo[0] + 1
+    ny = hi[1] - lo[1] + 1
+    nz = hi[2] - lo[2] + 1
+    if nx * ny * nz > max(_GRID_CELLS_PER_PARTICLE * n_act, 1 << 18):
+        _build_neighbours_hashed(
+            p, act_idx, n_act, h, table_size, nb, nbc, cell_start, cell_items, keys, codes
+        )
+        return
+    ncell = nx * ny * nz
+    start = np.zeros(ncell + 1, np.int64)
+    for a in range(n_act):
+        i = act_idx[a]
+        ix = int(math.floor(p[i, 0] * inv)) - lo[0]
+        iy = int(math.floor(p[i, 1] * inv)) - lo[1]
+        iz = int(math.floor(p[i, 2] * inv)) - lo[2]
+        c = (ix * ny + iy) * nz + iz
+        keys[a] = c
+        start[c + 1] += 1
+    for c in range(ncell):
+        start[c + 1] += start[c]
+    fill = start[:-1].copy()
+    # Sorted by cell, stable in particle order: cell_items[slot] = particle index.
+    for a in range(n_act):
+        c = keys[a]
+        cell_items[fill[c]] = act_idx[a]
+        fill[c] += 1
+    sp = np.empty((n_act, 3))
+    for m in range(n_act):
+        j = cell_items[m]
+        sp[m, 0] = p[j, 0]
+        sp[m, 1] = p[j, 1]
+        sp[m, 2] = p[j, 2]
+    h2 = h * h
+    cap = nb.shape[1]
+    for s in range(n_act):
+        i = cell_items[s]
+        pix = sp[s, 0]
+        piy = sp[s, 1]
+        piz = sp[s, 2]
+        cx = int(math.floor(pix * inv)) - lo[0]
+        cy = int(math.floor(piy * inv)) - lo[1]
+        cz = int(math.floor(piz * inv)) - lo[2]
+        z0 = max(cz - 1, 0)
+        z1 = min(cz + 1, nz - 1)
+        cnt = 0
+        for ox in range(-1, 2):
+            x = cx + ox
+            if x < 0 or x >= nx:
+                continue
+            for oy in range(-1, 2):
+                y = cy + oy
+                if y < 0 or y >= ny:
+                    continue
+                col = (x * ny + y) * nz
+                for m in range(start[col + z0], start[col + z1 + 1]):
+                    if m == s:
+                        continue
+                    dx = pix - sp[m, 0]
+                    dy = piy - sp[m, 1]
+                    dz = piz - sp[m, 2]
+                    if dx * dx + dy * dy + dz * dz < h2 and cnt < cap:
+                        nb[i, cnt] = cell_items[m]
+                        cnt += 1
         nbc[i] = cnt
 
 
@@ -424,6 +555,11 @@ def advance(
     cell_items = np.empty(n, np.int64)
     keys = np.empty(n, np.int64)
     codes = np.empty(n, np.int64)
+    far = np.zeros(n, np.bool_)
+    p0 = np.empty((n, 3))
+    far_margin = rp
+    far_margin2 = far_margin * far_margin
+    far_reach = 2.5 * rp + far_margin  # _collide's reach plus the margin
     n_steps = Rs.shape[0] - 1
     for k in range(n_steps):
         R0 = Rs[k]
@@ -453,9 +589,10 @@ def advance(
             for d in range(3):
                 p[i, d] = x[i, d] + v[i, d] * dt
         for a in range(n_act):
+            i = act_idx[a]
             _collide_all(
                 p,
-                act_idx[a],
+                i,
                 side,
                 R1,
                 t1,
@@ -473,6 +610,15 @@ def advance(
                 wid,
                 tmp,
             )
+            # Particles out of reach of both walls by a margin skip the iterations' wall tests
+            # while they move less than the margin (the tests' outcome is then known).
+            far[i] = _far(p, i, 0, side[i, 0], R1, t1, far_reach, prof_z, prof_r, nprof, scal) and (
+                _far(p, i, 1, side[i, 1], R1, t1, far_reach, prof_z, prof_r, nprof, scal)
+            )
+            if far[i]:
+                p0[i, 0] = p[i, 0]
+                p0[i, 1] = p[i, 1]
+                p0[i, 2] = p[i, 2]
         _build_neighbours(
             p, act_idx, n_act, h, table_size, nb, nbc, cell_start, cell_items, keys, codes
         )
@@ -551,6 +697,13 @@ def advance(
                 p[i, 0] += omega * dp[i, 0]
                 p[i, 1] += omega * dp[i, 1]
                 p[i, 2] += omega * dp[i, 2]
+                if far[i]:
+                    ex = p[i, 0] - p0[i, 0]
+                    ey = p[i, 1] - p0[i, 1]
+                    ez = p[i, 2] - p0[i, 2]
+                    if ex * ex + ey * ey + ez * ez < far_margin2:
+                        _collide_table(p, i, rp, wd, wn, wid)
+                        continue
                 _collide_all(
                     p,
                     i,
