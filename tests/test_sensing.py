@@ -10,6 +10,7 @@ from pour_gym.commands.static import static_error
 from pour_gym.sensing.camera import CameraConfig, RGBDSensor
 from pour_gym.sensing.kalman import HeightFilter, load_params
 from pour_gym.sensing.perception import LiquidHeightEstimator
+from pour_gym.world.catalog import get_cup
 from pour_gym.world.world import PourWorld
 
 
@@ -404,3 +405,31 @@ def test_full_frame_at_rest_is_the_whole_device_model():
         assert np.array_equal(a.rgb, rgb)
         assert np.mean(a.depth > 0) > 0.8
         world.close()
+
+
+@pytest.mark.parametrize("cup", ["blue", "text", "patterned"])
+def test_wall_hit_is_where_a_fine_bisection_leaves_the_wall(cup):
+    """The refracted ray's exit through the cup's wall, solved per cone piece, is the crossing
+    a 40-step bisection along the ray finds (to 1e-9 m), for rays that end beyond the floor."""
+    from pour_gym.sensing.liquid_kernels import wall_hit
+
+    c = get_cup(cup)
+    pz, pr = np.asarray(c.profile_z, float), np.asarray(c.profile_r, float)
+    rng = np.random.default_rng(3)
+    checked = 0
+    for _ in range(400):
+        h = rng.uniform(0.01, 0.08)
+        ang, rad = rng.uniform(0, 2 * np.pi), rng.uniform(0, 0.9) * c.inner_radius(h)
+        a = np.array([rad * np.cos(ang), rad * np.sin(ang), h])
+        t = np.array([*rng.normal(size=2) * 0.4, -1.0])
+        s_floor = h / -t[2]
+        if np.hypot(*(a[:2] + s_floor * t[:2])) <= c.bottom_radius:
+            continue  # meets the floor, not the wall
+        lo, hi = 0.0, s_floor
+        for _ in range(40):
+            mid = 0.5 * (lo + hi)
+            q = a + mid * t
+            lo, hi = (lo, mid) if np.hypot(q[0], q[1]) > c.inner_radius(q[2]) else (mid, hi)
+        assert wall_hit(*a, *t, s_floor, pz, pr) == pytest.approx(hi, abs=1e-9)
+        checked += 1
+    assert checked > 100

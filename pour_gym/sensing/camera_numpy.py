@@ -12,6 +12,8 @@ from __future__ import annotations
 import numpy as np
 from scipy import special
 
+from pour_gym.sensing.liquid_kernels import wall_hit
+
 
 def sigma_axial(z: np.ndarray, theta: np.ndarray) -> np.ndarray:
     """Axial depth noise of a Kinect v1, m (Nguyen, Izadi & Lovell 2012), z in m, theta in rad."""
@@ -96,17 +98,15 @@ class NumpyReference:
         rho_f = np.hypot(P[:, 0] - cp[0], P[:, 1] - cp[1])
         wall = rho_f > self.cup.bottom_radius
         if np.any(wall):
-            lo = np.zeros(wall.sum())
-            hi = s_floor[wall].copy()
             Sw, dw = S[wall], dt[wall]
-            for _ in range(18):  # 2^-18 of a <= 10 cm segment: sub-micrometre
-                mid = 0.5 * (lo + hi)
-                q = Sw + mid[:, None] * dw
-                out = np.hypot(q[:, 0] - cp[0], q[:, 1] - cp[1]) > self.cup.inner_radius(
-                    q[:, 2] - floor
-                )
-                hi = np.where(out, mid, hi)
-                lo = np.where(out, lo, mid)
+            # The exact cone crossing per ray (the kernel's formula, run by Python).
+            pz, pr = np.asarray(self.cup.profile_z, float), np.asarray(self.cup.profile_r, float)
+            hi = np.array(
+                [
+                    wall_hit.py_func(q[0] - cp[0], q[1] - cp[1], q[2] - floor, *v, sf, pz, pr)
+                    for q, v, sf in zip(Sw, dw, s_floor[wall], strict=True)
+                ]
+            )
             P[wall] = Sw + hi[:, None] * dw
             radial = P[wall, :2] - cp[:2]
             nrm[wall, :2] = -radial / np.linalg.norm(radial, axis=1, keepdims=True)

@@ -94,6 +94,72 @@ def draw_refracted(on, disp, nrm, color, disp_extra, normal, rgb):
 
 
 @njit(cache=True)
+def wall_hit(ax, ay, az, tx, ty, tz, s_end, prof_z, prof_r):
+    """Where a ray inside a cup first leaves its wall: the smallest s in (0, s_end] with
+    |a_xy + s t_xy| > r(a_z + s t_z), the cup's inner radius (piecewise linear in height).
+
+    On each profile piece the squared radial distance minus the squared radius is a quadratic in
+    s, so its roots are exact (the wall is a cone there); ``s_end`` if none (the ray is cut
+    there).
+
+    Args:
+        ax, ay, az: Ray origin relative to the cup's axis at its inner floor, m.
+        tx, ty, tz: Ray direction (going down, tz < 0).
+        s_end: Largest s considered (the floor).
+        prof_z, prof_r: The inner profile (height above the floor, radius), m.
+    """
+    A = tx * tx + ty * ty
+    B = 2.0 * (ax * tx + ay * ty)
+    C0 = ax * ax + ay * ay
+    best = s_end
+    n = prof_z.shape[0]
+    for k in range(n - 1):
+        z0, z1 = prof_z[k], prof_z[k + 1]
+        m = (prof_r[k + 1] - prof_r[k]) / (z1 - z0)
+        # s where the ray is at the piece's ends (z falls with s).
+        sa = (z1 - az) / tz
+        sb = (z0 - az) / tz
+        if k == 0:
+            sb = s_end  # below the lowest node: _interp's clamp keeps the first radius
+        if k == n - 2:
+            sa = -1e30  # above the highest node: the last radius (here: the same cone)
+        lo = max(min(sa, sb), 0.0)
+        hi = min(max(sa, sb), s_end)
+        if lo > hi or lo >= best:
+            continue
+        # r(s) = alpha + beta s on this piece.
+        alpha = prof_r[k] + m * (az - z0)
+        beta = m * tz
+        qa = A - beta * beta
+        qb = B - 2.0 * alpha * beta
+        qc = C0 - alpha * alpha
+        # f(s) = qa s^2 + qb s + qc; the ray leaves where f turns positive.
+        if abs(qa) < 1e-18:
+            roots = (-qc / qb if qb != 0.0 else 1e30, 1e30)
+        else:
+            disc = qb * qb - 4.0 * qa * qc
+            if disc < 0.0:
+                roots = (1e30, 1e30)
+            else:
+                sq = math.sqrt(disc)
+                # The numerically stable pair.
+                q = -0.5 * (qb + math.copysign(sq, qb))
+                r1 = q / qa
+                r2 = qc / q if q != 0.0 else 1e30
+                roots = (min(r1, r2), max(r1, r2))
+        if qc + qb * lo + qa * lo * lo > 0.0:
+            best = min(best, lo)  # already outside where the piece starts
+            continue
+        for r in roots:
+            if lo <= r <= hi and r < best:
+                # A crossing from inside to outside: f rises through it.
+                if 2.0 * qa * r + qb > 0.0:
+                    best = r
+                    break
+    return best
+
+
+@njit(cache=True)
 def refraction_trace(
     C, rays, zs, n_l, cup_pos, floor, bottom_radius, prof_z, prof_r, projector, R, focal
 ):
@@ -133,15 +199,9 @@ def refraction_trace(
         nx, ny, nz = 0.0, 0.0, 1.0
         ex, ey = px - cup_pos[0], py - cup_pos[1]
         if ex * ex + ey * ey > bottom_radius * bottom_radius:
-            lo, hi = 0.0, s_floor
-            for _ in range(18):  # 2^-18 of a <= 10 cm segment: sub-micrometre
-                mid = 0.5 * (lo + hi)
-                qx, qy, qz = sx + mid * tx - cup_pos[0], sy + mid * ty - cup_pos[1], sz + mid * tz
-                r = _interp(qz - floor, prof_z, prof_r)
-                if qx * qx + qy * qy > r * r:  # squared: no root per iteration
-                    hi = mid
-                else:
-                    lo = mid
+            hi = wall_hit(
+                sx - cup_pos[0], sy - cup_pos[1], sz - floor, tx, ty, tz, s_floor, prof_z, prof_r
+            )
             px, py, pz = sx + hi * tx, sy + hi * ty, sz + hi * tz
             rx, ry = px - cup_pos[0], py - cup_pos[1]
             lr = math.sqrt(rx * rx + ry * ry)
