@@ -1,5 +1,5 @@
-"""Agents for Pour-v0: the paper's P-controller baseline."""
+"""Agents for Pour-v0: the paper's P-controller baseline and our variants of it."""
 
-from agents.p_controller import PController
+from agents.p_controller import LeadController, PController, RateController
 
-__all__ = ["PController"]
+__all__ = ["LeadController", "PController", "RateController"]

@@ -4,7 +4,9 @@ Specs:
 
 * ``p-controller[:key=value,...]``: the paper's controller
   (:class:`~agents.p_controller.PController`), options override its gains;
-* ``p-controller-lead[:key=value,...]``: our anticipating cascade
+* ``p-controller-rate[:key=value,...]``: our rate cascade
+  (:class:`~agents.p_controller.RateController`);
+* ``p-controller-lead[:key=value,...]``: our anticipating rate cascade
   (:class:`~agents.p_controller.LeadController`);
 * ``ppo``: the shipped PPO policy (``agents/ppo/Pour-v0.zip`` with its normalisation statistics);
 * ``ppo:PATH``: any stable-baselines3 PPO zip, or an rl-zoo3 log folder (its ``Pour-v0.zip`` or
@@ -23,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 SHIPPED_PPO = Path(__file__).resolve().parent / "ppo" / "Pour-v0.zip"
-AGENTS = ("p-controller", "p-controller-lead", "ppo", "ppo:PATH")
+AGENTS = ("p-controller", "p-controller-rate", "p-controller-lead", "ppo", "ppo:PATH")
 
 
 class SB3Agent:
@@ -147,10 +149,14 @@ def load_agent(spec: str):
         ValueError: on an unknown agent or option, naming the valid ones.
         FileNotFoundError: if a PPO path does not exist.
     """
-    from agents.p_controller import LeadController, PController
+    from agents.p_controller import LeadController, PController, RateController
 
     name, _, opts = spec.partition(":")
-    baselines = {"p-controller": PController, "p-controller-lead": LeadController}
+    baselines = {
+        "p-controller": PController,
+        "p-controller-rate": RateController,
+        "p-controller-lead": LeadController,
+    }
     if name in baselines:
         cls = baselines[name]
         fields = [f.name for f in dataclasses.fields(cls)]

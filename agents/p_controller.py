@@ -1,23 +1,31 @@
 """The baseline controllers for Pour-v0.
 
-:class:`PController` is the paper's (Do & Burgard, Sec. 3.3): proportional control of the wrist
-on the remaining height. The wrist velocity drives the *flow*, not the height, and the paper's
-controller "reduces the amount poured as the liquid height approaches the target height", so the
-proportional law is written as a cascade: the remaining height sets a desired rise rate
-(``kh`` x remaining, capped at ``max_rate_mm_s``) and the wrist velocity is proportional to the
-rate error (``kv`` x (desired - filtered rate)); far from the target the bottle tilts on, near
-it it turns back so the flow dies down. The paper's policies around it:
+:class:`PController` is the paper's (Do & Burgard, Sec. 3.3), read literally: proportional
+control of the wrist on the remaining height, i.e. the wrist's angular velocity is ``kp`` x
+(target - estimated height). Far from the target the bottle tilts on, near it the tilt slows
+("reduces the amount poured as the liquid height approaches the target height"), but the
+bottle is never turned back before the target: liquid flows at the angle reached until the
+stop, so the delay of the stop over-pours, as the paper reports. The paper's policies around it:
 
-* no liquid detected yet -> tilt slowly (``search_speed``);
+* no liquid detected yet -> tilt slowly (``search_speed``); for the paper's law also while the
+  measured height does not rise (filtered rate below ``flow_rate_mm_s``): a pre-filled cup
+  shows a height before any liquid arrives, and the small gain alone would take minutes to
+  tilt the bottle from upright to the onset;
 * no fresh measurement -> hold the angle, for at most ``hold_timeout_s``; then tilt slowly again
   (ours: a spurious reading followed by invalid frames must not freeze the episode);
 * target reached (remaining <= 0) -> rotate the bottle back to its start at full speed.
 
-:class:`LeadController` (``PController.anticipating()``, ``--agent p-controller-lead``) is ours,
-not the paper's: the same law, with a stop that anticipates the liquid still on its way
-(remaining <= ``stop_margin_mm`` + ``lead_s`` x the filtered rise rate).
+Two variants are ours, not the paper's:
 
-Both have the call shape of a stable-baselines3 model, so the evaluator treats all agents alike.
+* :class:`RateController` (``PController.rate_cascade()``, ``--agent p-controller-rate``): the
+  remaining height sets a desired rise rate (``kh`` x remaining, capped at ``max_rate_mm_s``)
+  and the wrist velocity is proportional to the rate error (``kv`` x (desired - filtered
+  rate)), so near the target the bottle turns back before the stop and the flow dies down.
+* :class:`LeadController` (``PController.anticipating()``, ``--agent p-controller-lead``): the
+  rate cascade with a stop that anticipates the liquid still on its way (remaining <=
+  ``stop_margin_mm`` + ``lead_s`` x the filtered rise rate).
+
+All have the call shape of a stable-baselines3 model, so the evaluator treats all agents alike.
 Their defaults are the tuned values in ``agents/p_controller.yml`` (``pour-gym tune``).
 """
 
@@ -89,6 +97,43 @@ class PController(_Baseline):
     """The paper's P-controller (actions are fractions of the maximum wrist speed).
 
     Attributes:
+        kp: Wrist speed per mm of remaining height, fraction of max speed per mm.
+        search_speed: Wrist speed while no liquid is seen arriving, fraction of max speed.
+        flow_rate_mm_s: Filtered rise rate below which no liquid is seen arriving, mm/s.
+        hold_timeout_s: Longest hold without a fresh measurement before searching again, s.
+    """
+
+    kp: float = _tuned("paper").get("kp", 0.0005)
+    search_speed: float = _tuned("paper").get("search_speed", 0.08)
+    flow_rate_mm_s: float = _tuned("paper").get("flow_rate_mm_s", 1.0)
+    hold_timeout_s: float = _tuned("paper").get("hold_timeout_s", 2.0)
+
+    def _law(self, est, rate, remaining):
+        if rate < self.flow_rate_mm_s:
+            return max(self.kp * remaining, self.search_speed)
+        return self.kp * remaining
+
+    def _reached(self, rate, remaining):
+        return remaining <= 0.0
+
+    @staticmethod
+    def rate_cascade(**gains) -> RateController:
+        """Our rate cascade (not the paper's), with its tuned gains."""
+        return RateController(**gains)
+
+    @staticmethod
+    def anticipating(**gains) -> LeadController:
+        """Our anticipating rate cascade (not the paper's), with its tuned gains."""
+        return LeadController(**gains)
+
+
+@dataclass
+class RateController(_Baseline):
+    """The rate cascade (ours; see the module docstring): the paper's policies around a law
+    that turns the bottle back before the target as the measured rise rate exceeds a desired
+    one.
+
+    Attributes:
         kh: Desired rise rate per mm of remaining height, 1/s.
         kv: Wrist speed per mm/s of rate error, fraction of max speed per (mm/s).
         max_rate_mm_s: Cap on the desired rise rate, mm/s.
@@ -96,11 +141,11 @@ class PController(_Baseline):
         hold_timeout_s: Longest hold without a fresh measurement before searching again, s.
     """
 
-    kh: float = _tuned("paper").get("kh", 0.6)
-    kv: float = _tuned("paper").get("kv", 0.02)
-    max_rate_mm_s: float = _tuned("paper").get("max_rate_mm_s", 15.0)
-    search_speed: float = _tuned("paper").get("search_speed", 0.15)
-    hold_timeout_s: float = _tuned("paper").get("hold_timeout_s", 2.0)
+    kh: float = _tuned("rate").get("kh", 0.3)
+    kv: float = _tuned("rate").get("kv", 0.02)
+    max_rate_mm_s: float = _tuned("rate").get("max_rate_mm_s", 15.0)
+    search_speed: float = _tuned("rate").get("search_speed", 0.15)
+    hold_timeout_s: float = _tuned("rate").get("hold_timeout_s", 2.0)
 
     def _law(self, est, rate, remaining):
         return self.kv * (min(self.kh * remaining, self.max_rate_mm_s) - rate)
@@ -108,16 +153,11 @@ class PController(_Baseline):
     def _reached(self, rate, remaining):
         return remaining <= 0.0
 
-    @staticmethod
-    def anticipating(**gains) -> LeadController:
-        """Our anticipating cascade (not the paper's), with its tuned gains."""
-        return LeadController(**gains)
-
 
 @dataclass
-class LeadController(PController):
-    """The anticipating cascade (ours; see the module docstring): the paper's law and policies,
-    with gains of its own and a stop that anticipates the liquid on its way.
+class LeadController(RateController):
+    """The anticipating rate cascade (ours; see the module docstring): the rate cascade with
+    gains of its own and a stop that anticipates the liquid on its way.
 
     Attributes:
         stop_margin_mm: Rotate back once the remaining height is at most this (plus the lead), mm.

@@ -1,16 +1,38 @@
-# Tuned gains of the baselines (see pour_gym/commands/tune.py), at the env's default loop delays.
+# Tuned gains of the baselines (pour_gym/commands/tune.py), at the env's default loop delays.
 paper:
+  gains:
+    kp: 0.0002
+    search_speed: 0.08
+    flow_rate_mm_s: 1.0
+    hold_timeout_s: 2.0
+  score_mm: 2.782
+  opaque_signed_mm: 1.65
+  transparent_signed_mm: 3.915
+  mean_pour_s: 28.77
+  command: pour-gym tune --calibrate-latency --liquid-model flow --workers 2 --out
+    runs/latency.yml (the gains tuned at the chosen 0.2 s sensing + 0.1 s actuation)
+rate:
   gains:
     kh: 0.3
     kv: 0.02
     max_rate_mm_s: 15.0
     search_speed: 0.15
     hold_timeout_s: 2.0
-  score_mm: 1.126
-  opaque_signed_mm: 0.15
-  transparent_signed_mm: 2.102
-  command: pour-gym tune --calibrate-latency --liquid-model flow --workers 2 --out
-    runs/latency.yml (the gains tuned at 0.2 s sensing + 0.1 s actuation)
+  score_mm: 1.1259
+  command: pour-gym tune --agent p-controller-rate --liquid-model flow --workers 2
+    --out runs/rate.yml
+  mean_signed_mm: 1.1259
+  mean_pour_s: 26.89
+  max_mean_pour_s: 30.0
+  grid:
+    kh:
+    - 0.3
+    - 0.6
+    - 1.2
+    kv:
+    - 0.01
+    - 0.02
+    - 0.05
 lead:
   gains:
     kh: 0.3
@@ -20,10 +42,10 @@ lead:
     stop_margin_mm: 1.0
     lead_s: 0.3
     hold_timeout_s: 2.0
-  score_mm: 3.46
-  mean_signed_mm: -1.7601
+  score_mm: 3.4612
+  mean_signed_mm: -1.7606
   command: pour-gym tune --agent p-controller-lead --liquid-model flow --workers 2
-    --out runs/p_controller_lead.yml
+    --out runs/lead.yml
   grid:
     kh:
     - 0.3
@@ -85,3 +107,5 @@ lead:
     - blue
     - 475.0
     - 55.0
+  mean_pour_s: 21.09
+  max_mean_pour_s: 30.0

@@ -1,10 +1,10 @@
-"""The agents: the P-controller baseline and the agent loader."""
+"""The agents: the paper's P-controller, our variants of it, and the agent loader."""
 
 import numpy as np
 import pytest
 
 from agents.loader import load_agent
-from agents.p_controller import PController
+from agents.p_controller import LeadController, PController, RateController
 from pour_gym.commands.evaluate import PourSpec, run_pour
 
 
@@ -12,7 +12,11 @@ def _obs(est=0.0, rate=0.0, target=40.0, angle=0.5, valid=1.0, age=0.0):
     return np.array([est, rate, target, target - est, angle, 0.0, valid, age, 0.0], np.float32)
 
 
-@pytest.mark.parametrize("pc", [PController(), PController.anticipating()], ids=["paper", "lead"])
+@pytest.mark.parametrize(
+    "pc",
+    [PController(), PController.rate_cascade(), PController.anticipating()],
+    ids=["paper", "rate", "lead"],
+)
 def test_policy_rules_and_call_shape(pc):
     a, s = pc.predict(_obs(valid=0.0, age=0.5))
     assert a.shape == (1,) and a[0] == pytest.approx(pc.search_speed)  # nothing seen: slow
@@ -48,14 +52,36 @@ CASES = [
 def baseline_rows():
     return {
         a: {c.condition: run_pour(c, a, "flow") for c in CASES}
-        for a in ("p-controller", "p-controller-lead")
+        for a in ("p-controller", "p-controller-rate", "p-controller-lead")
     }
 
 
-def test_papers_controller_pours_to_target(baseline_rows):
-    for row in baseline_rows["p-controller"].values():
+def test_papers_controller_pours_to_target_and_over_pours_milk(baseline_rows):
+    for cond, row in baseline_rows["p-controller"].items():
+        assert row["terminated"] and row["spill_ml"] == 0.0, row
+        if cond == "water/text":
+            # The narrow cup with its refracted floor: water reads low and the late stop adds
+            # the most mm per ml there; the grid's mean is +6.6 mm (the paper's worst text-cup
+            # trial, 13.2 ml, is ~6 mm in that cup).
+            assert 0.0 < row["error_mm"] <= 8.0, row
+        else:
+            assert row["abs_error_mm"] <= 5.0, row
+        if cond.startswith("milk"):
+            # The stop comes late (the loop delay) and the bottle still pours at its angle.
+            assert row["error_mm"] > 0.0, row
+
+
+def test_rate_cascade_pours_to_target(baseline_rows):
+    for row in baseline_rows["p-controller-rate"].values():
         assert row["terminated"] and row["spill_ml"] == 0.0, row
         assert row["abs_error_mm"] <= 5.0, row
+
+
+def test_papers_controller_never_turns_back_before_the_target():
+    pc, rate = PController(), PController.rate_cascade()
+    rising_fast = _obs(est=30.0, rate=25.0)  # 10 mm to go, rising faster than desired
+    assert pc.predict(rising_fast)[0][0] >= 0.0  # the paper's: tilts on (slowly)
+    assert rate.predict(rising_fast)[0][0] < 0.0  # ours: turns back so the flow dies down
 
 
 def test_anticipating_controller_pours_to_target_but_in_the_text_cup(baseline_rows):
@@ -88,11 +114,14 @@ def test_anticipating_controller_unbiased_for_water_in_the_text_cup():
 
 def test_agent_specs_and_bad_ones(tmp_path):
     assert isinstance(load_agent("p-controller"), PController)
-    assert load_agent("p-controller:kh=0.9").kh == 0.9
+    assert isinstance(load_agent("p-controller-rate"), RateController)
+    assert isinstance(load_agent("p-controller-lead"), LeadController)
+    assert load_agent("p-controller:kp=0.001").kp == 0.001
+    assert load_agent("p-controller-rate:kh=0.9").kh == 0.9
     with pytest.raises(ValueError, match="bad p-controller option 'foo=1'; valid: key=value"):
         load_agent("p-controller:foo=1")
     with pytest.raises(ValueError, match="must be a number"):
-        load_agent("p-controller:kh=fast")
+        load_agent("p-controller:kp=fast")
     with pytest.raises(ValueError, match="unknown agent 'pid'; valid: p-controller"):
         load_agent("pid")
     with pytest.raises(FileNotFoundError, match="not found"):
@@ -104,9 +133,10 @@ def test_agent_specs_and_bad_ones(tmp_path):
 
 
 def test_only_the_lead_controller_anticipates():
-    paper, lead = PController(), PController.anticipating()
+    paper, rate, lead = PController(), PController.rate_cascade(), PController.anticipating()
     near = _obs(est=38.5, rate=10.0)  # 1.5 mm to go, rising 10 mm/s
     assert paper.predict(near)[0][0] != -1.0  # the paper's pours on until it sees the target
+    assert rate.predict(near)[0][0] != -1.0
     assert lead.predict(near)[0][0] == -1.0  # ours stops early by 1 mm + 0.3 s x rate
 
 

@@ -282,7 +282,7 @@ def test_interrupted_run_resumes_to_the_same_rows(tmp_path):
     with pytest.raises(FileExistsError, match="--resume"):
         main("p-controller", "liquids", 1, 1, str(b), liquid_model="flow")
     with pytest.raises(ValueError, match="written by another run.*agent"):
-        main("p-controller:kh=0.9", "liquids", 1, 1, str(b), resume=True, liquid_model="flow")
+        main("p-controller:kp=0.001", "liquids", 1, 1, str(b), resume=True, liquid_model="flow")
     with pytest.raises(ValueError, match="written by another run.*liquid_model"):
         main("p-controller", "liquids", 1, 1, str(b), resume=True, liquid_model="particles")
     resumed = main("p-controller", "liquids", 1, 1, str(b), resume=True, liquid_model="flow")

@@ -293,7 +293,11 @@ def build_parser() -> argparse.ArgumentParser:
     rc.add_argument("--max-seconds", type=float, default=60.0, help="longest recording, s")
     rc.set_defaults(func=_record)
     t = sub.add_parser("tune", help="tune the P-controller's gains off the evaluation grid")
-    t.add_argument("--agent", default="p-controller", help="p-controller or p-controller-lead")
+    t.add_argument(
+        "--agent",
+        default="p-controller",
+        help="p-controller, p-controller-rate or p-controller-lead",
+    )
     t.add_argument("--liquid-model", default="flow", choices=["particles", "flow"])
     t.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="processes")
     t.add_argument("--out", default="p_controller.yml", help="where to write the gains")

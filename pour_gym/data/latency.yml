@@ -1,59 +1,91 @@
 # Written by `pour-gym tune --calibrate-latency --liquid-model flow --workers 2 --out runs/latency.yml`
 # (then copied here): the paper's controller tuned at each sensing latency (actuation 0.1 s) on the
-# tuning pours, and its mean signed error there. No latency in 0-0.5 s gives the paper's +2 mm for
-# opaque liquids (+0.14 to +0.24 mm at all of them), so `chosen` (the closest) is not made the env's
-# default: the default stays 0.2 s sensing + 0.1 s actuation (see README, Fidelity).
+# tuning pours, its mean signed error there, and the standard error of the opaque mean. `chosen` is
+# the smallest latency whose opaque over-pour is within one standard error of the paper's +2 mm:
+# 0.2 s, the env's default (SENSING_LATENCY_S; see README, Fidelity).
 chosen: &id001
-  sensing_latency_s: 0.4
+  sensing_latency_s: 0.2
   actuation_latency_s: 0.1
   gains:
-    kh: 0.3
-    kv: 0.01
-  score_mm: 2.225
-  opaque_signed_mm: 0.235
-  transparent_signed_mm: 4.033
+    kp: 0.0002
+    search_speed: 0.08
+  score_mm: 2.782
+  opaque_signed_mm: 1.65
+  opaque_signed_se_mm: 0.374
+  transparent_signed_mm: 3.915
+  mean_pour_s: 28.77
 candidates:
 - sensing_latency_s: 0.0
   actuation_latency_s: 0.1
   gains:
-    kh: 0.3
-    kv: 0.01
-  score_mm: 0.281
-  opaque_signed_mm: 0.185
-  transparent_signed_mm: 0.271
+    kp: 0.0005
+    search_speed: 0.08
+  score_mm: 1.898
+  opaque_signed_mm: 1.28
+  opaque_signed_se_mm: 0.344
+  transparent_signed_mm: 2.517
+  mean_pour_s: 27.2
 - sensing_latency_s: 0.1
   actuation_latency_s: 0.1
   gains:
-    kh: 0.3
-    kv: 0.02
-  score_mm: 0.598
-  opaque_signed_mm: 0.14
-  transparent_signed_mm: 0.876
-- sensing_latency_s: 0.2
-  actuation_latency_s: 0.1
-  gains:
-    kh: 0.3
-    kv: 0.02
-  score_mm: 1.126
-  opaque_signed_mm: 0.15
-  transparent_signed_mm: 2.102
+    kp: 0.0002
+    search_speed: 0.08
+  score_mm: 2.244
+  opaque_signed_mm: 1.242
+  opaque_signed_se_mm: 0.165
+  transparent_signed_mm: 3.245
+  mean_pour_s: 29.47
+- *id001
 - sensing_latency_s: 0.3
   actuation_latency_s: 0.1
   gains:
-    kh: 0.3
-    kv: 0.02
-  score_mm: 1.57
-  opaque_signed_mm: 0.135
-  transparent_signed_mm: 2.944
-- *id001
+    kp: 0.0002
+    search_speed: 0.08
+  score_mm: 3.418
+  opaque_signed_mm: 1.596
+  opaque_signed_se_mm: 0.35
+  transparent_signed_mm: 5.241
+  mean_pour_s: 28.14
+- sensing_latency_s: 0.4
+  actuation_latency_s: 0.1
+  gains:
+    kp: 0.0002
+    search_speed: 0.08
+  score_mm: 4.273
+  opaque_signed_mm: 2.258
+  opaque_signed_se_mm: 0.385
+  transparent_signed_mm: 6.289
+  mean_pour_s: 27.54
 - sensing_latency_s: 0.5
   actuation_latency_s: 0.1
   gains:
-    kh: 0.3
-    kv: 0.02
-  score_mm: 2.698
-  opaque_signed_mm: 0.165
-  transparent_signed_mm: 5.229
+    kp: 0.0002
+    search_speed: 0.08
+  score_mm: 4.893
+  opaque_signed_mm: 2.778
+  opaque_signed_se_mm: 0.599
+  transparent_signed_mm: 7.009
+  mean_pour_s: 26.98
+- sensing_latency_s: 0.6
+  actuation_latency_s: 0.1
+  gains:
+    kp: 0.0002
+    search_speed: 0.08
+  score_mm: 5.772
+  opaque_signed_mm: 3.302
+  opaque_signed_se_mm: 0.793
+  transparent_signed_mm: 8.242
+  mean_pour_s: 26.64
+- sensing_latency_s: 0.8
+  actuation_latency_s: 0.1
+  gains:
+    kp: 0.0002
+    search_speed: 0.08
+  score_mm: 8.377
+  opaque_signed_mm: 5.048
+  opaque_signed_se_mm: 1.152
+  transparent_signed_mm: 11.706
+  mean_pour_s: 26.12
 target_opaque_signed_mm: 2.0
 conditions:
 - - water
@@ -106,4 +138,4 @@ conditions:
   - blue
   - 475.0
   - 55.0
-command: pour-gym tune --calibrate-latency --liquid-model flow --workers 2 --out runs/latency.yml
+command: pour-gym tune --calibrate-latency --liquid-model flow
