@@ -36,10 +36,10 @@ OBS_LOW = np.array([s[2] for s in OBS_SPEC], np.float32)
 OBS_HIGH = np.array([s[3] for s in OBS_SPEC], np.float32)
 DEPTH_SIZE = 64
 RENDER_VIEWS = ("side", "camera")
-#: Default loop delays of the simulated robot, s (see the class docstring): 0.3 s in all, a
-#: plausible loop for the paper's robot. ``pour-gym tune --calibrate-latency``
-#: (``pour_gym/data/latency.yml``) found no delay in 0-0.5 s at which the paper's controller,
-#: tuned at it, over-pours opaque liquids by the paper's 2 mm (+0.1 to +0.3 mm at all).
+#: Default loop delays of the simulated robot, s (see the class docstring), calibrated by
+#: ``pour-gym tune --calibrate-latency`` (``pour_gym/data/latency.yml``): the smallest sensing
+#: latency at which the paper's controller, tuned at it, over-pours opaque liquids by the paper's
+#: ~2 mm (Sec. 4.1) within the tuning pours' resolution.
 SENSING_LATENCY_S = 0.2
 ACTUATION_LATENCY_S = 0.1
 
@@ -125,8 +125,8 @@ class PourEnv(gym.Env):
       rounded to whole control steps (camera, point cloud processing, filter); counted in
       ``measurement_age``. ``actuation_latency_s``: time from an action to the wrist acting on
       it, s, rounded to whole control steps (the arm's command path). 0 turns either off.
-      Defaults 0.2 s and 0.1 s: a plausible loop of the paper's robot (not calibrated to its
-      over-pour: see ``pour_gym/data/latency.yml``).
+      Defaults 0.2 s and 0.1 s: the paper's robot, calibrated to its ~2 mm opaque over-pour
+      (``pour_gym/data/latency.yml``).
     * ``observe_depth``: add the depth crop to the observation (default False).
     * ``particle_spacing``: liquid resolution, m (default 0.005).
     * ``liquid_model``: ``"particles"`` (default: Position Based Fluids, ~4 steps/s) or

@@ -178,3 +178,45 @@ def test_numpy_actor_is_the_models_deterministic_action():
     np.testing.assert_allclose(fast, ref, atol=1e-5)
     np.testing.assert_allclose(batch, ref, atol=1e-5)
     assert np.ptp(ref) > 0.1  # the actions vary: a real comparison
+
+
+def test_latency_choice_is_the_smallest_within_one_standard_error():
+    from pour_gym.commands.tune import _choose
+
+    def row(lat, mm, se):
+        return {"sensing_latency_s": lat, "opaque_signed_mm": mm, "opaque_signed_se_mm": se}
+
+    rows = [row(0.0, 1.2, 0.3), row(0.2, 1.75, 0.3), row(0.4, 2.05, 0.3), row(0.6, 2.9, 0.3)]
+    assert _choose(rows)["sensing_latency_s"] == 0.2  # 0.4 is closer, 0.2 is within 1 se
+    tight = [row(0.0, 1.2, 0.05), row(0.2, 1.75, 0.05), row(0.4, 2.3, 0.05)]
+    assert _choose(tight)["sensing_latency_s"] == 0.2  # none within: the closest (0.25 mm off)
+
+
+def test_tuning_ranks_slow_gains_after_the_ones_within_the_pour_time(monkeypatch):
+    """Gains whose tuning pours crawl past MAX_MEAN_POUR_S lose to any that finish in time."""
+    from pour_gym.commands import tune
+
+    def fake_job(args):
+        agent, gains, spec, liquid_model, env_kwargs = args
+        slow = gains["kp"] < 0.001  # the slow gains are the more accurate ones
+        row = {"abs_error_mm": 0.5 if slow else 2.0, "spill_ml": 0.0, "error_mm": 1.0}
+        return gains, spec, {**row, "duration_s": 45.0 if slow else 20.0}
+
+    class Pool:
+        def __init__(self, n):
+            pass
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *a):
+            return False
+
+        def imap_unordered(self, fn, jobs):
+            return map(fake_job, jobs)
+
+    monkeypatch.setattr(tune.mp, "get_context", lambda _: type("C", (), {"Pool": Pool}))
+    ranked, signed, mean_time = tune._tune("p-controller", {"kp": [0.0005, 0.002]}, 1, "flow")
+    best = dict(ranked[0][0])
+    assert best == {"kp": 0.002} and mean_time[ranked[0][0]] == 20.0
+    assert signed[(ranked[0][0], "opaque", "se")] == 0.0
