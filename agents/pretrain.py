@@ -1,13 +1,13 @@
 """Behaviour cloning of a teacher agent into a fresh PPO policy, before PPO trains it.
 
-``pour-gym train --pretrain p-controller`` starts PPO from a policy that already pours: the
+``pour-gym train --pretrain p-controller-rate`` starts PPO from a policy that already pours: the
 teacher (any :func:`agents.loader.load_agent` spec) runs whole episodes in the training env,
 the policy's mean action is fitted to the teacher's actions (mean squared error), its value
 function to the episodes' discounted returns, the observation normalisation to the collected
 observations, and the action noise is set to ``log_std`` so that PPO explores around the
 teacher instead of drowning it. Then DAgger rounds: the clone acts, the teacher labels the
 states it visits, and the clone is refitted on everything; and the teacher's memory of its stop
-is read from the observation (:class:`ObservedLatch`). Both matter here: the paper's controller
+is read from the observation (:class:`ObservedLatch`). Both matter here: each baseline
 latches its stop ("target reached -> rotate back", kept even when the next noisy height reads
 below the target again), which a memoryless policy sees only as an average of "tilt on" and
 "rotate back" near the target; cloned from the teacher's own episodes alone it hovers there

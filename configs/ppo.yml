@@ -2,7 +2,7 @@
 # `pour-gym train` and, unmodified, by
 #   python -m rl_zoo3.train --algo ppo --env Pour-v0 --gym-packages pour_gym --conf-file configs/ppo.yml
 # Trained on the fast flow liquid; evaluate on either liquid. The small learning rate and
-# target_kl are for fine-tuning a pretrained policy (`pour-gym train --pretrain p-controller`,
+# target_kl are for fine-tuning a pretrained policy (`pour-gym train --pretrain p-controller-rate`,
 # which also sets the action noise to exp(-3)); log_std_init is what a run from scratch uses.
 # gamma 0.995: a pour lasts 150-300 steps; at 0.99 its end (the error) is discounted to
 # 0.05-0.2 from its start and PPO learned to pour fast rather than to the target (held-out

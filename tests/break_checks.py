@@ -203,6 +203,50 @@ BREAKS = [
         "400 ml water, small_opening bottle",
         "tests/test_bench.py",
     ),
+    (
+        "the dense neighbour grid lists the hashed list's neighbours",
+        "pour_gym/liquid/pbf_kernels.py",
+        "        z1 = min(cz + 1, nz - 1)",
+        "        z1 = min(cz, nz - 1)",
+        "tests/test_liquid.py -k dense_neighbour",
+    ),
+    (
+        "the iterations' wall-test skip changes nothing",
+        "pour_gym/liquid/pbf_kernels.py",
+        "                    if ex * ex + ey * ey + ez * ez < far_margin2:",
+        "                    if True:",
+        "tests/test_liquid.py -k wall_test_skip",
+    ),
+    (
+        "the refracted ray leaves the wall where a bisection finds it",
+        "pour_gym/sensing/liquid_kernels.py",
+        "                    best = r",
+        "                    best = r * 1.001",
+        "tests/test_sensing.py -k wall_hit",
+    ),
+    (
+        "the paper's controller never turns back before the target",
+        "agents/p_controller.py",
+        "        return self.kp * remaining",
+        "        return self.kp * remaining - 0.01 * rate",
+        "tests/test_agents.py -k never_turns_back",
+    ),
+    (
+        "the latency is the smallest within one standard error of +2 mm",
+        "pour_gym/commands/tune.py",
+        '        if abs(r["opaque_signed_mm"] - PAPER_OPAQUE_OVERPOUR_MM) '
+        '<= r["opaque_signed_se_mm"]:',
+        "        if False:",
+        "tests/test_agents.py -k latency_choice",
+    ),
+    (
+        "tuning ranks gains that crawl after the ones within the pour time",
+        "pour_gym/commands/tune.py",
+        "        scores.items(), key=lambda kv: "
+        "(mean_time[kv[0]] > MAX_MEAN_POUR_S, np.mean(kv[1]))",
+        "        scores.items(), key=lambda kv: np.mean(kv[1])",
+        "tests/test_agents.py -k slow_gains",
+    ),
 ]
 
 

@@ -188,3 +188,49 @@ def test_region_labels_match_an_independent_geometric_test_mid_pour():
 def _rho_z(pose, pts):
     loc = pose.inverse_apply(pts)
     return np.hypot(loc[:, 0], loc[:, 1]), loc[:, 2]
+
+
+def _mid_pour(config=None, steps=12):
+    from pour_gym.world.world import WorldConfig
+
+    world = PourWorld("water", "small_opening", "patterned", WorldConfig(pbf=config or PBFConfig()))
+    world.reset(350.0)
+    for _ in range(steps):
+        world.step(1.0)  # a stream on its way, liquid in both containers soon
+    return world
+
+
+def test_dense_neighbour_grid_lists_what_the_hashed_cell_list_does():
+    """Same neighbours in the same order (the solver's sums then add up in the same order)."""
+    from pour_gym.liquid import pbf_kernels as K
+
+    world = _mid_pour()
+    liq = world.liquid
+    x = liq.positions()
+    x[5] += [3.0, 0.0, 0.0]  # a droplet far away: the box is too large, the hashed list runs
+    for pts in (liq.positions(), x):
+        act = np.arange(len(pts), dtype=np.int64)
+        size = 1 << int(np.ceil(np.log2(2 * len(pts))))
+        lists = []
+        for build in (K._build_neighbours, K._build_neighbours_hashed):
+            nb = np.zeros((len(pts), K.MAX_NEIGHBOURS), np.int64)
+            nbc = np.zeros(len(pts), np.int64)
+            ints = (np.empty(len(pts), np.int64) for _ in range(3))
+            scratch = (np.zeros(size + 1, np.int64), *ints)
+            build(pts, act, len(act), liq.h, size, nb, nbc, *scratch)
+            lists.append([tuple(nb[i, : nbc[i]]) for i in range(len(pts))])
+        assert lists[0] == lists[1]
+        assert np.mean([len(n) for n in lists[0]]) > 10
+    world.close()
+
+
+def test_wall_test_skip_changes_nothing():
+    """Particles out of the walls' reach skip the iterations' wall tests: the pour is the same
+    to the bit as with every test run (wall_skip_margin=0)."""
+    runs = []
+    for margin in (1.0, 0.0):
+        world = _mid_pour(PBFConfig(wall_skip_margin=margin), steps=20)
+        runs.append((world.liquid.positions(), world.volumes()))
+        world.close()
+    assert np.array_equal(runs[0][0], runs[1][0])
+    assert runs[0][1] == runs[1][1] and runs[0][1].cup_ml > 0

@@ -48,6 +48,10 @@ class PBFConfig:
             calibrated to 3, which gives olive oil 1.4-1.6x the water pour time (water's wall
             shear stays negligible).
         settle_time: Simulated time the initial lattice settles at reset, s.
+        wall_skip_margin: A particle found farther than its wall reach plus this margin (in
+            particle radii, spacing / 2) from both containers skips the solver iterations' wall
+            tests while it moves less than the margin: their outcome is then known, so the
+            pour is the same to the bit, only faster. 0 runs every test.
     """
 
     spacing: float = 0.005
@@ -63,6 +67,7 @@ class PBFConfig:
     wall_weight: float = 1.0
     wall_shear_scale: float = 3.0
     settle_time: float = 0.4
+    wall_skip_margin: float = 1.0
 
     def __post_init__(self) -> None:
         if not 0.002 <= self.spacing <= 0.02:
@@ -77,6 +82,8 @@ class PBFConfig:
             raise ValueError(f"omega must be in (0, 1.5], got {self.omega}")
         if self.cohesion > 0:
             raise ValueError(f"cohesion must be <= 0, got {self.cohesion}")
+        if self.wall_skip_margin < 0:
+            raise ValueError(f"wall_skip_margin must be >= 0, got {self.wall_skip_margin}")
 
 
 def _pack_containers(bottle: Container, cup: Container):
@@ -341,6 +348,7 @@ class ParticleLiquid(LiquidModel):
                 cfg.omega,
                 cfg.wall_weight,
                 self._wall_visc,
+                cfg.wall_skip_margin,
                 *self._pack,
                 *self._scratch,
             )

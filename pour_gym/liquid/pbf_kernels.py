@@ -508,6 +508,7 @@ def advance(
     omega,
     wall_w,
     wall_visc,
+    skip_margin,
     prof_z,
     prof_r,
     nprof,
@@ -536,6 +537,7 @@ def advance(
         dt: substep, s. gravity: (3,) m/s^2. h: kernel radius, m. spacing: rest spacing, m.
         rho0: rest number density of the lattice, 1/m^3. eps: constraint relaxation.
         iters: solver iterations per substep. visc: XSPH/wall viscosity fraction per substep.
+        skip_margin: margin of the wall-test skip, particle radii (0: no skip).
         vmax: speed limit, m/s. domain: half-size of the scene box, m.
         The remaining arrays are scratch space sized by the caller.
     """
@@ -557,7 +559,7 @@ def advance(
     codes = np.empty(n, np.int64)
     far = np.zeros(n, np.bool_)
     p0 = np.empty((n, 3))
-    far_margin = rp
+    far_margin = skip_margin * rp
     far_margin2 = far_margin * far_margin
     far_reach = 2.5 * rp + far_margin  # _collide's reach plus the margin
     n_steps = Rs.shape[0] - 1

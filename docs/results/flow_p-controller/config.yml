@@ -82,9 +82,9 @@ args:
   agent: p-controller
   experiment: all
   pours: null
-  workers: 1
+  workers: 2
   out: runs/flow_p-controller
   liquid_model: flow
   resume: false
   backend: local
-wall_s: 109.3
+wall_s: 50.8
