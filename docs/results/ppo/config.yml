@@ -20,11 +20,11 @@ hyperparams:
   policy_kwargs: dict(net_arch=[128, 128], log_std_init=0.0)
 config_file: configs/ppo.yml
 args:
-  timesteps: 300000
+  timesteps: 200000
   workers: 2
   seed: 0
   liquid_model: flow
-  eval_freq: 30000
+  eval_freq: 20000
 eval_tasks:
 - - water
   - small_opening
@@ -139,13 +139,13 @@ eval_tasks:
   - 0.0
   - 9016
 pretrain:
-  teacher: p-controller
+  teacher: p-controller-rate
   epochs: 300
   dagger_rounds: 2
   log_std: -3.0
-  episodes: 200
-  steps: 55061
-  teacher_mean_abs_error_mm: 2.17999
-  student_mean_abs_error_mm: 1.89849
-  action_mse: 0.0014
-  value_mse: 4.63693
+  episodes: 500
+  steps: 132558
+  teacher_mean_abs_error_mm: 2.02851
+  student_mean_abs_error_mm: 2.35586
+  action_mse: 0.00134
+  value_mse: 6.56828
