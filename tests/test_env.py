@@ -349,13 +349,13 @@ def _fixed_env(**kw):
 
 
 def test_reward_terms_success_and_episode_ends():
-    # A careful P-controller pour: success, the terminal formula on the final error.
+    # A careful pour (our rate cascade): success, the terminal formula on the final error.
     from agents.p_controller import PController
     from pour_gym.task import FAILURE_REWARD, REWARD_TERMS, TIME_PER_STEP
 
     env = _fixed_env()
     obs, first = env.reset(seed=0)
-    pc, st, done, total, terms = PController(), None, False, 0.0, []
+    pc, st, done, total, terms = PController.rate_cascade(), None, False, 0.0, []
     while not done:
         a, st = pc.predict(obs, st)
         obs, r, term, trunc, info = env.step(a)
