@@ -82,9 +82,9 @@ args:
   agent: ppo
   experiment: all
   pours: 1
-  workers: 1
+  workers: 2
   out: runs/particles_all1_ppo
   liquid_model: particles
   resume: false
   backend: local
-wall_s: 1975.1
+wall_s: 785.2
