@@ -204,8 +204,8 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument(
         "--agent",
         default="p-controller",
-        help="p-controller[:key=value,...], p-controller-lead[:...], ppo (the shipped policy) "
-        "or ppo:PATH",
+        help="p-controller[:key=value,...] (the paper's), p-controller-rate[:...], "
+        "p-controller-lead[:...], ppo (the shipped policy) or ppo:PATH",
     )
     e.add_argument(
         "--experiment", default="all", help="experiment name(s), comma-separated, or all"
@@ -261,7 +261,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--pretrain",
         metavar="AGENT",
         default=None,
-        help="clone this agent (as for evaluate, e.g. p-controller) before PPO starts",
+        help="clone this agent (as for evaluate, e.g. p-controller-rate) before PPO starts",
     )
     tr.add_argument(
         "--pretrain-episodes",
