@@ -8,8 +8,9 @@ section; copying it over ``agents/p_controller.yml`` makes the gains the default
 
 Only gains whose tuning pours last at most :data:`MAX_MEAN_POUR_S` on average compete (the
 others rank after them): scored on accuracy alone, any controller whose stop comes late learns to
-crawl (the paper's controller at the grid's smallest gains pours for 45-60 s and runs into the
-episode's 60 s limit on the grid), which no robot's operator would accept.
+crawl (the paper's controller at kp 0.0002 with a 0.05 rad/s search pours for 45-60 s, and with
+those gains its grid pours of milk to 60 mm ran into the episode's 60 s limit), which no robot's
+operator would accept.
 """
 
 from __future__ import annotations
