@@ -315,6 +315,22 @@ def _cell_code(ix, iy, iz):
 
 
 @njit(cache=True)
+def _bucket(keys, act_idx, n_act, start, cell_items):
+    """Counting sort of the active particles by cell: ``start`` (zeroed, one more entry than
+    cells) gets each cell's first slot, ``cell_items[slot]`` the particle index, stable in
+    particle order within a cell."""
+    for a in range(n_act):
+        start[keys[a] + 1] += 1
+    for c in range(start.shape[0] - 1):
+        start[c + 1] += start[c]
+    fill = start[:-1].copy()
+    for a in range(n_act):
+        c = keys[a]
+        cell_items[fill[c]] = act_idx[a]
+        fill[c] += 1
+
+
+@njit(cache=True)
 def _build_neighbours_hashed(
     p, act_idx, n_act, h, table_size, nb, nbc, cell_start, cell_items, keys, codes
 ):
@@ -326,17 +342,9 @@ def _build_neighbours_hashed(
         ix = int(math.floor(p[i, 0] * inv))
         iy = int(math.floor(p[i, 1] * inv))
         iz = int(math.floor(p[i, 2] * inv))
-        k = _hash(ix, iy, iz, mask)
-        keys[a] = k
+        keys[a] = _hash(ix, iy, iz, mask)
         codes[i] = _cell_code(ix, iy, iz)
-        cell_start[k + 1] += 1
-    for k in range(table_size):
-        cell_start[k + 1] += cell_start[k]
-    fill = cell_start[:-1].copy()
-    for a in range(n_act):
-        k = keys[a]
-        cell_items[fill[k]] = act_idx[a]
-        fill[k] += 1
+    _bucket(keys, act_idx, n_act, cell_start, cell_items)
     h2 = h * h
     cap = nb.shape[1]
     for a in range(n_act):
@@ -405,17 +413,8 @@ def _build_neighbours(
         ix = int(math.floor(p[i, 0] * inv)) - lo[0]
         iy = int(math.floor(p[i, 1] * inv)) - lo[1]
         iz = int(math.floor(p[i, 2] * inv)) - lo[2]
-        c = (ix * ny + iy) * nz + iz
-        keys[a] = c
-        start[c + 1] += 1
-    for c in range(ncell):
-        start[c + 1] += start[c]
-    fill = start[:-1].copy()
-    # Sorted by cell, stable in particle order: cell_items[slot] = particle index.
-    for a in range(n_act):
-        c = keys[a]
-        cell_items[fill[c]] = act_idx[a]
-        fill[c] += 1
+        keys[a] = (ix * ny + iy) * nz + iz
+    _bucket(keys, act_idx, n_act, start, cell_items)
     sp = np.empty((n_act, 3))
     for m in range(n_act):
         j = cell_items[m]
