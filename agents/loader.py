@@ -24,6 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
+from pour_gym.env import OBS_SPEC
+
 SHIPPED_PPO = Path(__file__).resolve().parent / "ppo" / "Pour-v0.zip"
 AGENTS = ("p-controller", "p-controller-rate", "p-controller-lead", "ppo", "ppo:PATH")
 
@@ -139,7 +141,51 @@ def load_sb3(path: str | Path) -> SB3Agent:
         with open(stats_path, "rb") as fh:
             vecnorm = pickle.load(fh)
         vecnorm.training = False
-    return SB3Agent(model, vecnorm)
+    agent = SB3Agent(model, vecnorm)
+    n_obs = len(OBS_SPEC)
+    shape = getattr(model.observation_space, "shape", None)
+    if shape == (n_obs + 1,):
+        return _residual(agent, model_path)
+    if shape is not None and shape != (n_obs,):
+        raise ValueError(
+            f"{model_path}: observations of shape {shape}; Pour-v0 policies take ({n_obs},) "
+            f"or, residual on a baseline, ({n_obs + 1},)"
+        )
+    return agent
+
+
+def _residual(agent: SB3Agent, model_path: Path):
+    """A residual policy (observations of 10) with the baseline named beside it."""
+    import json
+
+    from agents.residual import ResidualAgent
+
+    folder = model_path.parent
+    cands = [
+        folder / f"{model_path.stem}.residual.json",
+        folder / "residual.json",
+        folder.parent / "residual.json",
+    ]
+    found = next((c for c in cands if c.is_file()), None)
+    zoo = folder / "Pour-v0" / "config.yml"  # an rl-zoo3 log folder's saved hyperparameters
+    if found is not None:
+        kw = json.loads(found.read_text())
+    elif zoo.is_file():
+        import yaml
+
+        from agents.residual import wrapper_spec
+
+        # rl-zoo3 writes an OrderedDict with yaml.dump and reads it back the same way.
+        spec = wrapper_spec(dict(yaml.load(zoo.read_text(), Loader=yaml.UnsafeLoader)))
+        if spec is None:
+            raise ValueError(f"{model_path}: 10 observations but {zoo} names no env_wrapper")
+        kw = spec[1]
+    else:
+        raise ValueError(
+            f"{model_path} is a residual policy (10 observations) but no residual.json "
+            f"(its baseline and scale) lies beside it"
+        )
+    return ResidualAgent(agent, kw.get("base", "p-controller-rate"), kw.get("scale", 0.3))
 
 
 def load_agent(spec: str):

@@ -28,8 +28,10 @@ import yaml
 
 ALGOS = ("ppo",)
 CONFIG_KEYS = ("policy", "n_timesteps", "n_envs")
-ZOO_KEYS = ("n_envs", "n_timesteps", "normalize", "env_kwargs", "policy")
+ZOO_KEYS = ("n_envs", "n_timesteps", "normalize", "env_kwargs", "policy", "env_wrapper")
 ENV_ID = "Pour-v0"
+#: Beside a residual policy's zip: the kwargs of its :class:`agents.residual.ResidualAction`.
+RESIDUAL_FILE = "residual.json"
 #: Held-out evaluation tasks: (liquid, bottle, cup, initial volume ml, target mm, pre-fill mm,
 #: seed). Volumes and targets lie between the paper's grid values, and none is a tuning pour.
 EVAL_TASKS = (
@@ -49,6 +51,24 @@ EVAL_TASKS = (
     ("water", "small_opening", "blue", 475.0, 55.0, 27.5, 9014),
     ("milk", "small_opening", "blue", 325.0, 25.0, 12.5, 9015),
     ("olive_oil", "wide_opening", "blue", 275.0, 35.0, 0.0, 9016),
+    # Low targets with transparent liquids in empty cups, where the camera first sees the
+    # liquid centimetres deep, and more of the rest.
+    ("water", "small_opening", "text", 375.0, 25.0, 0.0, 9017),
+    ("carbonated_water", "small_opening", "blue", 475.0, 25.0, 0.0, 9018),
+    ("water", "wide_opening", "blue", 275.0, 25.0, 0.0, 9019),
+    ("olive_oil", "small_opening", "text", 425.0, 25.0, 0.0, 9020),
+    ("water", "small_opening", "patterned", 325.0, 25.0, 0.0, 9021),
+    ("carbonated_water", "wide_opening", "text", 425.0, 35.0, 0.0, 9022),
+    ("water", "small_opening", "blue", 425.0, 35.0, 0.0, 9023),
+    ("orange_juice", "small_opening", "text", 325.0, 25.0, 0.0, 9024),
+    ("milk", "small_opening", "blue", 475.0, 65.0, 0.0, 9025),
+    ("water", "wide_opening", "text", 475.0, 45.0, 17.5, 9026),
+    ("olive_oil", "small_opening", "blue", 375.0, 45.0, 0.0, 9027),
+    ("carbonated_water", "small_opening", "patterned", 425.0, 55.0, 0.0, 9028),
+    ("orange_juice", "wide_opening", "patterned", 375.0, 35.0, 12.5, 9029),
+    ("water", "small_opening", "blue", 475.0, 65.0, 0.0, 9030),
+    ("milk", "wide_opening", "patterned", 425.0, 55.0, 0.0, 9031),
+    ("olive_oil", "wide_opening", "text", 475.0, 65.0, 22.5, 9032),
 )
 PROGRESS_COLUMNS = (
     "timesteps",
@@ -95,22 +115,50 @@ def ppo_kwargs(cfg: dict) -> dict:
     return kw
 
 
-def make_env(liquid_model: str, n_envs: int, seed: int, env_kwargs: dict | None = None):
-    """The vector env: subprocesses for several workers, in-process for one (deterministic)."""
+def make_env(
+    liquid_model: str,
+    n_envs: int,
+    seed: int,
+    env_kwargs: dict | None = None,
+    residual: dict | None = None,
+):
+    """The vector env: subprocesses for several workers, in-process for one (deterministic);
+    each env wrapped in :class:`agents.residual.ResidualAction` when ``residual`` (its kwargs)
+    is given."""
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     kwargs = {**(env_kwargs or {}), "liquid_model": liquid_model}
     cls = SubprocVecEnv if n_envs > 1 else DummyVecEnv
     return make_vec_env(
-        f"pour_gym:{ENV_ID}", n_envs=n_envs, seed=seed, vec_env_cls=cls, env_kwargs=kwargs
+        f"pour_gym:{ENV_ID}",
+        n_envs=n_envs,
+        seed=seed,
+        vec_env_cls=cls,
+        env_kwargs=kwargs,
+        wrapper_class=None if residual is None else _residual_wrapper,
+        wrapper_kwargs=residual,
     )
 
 
+def _residual_wrapper(env, **kwargs):
+    from agents.residual import ResidualAction
+
+    return ResidualAction(env, **kwargs)
+
+
 def evaluate_policy_on_tasks(
-    model, vecnorm, liquid_model: str, env_kwargs: dict | None = None, tasks=EVAL_TASKS
+    model,
+    vecnorm,
+    liquid_model: str,
+    env_kwargs: dict | None = None,
+    tasks=EVAL_TASKS,
+    residual: dict | None = None,
 ) -> dict:
-    """Deterministic episodes on fixed tasks: mean abs height error (mm), spill (ml), success."""
+    """Deterministic episodes on fixed tasks: mean abs height error (mm), spill (ml), success.
+
+    ``residual``: the kwargs of :class:`agents.residual.ResidualAction` the model acts in.
+    """
     import gymnasium as gym
 
     import pour_gym  # noqa: F401
@@ -118,6 +166,8 @@ def evaluate_policy_on_tasks(
     errs, spills, succ = [], [], []
     kwargs = {**(env_kwargs or {}), "liquid_model": liquid_model}
     env = gym.make(ENV_ID, **kwargs)
+    if residual is not None:
+        env = _residual_wrapper(env, **residual)
     for liquid, bottle, cup, vol, tgt, pre, seed in tasks:
         obs, info = env.reset(
             seed=seed,
@@ -156,6 +206,7 @@ def _callback(
     env_kwargs: dict,
     t_offset: float,
     eval_tasks,
+    residual: dict | None = None,
 ):
     from stable_baselines3.common.callbacks import BaseCallback
     from tqdm import tqdm
@@ -189,7 +240,7 @@ def _callback(
         def evaluate(self) -> None:
             vecnorm = self.model.get_vec_normalize_env()
             res = evaluate_policy_on_tasks(
-                self.model, vecnorm, liquid_model, env_kwargs, eval_tasks
+                self.model, vecnorm, liquid_model, env_kwargs, eval_tasks, residual
             )
             row = {
                 "timesteps": self.num_timesteps,
@@ -210,6 +261,42 @@ def _callback(
             self.bar.close()
 
     return Progress()
+
+
+def _actor_parameters(policy):
+    """The parameters of the action distribution of an SB3 actor-critic policy."""
+    params = [*policy.action_net.parameters(), policy.log_std]
+    if not policy.share_features_extractor:
+        params += list(policy.pi_features_extractor.parameters())
+    params += list(policy.mlp_extractor.policy_net.parameters())
+    return params
+
+
+def _CriticWarmup(until: int):
+    """A callback that freezes the policy's action distribution until ``until`` timesteps.
+
+    Frozen parameters get no gradient, so Adam leaves them as they are while the value
+    function fits the returns; the policy (and its exploration noise) is released at the
+    first rollout that ends past ``until``.
+    """
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class CriticWarmup(BaseCallback):
+        def _set(self, trainable: bool) -> None:
+            for p in _actor_parameters(self.model.policy):
+                p.requires_grad_(trainable)
+
+        def _on_training_start(self) -> None:
+            self._set(self.num_timesteps >= until)
+
+        def _on_rollout_end(self) -> None:
+            if self.num_timesteps >= until:
+                self._set(True)
+
+        def _on_step(self) -> bool:
+            return True
+
+    return CriticWarmup()
 
 
 def write_progress(out: Path, row: dict) -> None:
@@ -291,6 +378,7 @@ def train(
     pretrain: str | None = None,
     pretrain_episodes: int | None = None,
     init: str | Path | None = None,
+    critic_warmup: int = 0,
 ):
     """Train (or resume) a policy; returns the model. See the module docstring for the outputs.
 
@@ -313,6 +401,10 @@ def train(
         init: Start from this stable-baselines3 PPO zip (or run folder; its weights and
             observation statistics, e.g. a shipped policy) instead of a new policy; the
             config's hyperparameters apply from there.
+        critic_warmup: Timesteps at the start during which only the value function learns
+            (the policy's weights and noise frozen): PPO's first updates otherwise follow the
+            advantages of an untrained critic, and move a policy that already pours (a residual
+            one, or a pretrained one) away from it.
 
     Raises:
         ValueError: on an unknown algorithm, a bad config, or bad numbers.
@@ -357,13 +449,27 @@ def train(
         from agents.loader import load_agent
 
         teacher = load_agent(pretrain)  # bad specs fail before anything is written
+    if int(critic_warmup) < 0:
+        raise ValueError(f"--critic-warmup must be >= 0, got {critic_warmup}")
     n_demo = int(pretrain_episodes) if pretrain_episodes is not None else None
     if n_demo is not None and n_demo < 1:
         raise ValueError(f"--pretrain-episodes must be >= 1, got {pretrain_episodes}")
+    from agents.residual import wrapper_spec
+
+    wrapped = wrapper_spec(cfg)
+    residual = None if wrapped is None else wrapped[1]
+    if residual is not None and teacher is not None:
+        raise ValueError(
+            "--pretrain clones a teacher into a plain policy: not with a residual env_wrapper"
+        )
+    if residual is not None:
+        from agents.loader import load_agent
+
+        load_agent(residual.get("base", "p-controller-rate"))  # a bad base fails here
     out.mkdir(parents=True, exist_ok=True)
     normalize = _parse(cfg.get("normalize", False))
     eval_freq = eval_freq or max(2048, total // 10)
-    venv = make_env(liquid_model, n_envs, seed, env_kwargs)
+    venv = make_env(liquid_model, n_envs, seed, env_kwargs, residual)
     t_offset = 0.0
     if resume:
         state = json.loads(latest.read_text())
@@ -396,6 +502,7 @@ def train(
                 "seed": seed,
                 "liquid_model": liquid_model,
                 "eval_freq": eval_freq,
+                "critic_warmup": int(critic_warmup),
             },
             "eval_tasks": [list(t) for t in eval_tasks],
         }
@@ -405,7 +512,7 @@ def train(
                 venv.obs_rms = start.vecnormalize.obs_rms
             used["init"] = str(init)
             res = evaluate_policy_on_tasks(
-                model, model.get_vec_normalize_env(), liquid_model, env_kwargs, eval_tasks
+                model, model.get_vec_normalize_env(), liquid_model, env_kwargs, eval_tasks, residual
             )
             write_progress(out, {"timesteps": 0, "wall_s": 0.0, **res})
             print(
@@ -443,15 +550,27 @@ def train(
                 f"{res['eval_success_rate']:.0%}",
                 flush=True,
             )
+        if residual is not None:
+            # The untrained residual policy is its baseline: the curve starts there.
+            res = evaluate_policy_on_tasks(
+                model, model.get_vec_normalize_env(), liquid_model, env_kwargs, eval_tasks, residual
+            )
+            write_progress(out, {"timesteps": 0, "wall_s": 0.0, **res})
         (out / "config.yml").write_text(yaml.safe_dump(used, sort_keys=False))
+    if residual is not None:
+        # What the loader needs to replay the policy on its baseline (agents.loader.load_sb3).
+        (out / "checkpoints").mkdir(exist_ok=True)
+        for folder in (out, out / "checkpoints"):
+            (folder / RESIDUAL_FILE).write_text(json.dumps(residual, sort_keys=True) + "\n")
     command = " ".join(["pour-gym", *sys.argv[1:]]) if sys.argv[1:] else "pour-gym train"
     with open(out / "command.txt", "a") as fh:
         fh.write(command + "\n")
-    cb = _callback(out, total, eval_freq, liquid_model, env_kwargs, t_offset, eval_tasks)
+    cb = _callback(out, total, eval_freq, liquid_model, env_kwargs, t_offset, eval_tasks, residual)
+    callbacks = [cb] if critic_warmup <= 0 else [_CriticWarmup(int(critic_warmup)), cb]
     remaining = total - model.num_timesteps
     try:
         if remaining > 0:
-            model.learn(remaining, callback=cb, reset_num_timesteps=False)
+            model.learn(remaining, callback=callbacks, reset_num_timesteps=False)
             if cb.last_eval != model.num_timesteps:
                 cb.evaluate()  # the final policy's row (and checkpoint)
     finally:

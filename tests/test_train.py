@@ -106,6 +106,42 @@ def test_train_init_starts_from_a_policy(tmp_path):
         train(cfg, tmp_path / "y", timesteps=256, init=tmp_path / "missing.zip")
 
 
+def test_critic_warmup_trains_only_the_value_function(tmp_path):
+    """During ``--critic-warmup`` the policy's action distribution stays as it was built (one
+    rollout or two of warm-up leave it the same, and the same seed without warm-up moves it)
+    while the value function learns."""
+    from agents.train import _actor_parameters
+
+    cfg = _small_config(tmp_path)
+
+    def run(name, steps, warmup):
+        model = train(
+            cfg,
+            tmp_path / name,
+            timesteps=steps,
+            workers=1,
+            seed=2,
+            eval_tasks=ONE_TASK,
+            critic_warmup=warmup,
+        )
+        frozen = {id(p) for p in _actor_parameters(model.policy)}
+        named = model.policy.named_parameters()
+        actor = {k for k, p in named if id(p) in frozen}
+        return {k: v.numpy().copy() for k, v in model.policy.state_dict().items()}, actor
+
+    one, actor = run("one", 256, 1024)
+    two, _ = run("two", 512, 1024)
+    plain, _ = run("plain", 512, 0)
+    assert {k.split(".")[0] for k in actor} >= {"action_net", "log_std", "mlp_extractor"}
+    assert not any(k.startswith("value_net") for k in actor)
+    for k in actor:
+        np.testing.assert_array_equal(one[k], two[k])
+    assert any(not np.array_equal(two[k], plain[k]) for k in actor)
+    assert any(not np.array_equal(one[k], two[k]) for k in one if k.startswith("value_net"))
+    with pytest.raises(ValueError, match="--critic-warmup must be >= 0"):
+        train(cfg, tmp_path / "bad", timesteps=256, critic_warmup=-1)
+
+
 def test_best_checkpoint_is_highest_success_then_lowest_error(tmp_path):
     from agents.train import best_checkpoint
 

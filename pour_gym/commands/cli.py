@@ -79,6 +79,7 @@ def _train(args: argparse.Namespace) -> int:
         pretrain=args.pretrain,
         pretrain_episodes=args.pretrain_episodes,
         init=args.init,
+        critic_warmup=args.critic_warmup,
     )
     print(f"wrote {args.out}/model.zip")
     return 0
@@ -274,6 +275,13 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="PATH",
         default=None,
         help="start from this SB3 PPO zip or run folder (e.g. agents/ppo/Pour-v0.zip)",
+    )
+    tr.add_argument(
+        "--critic-warmup",
+        type=int,
+        default=0,
+        metavar="N",
+        help="train only the value function for the first N timesteps (default 0)",
     )
     tr.set_defaults(func=_train)
     rc = sub.add_parser("record", help="one pour as a video: side view, depth crop, heights")

@@ -1,0 +1,168 @@
+"""Residual policies: a correction on a baseline controller, trained and replayed."""
+
+import json
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import yaml
+
+import pour_gym  # noqa: F401
+from agents.loader import load_agent
+from agents.residual import ResidualAction, ResidualAgent, wrapper_spec
+from agents.train import EVAL_TASKS, evaluate_policy_on_tasks, train
+
+CONFIG = Path(__file__).resolve().parent.parent / "configs" / "ppo.yml"
+
+TASK = EVAL_TASKS[16]  # water, text cup, 25 mm: where the baseline is least precise
+OPTIONS = dict(
+    zip(
+        (
+            "liquid",
+            "bottle",
+            "cup",
+            "initial_volume_ml",
+            "target_height_mm",
+            "initial_cup_height_mm",
+        ),
+        TASK[:6],
+        strict=True,
+    )
+)
+
+
+def _residual_config(tmp_path, scale=0.3):
+    cfg = yaml.safe_load(CONFIG.read_text())
+    entry = cfg["Pour-v0"]
+    entry.pop("env_wrapper", None)
+    entry.update({"n_steps": 256, "batch_size": 64, "n_epochs": 2})
+    entry["env_wrapper"] = [
+        {"agents.residual.ResidualAction": {"base": "p-controller-rate", "scale": scale}}
+    ]
+    path = tmp_path / "residual.yml"
+    path.write_text(yaml.safe_dump(cfg))
+    return path
+
+
+def _episode(env, act):
+    obs, _ = env.reset(seed=TASK[6], options=OPTIONS)
+    heights, done = [], False
+    while not done:
+        obs, _, term, trunc, info = env.step(act(obs))
+        heights.append(info["true_height_mm"])
+        done = term or trunc
+    return np.array(heights), obs
+
+
+class _Constant:
+    """A stand-in residual policy with one output."""
+
+    def __init__(self, value):
+        self.value = value
+        self.seen = []
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        self.seen.append(np.array(obs))
+        return np.full((len(obs), 1), self.value, np.float32), None
+
+
+def test_zero_residual_pours_exactly_as_the_baseline():
+    base = load_agent("p-controller-rate")
+    env = gym.make("Pour-v0", liquid_model="flow")
+    state = {"s": None, "start": True}
+
+    def baseline(obs):
+        a, state["s"] = base.predict(obs, state["s"], np.array([state["start"]]))
+        state["start"] = False
+        return a
+
+    ref, _ = _episode(env, baseline)
+    wrapped = ResidualAction(gym.make("Pour-v0", liquid_model="flow"), scale=0.3)
+    assert wrapped.observation_space.shape == (10,)
+    got, last = _episode(wrapped, lambda obs: np.zeros(1, np.float32))
+    np.testing.assert_array_equal(got, ref)
+    assert last.shape == (10,) and last[-1] == -1.0  # the baseline's rotate-back, observed
+    # The agent that replays a residual policy is the same pour.
+    agent = ResidualAgent(_Constant(0.0), "p-controller-rate", 0.3)
+    state = {"s": None, "start": True}
+
+    def replay(obs):
+        a, state["s"] = agent.predict(obs, state["s"], np.array([state["start"]]))
+        state["start"] = False
+        return a
+
+    got, _ = _episode(gym.make("Pour-v0", liquid_model="flow"), replay)
+    np.testing.assert_array_equal(got, ref)
+
+
+def test_residual_moves_the_command_by_scale_and_clips():
+    agent = ResidualAgent(_Constant(1.0), "p-controller-rate", 0.25)
+    obs = np.zeros(9, np.float32)  # nothing seen yet: the baseline searches
+    base, _ = load_agent("p-controller-rate").predict(obs)
+    act, _ = agent.predict(obs)
+    assert act.shape == (1,) and act[0] == pytest.approx(base[0] + 0.25)
+    assert agent.policy.seen[0].shape == (1, 10) and agent.policy.seen[0][0, 9] == base[0]
+    agent = ResidualAgent(_Constant(1.0), "p-controller-rate", 2.0)
+    assert agent.predict(obs)[0][0] == 1.0
+    with pytest.raises(ValueError, match=r"scale must be in \(0, 2\]"):
+        ResidualAction(gym.make("Pour-v0", liquid_model="flow"), scale=0.0)
+
+
+def test_train_residual_run_loads_as_an_agent(tmp_path):
+    cfg = _residual_config(tmp_path, scale=0.2)
+    out = tmp_path / "run"
+    train(cfg, out, timesteps=256, workers=1, seed=4, eval_tasks=[TASK])
+    assert json.loads((out / "residual.json").read_text()) == {
+        "base": "p-controller-rate",
+        "scale": 0.2,
+    }
+    rows = (out / "progress.csv").read_text().splitlines()
+    assert rows[1].startswith("0,")  # the untrained policy, i.e. the baseline, first
+    agent = load_agent(f"ppo:{out}")
+    assert isinstance(agent, ResidualAgent) and agent.scale == 0.2
+    act, _ = agent.predict(np.zeros(9, np.float32))
+    assert act.shape == (1,)
+    # Replayed by the loader (its numpy actor: float32 sums), the policy scores what the
+    # training's evaluation (torch) scored.
+    res = evaluate_policy_on_tasks(
+        agent.policy.model,
+        agent.policy.vecnormalize,
+        "flow",
+        tasks=[TASK],
+        residual={"base": "p-controller-rate", "scale": 0.2},
+    )
+    env = gym.make("Pour-v0", liquid_model="flow")
+    state = {"s": None, "start": True}
+
+    def replay(obs):
+        a, state["s"] = agent.predict(obs, state["s"], np.array([state["start"]]))
+        state["start"] = False
+        return a
+
+    heights, _ = _episode(env, replay)
+    assert abs(heights[-1] - TASK[4]) == pytest.approx(res["eval_mean_abs_error_mm"], abs=1e-3)
+    # Without its residual.json the policy cannot be replayed: one clear error.
+    (out / "residual.json").unlink()
+    with pytest.raises(ValueError, match="no residual.json"):
+        load_agent(f"ppo:{out / 'model.zip'}")
+
+
+def test_residual_config_errors(tmp_path):
+    assert wrapper_spec({}) is None
+    assert wrapper_spec({"env_wrapper": "agents.residual.ResidualAction"}) == (
+        "agents.residual.ResidualAction",
+        {},
+    )
+    with pytest.raises(ValueError, match="not supported; valid: agents.residual.ResidualAction"):
+        wrapper_spec({"env_wrapper": ["rl_zoo3.wrappers.TimeFeatureWrapper"]})
+    cfg = _residual_config(tmp_path)
+    with pytest.raises(ValueError, match="not with a residual env_wrapper"):
+        train(cfg, tmp_path / "a", timesteps=256, pretrain="p-controller-rate")
+    assert not (tmp_path / "a").exists()
+    bad = yaml.safe_load(cfg.read_text())
+    bad["Pour-v0"]["env_wrapper"][0]["agents.residual.ResidualAction"]["base"] = "teacher"
+    cfg.write_text(yaml.safe_dump(bad))
+    with pytest.raises(ValueError, match="unknown agent 'teacher'"):
+        train(cfg, tmp_path / "b", timesteps=256)
+    assert not (tmp_path / "b").exists()
