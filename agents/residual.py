@@ -52,15 +52,25 @@ class ResidualAction(gym.Wrapper):
         base: Agent spec of the baseline (:func:`agents.loader.load_agent`), e.g.
             ``"p-controller-rate"``.
         scale: Largest correction, fraction of the maximum wrist speed.
+        time_weight: Weight of the env's ``reward_time`` term in the reward the policy is
+            trained on (1: the env's reward; the other terms always count fully).
     """
 
-    def __init__(self, env: gym.Env, base: str = "p-controller-rate", scale: float = 0.3):
+    def __init__(
+        self,
+        env: gym.Env,
+        base: str = "p-controller-rate",
+        scale: float = 0.3,
+        time_weight: float = 1.0,
+    ):
         from agents.loader import load_agent
 
         super().__init__(env)
         if not 0.0 < float(scale) <= 2.0:
             raise ValueError(f"residual scale must be in (0, 2], got {scale}")
-        self.base_spec, self.scale = base, float(scale)
+        if not 0.0 <= float(time_weight) <= 1.0:
+            raise ValueError(f"time_weight must be in [0, 1], got {time_weight}")
+        self.base_spec, self.scale, self.time_weight = base, float(scale), float(time_weight)
         self.base = load_agent(base)
         inner = env.observation_space
         if not isinstance(inner, spaces.Box) or inner.shape is None or len(inner.shape) != 1:
@@ -91,6 +101,7 @@ class ResidualAction(gym.Wrapper):
     def step(self, action):
         cmd = _combine(self._base_action, action, self.scale)
         obs, reward, term, trunc, info = self.env.step(cmd)
+        reward = float(reward) - (1.0 - self.time_weight) * float(info["reward_time"])
         info = {**info, "base_action": float(self._base_action[0])}
         return self._observe(obs, False), reward, term, trunc, info
 

@@ -444,6 +444,7 @@ def train(
         from agents.loader import load_sb3
 
         start = load_sb3(init)  # a bad path fails before anything is written
+        start = getattr(start, "policy", start)  # a residual agent: its policy
     teacher = None
     if pretrain and not resume:
         from agents.loader import load_agent
@@ -507,6 +508,12 @@ def train(
             "eval_tasks": [list(t) for t in eval_tasks],
         }
         if start is not None:
+            if start.model.observation_space.shape != model.observation_space.shape:
+                raise ValueError(
+                    f"--init {init}: observations of shape {start.model.observation_space.shape}, "
+                    f"the config's env gives {model.observation_space.shape} (a residual policy "
+                    "needs the config's env_wrapper, a plain one a config without it)"
+                )
             model.set_parameters(start.model.get_parameters(), exact_match=True, device="cpu")
             if normalize and start.vecnormalize is not None:
                 venv.obs_rms = start.vecnormalize.obs_rms

@@ -247,6 +247,34 @@ BREAKS = [
         "        scores.items(), key=lambda kv: np.mean(kv[1])",
         "tests/test_agents.py -k slow_gains",
     ),
+    (
+        "the residual agent adds its correction to the base's action",
+        "agents/residual.py",
+        "        act = np.clip(base + self.scale * np.clip(res, -1.0, 1.0), -1.0, 1.0)",
+        "        act = np.clip(self.scale * np.clip(res, -1.0, 1.0), -1.0, 1.0)",
+        "tests/test_residual.py -k scale_and_clips",
+    ),
+    (
+        "the residual wrapper commands base + correction",
+        "agents/residual.py",
+        "    return np.clip(base.reshape(-1) + scale * a, -1.0, 1.0).astype(np.float32)",
+        "    return np.clip(scale * a, -1.0, 1.0).astype(np.float32)",
+        "tests/test_residual.py -k exactly_as_the_baseline",
+    ),
+    (
+        "time_weight reweights the time term only",
+        "agents/residual.py",
+        '        reward = float(reward) - (1.0 - self.time_weight) * float(info["reward_time"])',
+        "        reward = float(reward) * self.time_weight",
+        "tests/test_residual.py -k time_weight",
+    ),
+    (
+        "the critic warm-up freezes the policy",
+        "agents/train.py",
+        "                p.requires_grad_(trainable)",
+        "                p.requires_grad_(True)",
+        "tests/test_train.py -k critic_warmup",
+    ),
 ]
 
 

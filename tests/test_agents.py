@@ -158,7 +158,10 @@ def test_shipped_policy_loads_and_pours_to_target():
 
     from agents.loader import SHIPPED_PPO
 
-    PPO.load(SHIPPED_PPO, device="cpu")  # a plain SB3 zip
+    model = PPO.load(SHIPPED_PPO, device="cpu")  # a plain SB3 zip
+    # A residual policy: the env's 9 observations and the paper's controller's action.
+    assert model.observation_space.shape == (10,) and model.action_space.shape == (1,)
+    assert load_agent("ppo").base_spec == "p-controller"
     for spec in SHIPPED_TASKS:
         row = run_pour(spec, "ppo", "flow")
         assert row["terminated"], row
@@ -167,9 +170,10 @@ def test_shipped_policy_loads_and_pours_to_target():
 
 
 def test_numpy_actor_is_the_models_deterministic_action():
-    agent = load_agent("ppo")
+    agent = load_agent("ppo").policy  # the residual policy itself
     assert agent._actor is not None
-    obs = np.random.default_rng(0).normal(0.0, 20.0, (200, 9)).astype(np.float32)
+    n_obs = agent.model.observation_space.shape[0]
+    obs = np.random.default_rng(0).normal(0.0, 20.0, (200, n_obs)).astype(np.float32)
     fast = np.array([agent.predict(o)[0] for o in obs])
     batch = agent.predict(obs)[0]
     norm = agent.vecnormalize.normalize_obs(obs)

@@ -109,6 +109,26 @@ def test_residual_moves_the_command_by_scale_and_clips():
         ResidualAction(gym.make("Pour-v0", liquid_model="flow"), scale=0.0)
 
 
+def test_time_weight_reweights_only_the_time_term():
+    from pour_gym.task import REWARD_TERMS
+
+    for w in (1.0, 0.25):
+        env = ResidualAction(gym.make("Pour-v0", liquid_model="flow"), time_weight=w)
+        env.reset(seed=1, options=OPTIONS)
+        done, others = False, 0.0
+        while not done:  # the whole pour: the other terms move too
+            _, reward, term, trunc, info = env.step(np.zeros(1, np.float32))
+            terms = {k: info[k] for k in REWARD_TERMS}
+            assert terms["reward_time"] < 0.0
+            expect = sum(terms.values()) - (1.0 - w) * terms["reward_time"]
+            assert reward == pytest.approx(expect, abs=1e-9)
+            others += abs(sum(terms.values()) - terms["reward_time"])
+            done = term or trunc
+        assert others > 1.0
+    with pytest.raises(ValueError, match=r"time_weight must be in \[0, 1\]"):
+        ResidualAction(gym.make("Pour-v0", liquid_model="flow"), time_weight=1.5)
+
+
 def test_train_residual_run_loads_as_an_agent(tmp_path):
     cfg = _residual_config(tmp_path, scale=0.2)
     out = tmp_path / "run"

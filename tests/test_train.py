@@ -17,9 +17,14 @@ CONFIG = REPO / "configs" / "ppo.yml"
 ONE_TASK = EVAL_TASKS[:1]
 
 
-def _small_config(tmp_path) -> Path:
+def _small_config(tmp_path, plain: bool = False) -> Path:
+    """The repo's config with tiny rollouts; ``plain`` drops its residual ``env_wrapper`` and
+    gSDE (a plain policy with one action noise, as the pretraining sets it)."""
     cfg = yaml.safe_load(CONFIG.read_text())
     cfg["Pour-v0"].update({"n_steps": 256, "batch_size": 64, "n_epochs": 2})
+    if plain:
+        for key in ("env_wrapper", "use_sde", "sde_sample_freq"):
+            cfg["Pour-v0"].pop(key, None)
     path = tmp_path / "ppo.yml"
     path.write_text(yaml.safe_dump(cfg))
     return path
@@ -69,7 +74,13 @@ def test_train_writes_a_run_resumes_and_is_seeded(tmp_path):
     rows = (out / "progress.csv").read_text().splitlines()
     assert rows[0].startswith("timesteps,wall_s,eval_mean_abs_error_mm,eval_spill_ml")
     model = PPO.load(out / "model.zip", device="cpu")
-    action, _ = model.predict(np.zeros(9, np.float32), deterministic=True)
+    n_obs = model.observation_space.shape[0]
+    action, _ = model.predict(np.zeros(n_obs, np.float32), deterministic=True)
+    assert action.shape == (1,)
+    from agents.loader import load_agent
+
+    # As users replay it: on the env's observation (9 entries).
+    action, _ = load_agent(f"ppo:{out}").predict(np.zeros(9, np.float32))
     assert action.shape == (1,)
     # Same seed, same steps: identical parameters.
     out2 = tmp_path / "run2"
@@ -80,7 +91,9 @@ def test_train_writes_a_run_resumes_and_is_seeded(tmp_path):
     # Resume continues from the checkpoint's timestep count.
     resumed = train(cfg, out, timesteps=512, workers=1, seed=3, resume=True, eval_tasks=ONE_TASK)
     assert resumed.num_timesteps == 512
-    assert len((out / "progress.csv").read_text().splitlines()) == 3
+    rows = (out / "progress.csv").read_text().splitlines()[1:]
+    # Row 0 is the untrained residual policy (its base controller), then one per run.
+    assert [int(r.split(",")[0]) for r in rows] == [0, 256, 512]
 
 
 def test_train_init_starts_from_a_policy(tmp_path):
@@ -90,15 +103,19 @@ def test_train_init_starts_from_a_policy(tmp_path):
     from agents.train import evaluate_policy_on_tasks
 
     cfg = _small_config(tmp_path)
-    shipped = load_agent("ppo")
-    ref = evaluate_policy_on_tasks(shipped.model, shipped.vecnormalize, "flow", tasks=ONE_TASK)
+    shipped = load_agent("ppo")  # a residual policy on the paper's controller, as the config
+    residual = {"base": shipped.base_spec, "scale": shipped.scale}
+    pol = shipped.policy
+    ref = evaluate_policy_on_tasks(
+        pol.model, pol.vecnormalize, "flow", tasks=ONE_TASK, residual=residual
+    )
     out = tmp_path / "ft"
     model = train(cfg, out, timesteps=256, workers=1, seed=3, eval_tasks=ONE_TASK, init=SHIPPED_PPO)
     first = (out / "progress.csv").read_text().splitlines()[1].split(",")
     assert first[0] == "0"
     assert float(first[2]) == pytest.approx(ref["eval_mean_abs_error_mm"], abs=1e-9)
     moved = model.policy.state_dict()
-    start = shipped.model.policy.state_dict()
+    start = pol.model.policy.state_dict()
     assert any(not np.array_equal(moved[k].numpy(), start[k].numpy()) for k in start)
     with pytest.raises(ValueError, match="not with --pretrain"):
         train(cfg, tmp_path / "x", timesteps=256, init=SHIPPED_PPO, pretrain="p-controller")
@@ -177,7 +194,7 @@ def test_pretraining_clones_the_teacher(tmp_path):
     from agents import pretrain as bc
     from agents.loader import load_agent
 
-    cfg = _small_config(tmp_path)
+    cfg = _small_config(tmp_path, plain=True)
     out = tmp_path / "run"
     model = train(
         cfg,
@@ -266,9 +283,10 @@ def test_train_bad_input(tmp_path):
 
 
 @pytest.mark.skipif(importlib.util.find_spec("rl_zoo3") is None, reason="rl_zoo3 not installed")
-def test_rl_zoo3_trains_with_the_repo_config(tmp_path):
+def test_rl_zoo3_trains_with_the_repo_config_as_a_plain_policy(tmp_path):
     cfg = yaml.safe_load(CONFIG.read_text())
     cfg["Pour-v0"].update({"n_envs": 1, "n_steps": 128, "batch_size": 64, "n_epochs": 1})
+    cfg["Pour-v0"].pop("env_wrapper")
     conf = tmp_path / "ppo.yml"
     conf.write_text(yaml.safe_dump(cfg))
     cmd = [
@@ -300,5 +318,48 @@ def test_rl_zoo3_trains_with_the_repo_config(tmp_path):
     from agents.loader import load_agent
 
     agent = load_agent(f"ppo:{run}")
+    action, _ = agent.predict(np.zeros(9, np.float32))
+    assert action.shape == (1,)
+
+
+@pytest.mark.skipif(importlib.util.find_spec("rl_zoo3") is None, reason="rl_zoo3 not installed")
+def test_rl_zoo3_trains_a_residual_policy_and_our_loader_replays_it(tmp_path):
+    """configs/ppo.yml's env_wrapper is rl-zoo3's; the zoo trains with the file unmodified
+    (but for tiny rollouts), and its log folder (the saved config names the wrapper) loads as a
+    residual agent."""
+    from agents.loader import load_agent
+    from agents.residual import ResidualAgent
+
+    cfg = yaml.safe_load(CONFIG.read_text())
+    cfg["Pour-v0"].update({"n_envs": 1, "n_steps": 128, "batch_size": 64, "n_epochs": 1})
+    conf = tmp_path / "res.yml"
+    conf.write_text(yaml.safe_dump(cfg))
+    cmd = [
+        sys.executable,
+        "-m",
+        "rl_zoo3.train",
+        "--algo",
+        "ppo",
+        "--env",
+        "Pour-v0",
+        "--gym-packages",
+        "pour_gym",
+        "--conf-file",
+        str(conf),
+        "-n",
+        "256",
+        "--log-folder",
+        str(tmp_path / "logs"),
+        "--eval-freq",
+        "-1",
+        "--seed",
+        "0",
+    ]
+    r = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr[-3000:]
+    run = next((tmp_path / "logs" / "ppo").glob("Pour-v0_*"))
+    agent = load_agent(f"ppo:{run}")
+    assert isinstance(agent, ResidualAgent) and agent.scale == 0.3
+    assert agent.base_spec == "p-controller"
     action, _ = agent.predict(np.zeros(9, np.float32))
     assert action.shape == (1,)

@@ -82,9 +82,9 @@ args:
   agent: ppo
   experiment: all
   pours: null
-  workers: 1
+  workers: 2
   out: runs/flow_ppo
   liquid_model: flow
   resume: false
   backend: local
-wall_s: 150.8
+wall_s: 73.0

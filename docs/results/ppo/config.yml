@@ -5,26 +5,34 @@ hyperparams:
   n_envs: 2
   n_timesteps: 400000.0
   normalize: dict(norm_obs=True, norm_reward=False)
+  env_wrapper:
+  - agents.residual.ResidualAction:
+      base: p-controller
+      scale: 0.3
+      time_weight: 1.0
   env_kwargs:
     liquid_model: flow
     initial_cup_height_mm: null
-  n_steps: 2048
-  batch_size: 128
+  n_steps: 4096
+  batch_size: 256
   n_epochs: 10
-  gamma: 0.995
-  gae_lambda: 0.95
-  learning_rate: 3.0e-05
+  gamma: 1.0
+  gae_lambda: 0.99
+  learning_rate: 0.0001
   target_kl: 0.02
   clip_range: 0.2
   ent_coef: 0.0
-  policy_kwargs: dict(net_arch=[128, 128], log_std_init=0.0)
-config_file: configs/ppo.yml
+  use_sde: true
+  sde_sample_freq: 256
+  policy_kwargs: dict(net_arch=[128, 128], log_std_init=-4.5)
+config_file: ppo_res9.yml
 args:
-  timesteps: 200000
+  timesteps: 400000
   workers: 2
   seed: 0
   liquid_model: flow
-  eval_freq: 20000
+  eval_freq: 40000
+  critic_warmup: 40000
 eval_tasks:
 - - water
   - small_opening
@@ -138,14 +146,115 @@ eval_tasks:
   - 35.0
   - 0.0
   - 9016
-pretrain:
-  teacher: p-controller-rate
-  epochs: 300
-  dagger_rounds: 2
-  log_std: -3.0
-  episodes: 500
-  steps: 132558
-  teacher_mean_abs_error_mm: 2.02851
-  student_mean_abs_error_mm: 2.35586
-  action_mse: 0.00134
-  value_mse: 6.56828
+- - water
+  - small_opening
+  - text
+  - 375.0
+  - 25.0
+  - 0.0
+  - 9017
+- - carbonated_water
+  - small_opening
+  - blue
+  - 475.0
+  - 25.0
+  - 0.0
+  - 9018
+- - water
+  - wide_opening
+  - blue
+  - 275.0
+  - 25.0
+  - 0.0
+  - 9019
+- - olive_oil
+  - small_opening
+  - text
+  - 425.0
+  - 25.0
+  - 0.0
+  - 9020
+- - water
+  - small_opening
+  - patterned
+  - 325.0
+  - 25.0
+  - 0.0
+  - 9021
+- - carbonated_water
+  - wide_opening
+  - text
+  - 425.0
+  - 35.0
+  - 0.0
+  - 9022
+- - water
+  - small_opening
+  - blue
+  - 425.0
+  - 35.0
+  - 0.0
+  - 9023
+- - orange_juice
+  - small_opening
+  - text
+  - 325.0
+  - 25.0
+  - 0.0
+  - 9024
+- - milk
+  - small_opening
+  - blue
+  - 475.0
+  - 65.0
+  - 0.0
+  - 9025
+- - water
+  - wide_opening
+  - text
+  - 475.0
+  - 45.0
+  - 17.5
+  - 9026
+- - olive_oil
+  - small_opening
+  - blue
+  - 375.0
+  - 45.0
+  - 0.0
+  - 9027
+- - carbonated_water
+  - small_opening
+  - patterned
+  - 425.0
+  - 55.0
+  - 0.0
+  - 9028
+- - orange_juice
+  - wide_opening
+  - patterned
+  - 375.0
+  - 35.0
+  - 12.5
+  - 9029
+- - water
+  - small_opening
+  - blue
+  - 475.0
+  - 65.0
+  - 0.0
+  - 9030
+- - milk
+  - wide_opening
+  - patterned
+  - 425.0
+  - 55.0
+  - 0.0
+  - 9031
+- - olive_oil
+  - wide_opening
+  - text
+  - 475.0
+  - 65.0
+  - 22.5
+  - 9032
