@@ -87,4 +87,4 @@ args:
   liquid_model: particles
   resume: false
   backend: local
-wall_s: 785.2
+wall_s: 1108.5
