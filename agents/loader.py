@@ -18,7 +18,6 @@ Every agent has the call shape of a stable-baselines3 model:
 
 from __future__ import annotations
 
-import dataclasses
 import pickle
 from pathlib import Path
 
@@ -195,31 +194,11 @@ def load_agent(spec: str):
         ValueError: on an unknown agent or option, naming the valid ones.
         FileNotFoundError: if a PPO path does not exist.
     """
-    from agents.p_controller import LeadController, PController, RateController
+    from agents.p_controller import CONTROLLERS, controller
 
     name, _, opts = spec.partition(":")
-    baselines = {
-        "p-controller": PController,
-        "p-controller-rate": RateController,
-        "p-controller-lead": LeadController,
-    }
-    if name in baselines:
-        cls = baselines[name]
-        fields = [f.name for f in dataclasses.fields(cls)]
-        kw = {}
-        for item in filter(None, opts.split(",")):
-            key, eq, value = item.partition("=")
-            key = key.strip()
-            if not eq or key not in fields:
-                raise ValueError(
-                    f"bad {name} option {item!r}; valid: key=value with key one of "
-                    f"{', '.join(fields)}"
-                )
-            try:
-                kw[key] = float(value)
-            except ValueError:
-                raise ValueError(f"{name} option {key} must be a number, got {value!r}") from None
-        return cls(**kw)
+    if name in CONTROLLERS:
+        return controller(spec)
     if name == "ppo":
         return load_sb3(opts if opts else SHIPPED_PPO)
     raise ValueError(f"unknown agent {spec!r}; valid: {', '.join(AGENTS)}")

@@ -31,6 +31,7 @@ Their defaults are the tuned values in ``agents/p_controller.yml`` (``pour-gym t
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -174,3 +175,37 @@ class LeadController(RateController):
 
     def _reached(self, rate, remaining):
         return remaining <= self.stop_margin_mm + self.lead_s * max(rate, 0.0)
+
+
+#: The controllers by agent spec name (``pour-gym evaluate --agent NAME[:key=value,...]``).
+CONTROLLERS = {
+    "p-controller": PController,
+    "p-controller-rate": RateController,
+    "p-controller-lead": LeadController,
+}
+
+
+def controller(spec: str) -> _Baseline:
+    """A controller from its agent spec, ``name[:key=value,...]`` (options override gains).
+
+    Raises:
+        ValueError: on an unknown name or option, naming the valid ones.
+    """
+    name, _, opts = spec.partition(":")
+    if name not in CONTROLLERS:
+        raise ValueError(f"unknown controller {spec!r}; valid: {', '.join(CONTROLLERS)}")
+    cls = CONTROLLERS[name]
+    fields = [f.name for f in dataclasses.fields(cls)]
+    kw = {}
+    for item in filter(None, opts.split(",")):
+        key, eq, value = item.partition("=")
+        key = key.strip()
+        if not eq or key not in fields:
+            raise ValueError(
+                f"bad {name} option {item!r}; valid: key=value with key one of {', '.join(fields)}"
+            )
+        try:
+            kw[key] = float(value)
+        except ValueError:
+            raise ValueError(f"{name} option {key} must be a number, got {value!r}") from None
+    return cls(**kw)

@@ -49,8 +49,8 @@ class ResidualAction(gym.Wrapper):
 
     Args:
         env: A Pour-v0 env (vector observation).
-        base: Agent spec of the baseline (:func:`agents.loader.load_agent`), e.g.
-            ``"p-controller-rate"``.
+        base: Spec of the baseline controller (:func:`agents.p_controller.controller`), e.g.
+            ``"p-controller"``.
         scale: Largest correction, fraction of the maximum wrist speed.
         time_weight: Weight of the env's ``reward_time`` term in the reward the policy is
             trained on (1: the env's reward; the other terms always count fully).
@@ -63,7 +63,7 @@ class ResidualAction(gym.Wrapper):
         scale: float = 0.3,
         time_weight: float = 1.0,
     ):
-        from agents.loader import load_agent
+        from agents.p_controller import controller
 
         super().__init__(env)
         if not 0.0 < float(scale) <= 2.0:
@@ -71,7 +71,7 @@ class ResidualAction(gym.Wrapper):
         if not 0.0 <= float(time_weight) <= 1.0:
             raise ValueError(f"time_weight must be in [0, 1], got {time_weight}")
         self.base_spec, self.scale, self.time_weight = base, float(scale), float(time_weight)
-        self.base = load_agent(base)
+        self.base = controller(base)
         inner = env.observation_space
         if not isinstance(inner, spaces.Box) or inner.shape is None or len(inner.shape) != 1:
             raise ValueError("ResidualAction needs the vector observation (observe_depth=False)")
@@ -111,15 +111,15 @@ class ResidualAgent:
 
     Args:
         policy: The residual policy (an :class:`agents.loader.SB3Agent`, observations of 10).
-        base: Agent spec of the baseline it was trained on.
+        base: Spec of the baseline controller it was trained on.
         scale: The correction's scale it was trained with.
     """
 
     def __init__(self, policy, base: str, scale: float) -> None:
-        from agents.loader import load_agent
+        from agents.p_controller import controller
 
         self.policy, self.base_spec, self.scale = policy, base, float(scale)
-        self.base = load_agent(base)
+        self.base = controller(base)
 
     def predict(self, observation, state=None, episode_start=None, deterministic=True):
         """Action(s) for observation(s) of Pour-v0: (9,) -> (1,), (n, 9) -> (n, 1).

@@ -464,9 +464,9 @@ def train(
             "--pretrain clones a teacher into a plain policy: not with a residual env_wrapper"
         )
     if residual is not None:
-        from agents.loader import load_agent
+        from agents.p_controller import controller
 
-        load_agent(residual.get("base", "p-controller-rate"))  # a bad base fails here
+        controller(residual.get("base", "p-controller-rate"))  # a bad base fails here
     out.mkdir(parents=True, exist_ok=True)
     normalize = _parse(cfg.get("normalize", False))
     eval_freq = eval_freq or max(2048, total // 10)

@@ -37,9 +37,10 @@ BREAKS = [
     ),
     (
         "a bad agent option is one line",
-        "agents/loader.py",
-        '                    f"bad {name} option {item!r}; valid: key=value with key one of "',
-        '                    f"option {item!r} not understood "',
+        "agents/p_controller.py",
+        '                f"bad {name} option {item!r}; valid: key=value with key one of '
+        "{', '.join(fields)}\"",
+        '                f"option {item!r} not understood"',
         "tests/test_agents.py::test_agent_specs_and_bad_ones",
     ),
     (

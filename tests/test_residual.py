@@ -183,6 +183,6 @@ def test_residual_config_errors(tmp_path):
     bad = yaml.safe_load(cfg.read_text())
     bad["Pour-v0"]["env_wrapper"][0]["agents.residual.ResidualAction"]["base"] = "teacher"
     cfg.write_text(yaml.safe_dump(bad))
-    with pytest.raises(ValueError, match="unknown agent 'teacher'"):
+    with pytest.raises(ValueError, match="unknown controller 'teacher'; valid: p-controller,"):
         train(cfg, tmp_path / "b", timesteps=256)
     assert not (tmp_path / "b").exists()
