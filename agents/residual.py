@@ -9,6 +9,11 @@ initialises PPO's action layer near zero, so the untrained policy pours like the
 PPO learns only what to change (e.g. search more slowly where a transparent liquid stays unseen
 until it is centimetres deep).
 
+The base matters: the shipped policy corrects the paper's controller, which searches again
+whenever the filtered rate falls below 1 mm/s, so no correction can stall its pour. On the rate
+cascade, which creeps onto the target, exploration held at -0.015 rad/s stalls pours short of
+it until the time limit, and PPO learned to pour faster and less precisely (README, Train).
+
 The policy observes the env's 9 entries plus the baseline's action (the baseline's memory of
 its stop, which the observation alone does not carry). It still sees only what the robot knows:
 the baseline acts on the same observation.
