@@ -12,24 +12,12 @@ import pour_gym  # noqa: F401
 from agents.loader import load_agent
 from agents.residual import ResidualAction, ResidualAgent, wrapper_spec
 from agents.train import EVAL_TASKS, evaluate_policy_on_tasks, train
+from pour_gym.task import TASK_KEYS
 
 CONFIG = Path(__file__).resolve().parent.parent / "configs" / "ppo.yml"
 
 TASK = EVAL_TASKS[16]  # water, text cup, 25 mm: where the baseline is least precise
-OPTIONS = dict(
-    zip(
-        (
-            "liquid",
-            "bottle",
-            "cup",
-            "initial_volume_ml",
-            "target_height_mm",
-            "initial_cup_height_mm",
-        ),
-        TASK[:6],
-        strict=True,
-    )
-)
+OPTIONS = dict(zip(TASK_KEYS, TASK[:6], strict=True))
 
 
 def _residual_config(tmp_path, scale=0.3):
@@ -55,6 +43,18 @@ def _episode(env, act):
     return np.array(heights), obs
 
 
+def _acting(agent):
+    """An agent's ``predict`` as a function of the observation, carrying its state."""
+    state = {"s": None, "start": True}
+
+    def act(obs):
+        a, state["s"] = agent.predict(obs, state["s"], np.array([state["start"]]))
+        state["start"] = False
+        return a
+
+    return act
+
+
 class _Constant:
     """A stand-in residual policy with one output."""
 
@@ -68,16 +68,8 @@ class _Constant:
 
 
 def test_zero_residual_pours_exactly_as_the_baseline():
-    base = load_agent("p-controller-rate")
     env = gym.make("Pour-v0", liquid_model="flow")
-    state = {"s": None, "start": True}
-
-    def baseline(obs):
-        a, state["s"] = base.predict(obs, state["s"], np.array([state["start"]]))
-        state["start"] = False
-        return a
-
-    ref, _ = _episode(env, baseline)
+    ref, _ = _episode(env, _acting(load_agent("p-controller-rate")))
     wrapped = ResidualAction(gym.make("Pour-v0", liquid_model="flow"), scale=0.3)
     assert wrapped.observation_space.shape == (10,)
     got, last = _episode(wrapped, lambda obs: np.zeros(1, np.float32))
@@ -85,14 +77,7 @@ def test_zero_residual_pours_exactly_as_the_baseline():
     assert last.shape == (10,) and last[-1] == -1.0  # the baseline's rotate-back, observed
     # The agent that replays a residual policy is the same pour.
     agent = ResidualAgent(_Constant(0.0), "p-controller-rate", 0.3)
-    state = {"s": None, "start": True}
-
-    def replay(obs):
-        a, state["s"] = agent.predict(obs, state["s"], np.array([state["start"]]))
-        state["start"] = False
-        return a
-
-    got, _ = _episode(gym.make("Pour-v0", liquid_model="flow"), replay)
+    got, _ = _episode(gym.make("Pour-v0", liquid_model="flow"), _acting(agent))
     np.testing.assert_array_equal(got, ref)
 
 
@@ -152,15 +137,7 @@ def test_train_residual_run_loads_as_an_agent(tmp_path):
         tasks=[TASK],
         residual={"base": "p-controller-rate", "scale": 0.2},
     )
-    env = gym.make("Pour-v0", liquid_model="flow")
-    state = {"s": None, "start": True}
-
-    def replay(obs):
-        a, state["s"] = agent.predict(obs, state["s"], np.array([state["start"]]))
-        state["start"] = False
-        return a
-
-    heights, _ = _episode(env, replay)
+    heights, _ = _episode(gym.make("Pour-v0", liquid_model="flow"), _acting(agent))
     assert abs(heights[-1] - TASK[4]) == pytest.approx(res["eval_mean_abs_error_mm"], abs=1e-3)
     # Without its residual.json the policy cannot be replayed: one clear error.
     (out / "residual.json").unlink()

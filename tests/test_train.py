@@ -282,13 +282,8 @@ def test_train_bad_input(tmp_path):
         train(CONFIG, tmp_path / "h", pretrain="p-controller", pretrain_episodes=0)
 
 
-@pytest.mark.skipif(importlib.util.find_spec("rl_zoo3") is None, reason="rl_zoo3 not installed")
-def test_rl_zoo3_trains_with_the_repo_config_as_a_plain_policy(tmp_path):
-    cfg = yaml.safe_load(CONFIG.read_text())
-    cfg["Pour-v0"].update({"n_envs": 1, "n_steps": 128, "batch_size": 64, "n_epochs": 1})
-    cfg["Pour-v0"].pop("env_wrapper")
-    conf = tmp_path / "ppo.yml"
-    conf.write_text(yaml.safe_dump(cfg))
+def _zoo_train(conf: Path, tmp_path: Path) -> Path:
+    """``rl_zoo3.train`` for 256 steps with ``conf``; its run folder."""
     cmd = [
         sys.executable,
         "-m",
@@ -312,7 +307,17 @@ def test_rl_zoo3_trains_with_the_repo_config_as_a_plain_policy(tmp_path):
     ]
     r = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path)
     assert r.returncode == 0, r.stderr[-3000:]
-    run = next((tmp_path / "logs" / "ppo").glob("Pour-v0_*"))
+    return next((tmp_path / "logs" / "ppo").glob("Pour-v0_*"))
+
+
+@pytest.mark.skipif(importlib.util.find_spec("rl_zoo3") is None, reason="rl_zoo3 not installed")
+def test_rl_zoo3_trains_with_the_repo_config_as_a_plain_policy(tmp_path):
+    cfg = yaml.safe_load(CONFIG.read_text())
+    cfg["Pour-v0"].update({"n_envs": 1, "n_steps": 128, "batch_size": 64, "n_epochs": 1})
+    cfg["Pour-v0"].pop("env_wrapper")
+    conf = tmp_path / "ppo.yml"
+    conf.write_text(yaml.safe_dump(cfg))
+    run = _zoo_train(conf, tmp_path)
     assert (run / "Pour-v0.zip").exists() and (run / "Pour-v0" / "vecnormalize.pkl").exists()
     # Our loader takes the zoo's log folder.
     from agents.loader import load_agent
@@ -334,30 +339,7 @@ def test_rl_zoo3_trains_a_residual_policy_and_our_loader_replays_it(tmp_path):
     cfg["Pour-v0"].update({"n_envs": 1, "n_steps": 128, "batch_size": 64, "n_epochs": 1})
     conf = tmp_path / "res.yml"
     conf.write_text(yaml.safe_dump(cfg))
-    cmd = [
-        sys.executable,
-        "-m",
-        "rl_zoo3.train",
-        "--algo",
-        "ppo",
-        "--env",
-        "Pour-v0",
-        "--gym-packages",
-        "pour_gym",
-        "--conf-file",
-        str(conf),
-        "-n",
-        "256",
-        "--log-folder",
-        str(tmp_path / "logs"),
-        "--eval-freq",
-        "-1",
-        "--seed",
-        "0",
-    ]
-    r = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path)
-    assert r.returncode == 0, r.stderr[-3000:]
-    run = next((tmp_path / "logs" / "ppo").glob("Pour-v0_*"))
+    run = _zoo_train(conf, tmp_path)
     agent = load_agent(f"ppo:{run}")
     assert isinstance(agent, ResidualAgent) and agent.scale == 0.3
     assert agent.base_spec == "p-controller"
