@@ -200,8 +200,18 @@ def _mid_pour(config=None, steps=12):
     return world
 
 
-def test_dense_neighbour_grid_lists_what_the_hashed_cell_list_does():
-    """Same neighbours in the same order (the solver's sums then add up in the same order)."""
+def _pairs_by_brute_force(pts, h):
+    pairs = set()
+    for a in range(0, len(pts), 256):  # blocks of rows: bounded memory
+        d2 = ((pts[a : a + 256, None, :] - pts[None, :, :]) ** 2).sum(-1)
+        i, j = np.nonzero(d2 < h * h)
+        pairs.update((int(u) + a, int(v)) for u, v in zip(i, j, strict=True) if u + a < v)
+    return pairs
+
+
+def test_solver_pairs_are_every_close_pair_once_on_both_cell_lists():
+    """The dense grid's forward scan and the halved hashed cell list (a droplet far away) give
+    every pair closer than the kernel radius, each once: what a brute-force test finds."""
     from pour_gym.liquid import pbf_kernels as K
 
     world = _mid_pour()
@@ -209,18 +219,22 @@ def test_dense_neighbour_grid_lists_what_the_hashed_cell_list_does():
     x = liq.positions()
     x[5] += [3.0, 0.0, 0.0]  # a droplet far away: the box is too large, the hashed list runs
     for pts in (liq.positions(), x):
-        act = np.arange(len(pts), dtype=np.int64)
-        size = 1 << int(np.ceil(np.log2(2 * len(pts))))
-        lists = []
-        for build in (K._build_neighbours, K._build_neighbours_hashed):
-            nb = np.zeros((len(pts), K.MAX_NEIGHBOURS), np.int64)
-            nbc = np.zeros(len(pts), np.int64)
-            ints = (np.empty(len(pts), np.int64) for _ in range(3))
-            scratch = (np.zeros(size + 1, np.int64), *ints)
-            build(pts, act, len(act), liq.h, size, nb, nbc, *scratch)
-            lists.append([tuple(nb[i, : nbc[i]]) for i in range(len(pts))])
-        assert lists[0] == lists[1]
-        assert np.mean([len(n) for n in lists[0]]) > 10
+        n = len(pts)
+        act = np.arange(n, dtype=np.int64)
+        size = 1 << int(np.ceil(np.log2(2 * n)))
+        nb = np.zeros((n, K.MAX_NEIGHBOURS), np.int64)
+        nbc = np.zeros(n, np.int64)
+        ints = (np.empty(n, np.int64) for _ in range(3))
+        scratch = (np.zeros(size + 1, np.int64), *ints)
+        pi = np.empty(n * K.MAX_NEIGHBOURS, np.int64)
+        pj = np.empty_like(pi)
+        q = K._build_pairs(pts, act, n, liq.h, size, nb, nbc, *scratch, pi, pj)
+        got = [
+            (min(a, b), max(a, b)) for a, b in zip(pi[:q].tolist(), pj[:q].tolist(), strict=True)
+        ]
+        assert len(got) == len(set(got))  # each pair once
+        want = _pairs_by_brute_force(pts, liq.h)
+        assert set(got) == want and len(want) > 10 * n / 2
     world.close()
 
 

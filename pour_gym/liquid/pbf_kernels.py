@@ -6,12 +6,15 @@ This is the one place in pour_gym where speed tricks are allowed. They are:
   counting a call with array arguments costs ~3 ns instead of ~50 ns (measured);
 * all substeps of one control step run inside a single compiled call (the container poses of
   every substep are passed in), so Python is entered once per control step;
-* neighbours are found once per substep and kept in a fixed-width table for the solver
-  iterations: on a dense cell grid over the particles' bounding box, with the positions copied in
-  cell order so the 9 columns of 3 cells around a particle are 9 contiguous runs (4x faster than
-  hashing 27 cells, measured), or, when a droplet far away makes the box too large, on a hashed
-  cell list (bounded memory). Both list a particle's neighbours in the same order (cells by
-  offset, then particles by index), so the physics does not depend on which one ran;
+* the pairs of neighbours are found once per substep and each pair is kept once (not once per
+  particle): the solver's sums are symmetric or antisymmetric in a pair, so its kernel terms
+  are computed once and applied to both particles, and the gradient and artificial pressure of
+  an iteration's first sum are kept for its second (2x on the iterations, measured). The
+  pairs come from a dense cell grid over the particles' bounding box, with the positions
+  copied in cell order so the 9 columns of 3 cells around a particle are 9 contiguous runs,
+  of which only those later in the order are scanned (3x faster than a per-particle list,
+  measured); when a droplet far away makes the box too large, from a hashed cell list
+  (bounded memory), halved;
 * containers are analytic: a particle is tested against the wall cross-section of a surface of
   revolution in the container's own frame, never against a mesh;
 * walls take part in the density constraint and in viscosity through the closed-form integral
@@ -378,14 +381,40 @@ def _build_neighbours_hashed(
 _GRID_CELLS_PER_PARTICLE = 64
 
 
+@njit(cache=True, _nrt=False)
+def _half_pairs(act_idx, n_act, nb, nbc, pi, pj):
+    """Each pair of a full neighbour table (``nb``/``nbc``) once, (i, j) with i < j, into
+    ``pi``/``pj``; returns their count."""
+    q = 0
+    for a in range(n_act):
+        i = act_idx[a]
+        for m in range(nbc[i]):
+            j = nb[i, m]
+            if j > i:
+                pi[q] = i
+                pj[q] = j
+                q += 1
+    return q
+
+
 @njit(cache=True)
-def _build_neighbours(
-    p, act_idx, n_act, h, table_size, nb, nbc, cell_start, cell_items, keys, codes
+def _build_pairs(
+    p, act_idx, n_act, h, table_size, nb, nbc, cell_start, cell_items, keys, codes, pi, pj
 ):
-    """Neighbours within ``h`` of every active particle into ``nb``/``nbc`` (see the module
-    docstring: a dense grid over the bounding box, else the hashed cell list)."""
+    """Every pair of active particles closer than ``h``, once, into ``pi``/``pj``; returns their
+    count.
+
+    The solver's sums are symmetric in a pair (the density, the gradient norm) or antisymmetric
+    (the gradient, the position correction, the viscous exchange), so each pair's kernel terms
+    are computed once and applied to both particles: half the distance tests here and half the
+    kernel evaluations in the iterations. On the dense grid (see the module docstring) the
+    positions are in cell order, so a particle's partners later in that order are the rest of
+    its own column of cells and the whole of the columns after it: the columns before it are
+    not scanned. With a droplet far away the hashed cell list's neighbour table is halved
+    instead (the same pairs). At most ``nb.shape[1]`` partners later in the order per particle.
+    """
     if n_act == 0:
-        return
+        return 0
     inv = 1.0 / h
     lo = np.empty(3, np.int64)
     hi = np.empty(3, np.int64)
@@ -405,7 +434,7 @@ def _build_neighbours(
         _build_neighbours_hashed(
             p, act_idx, n_act, h, table_size, nb, nbc, cell_start, cell_items, keys, codes
         )
-        return
+        return _half_pairs(act_idx, n_act, nb, nbc, pi, pj)
     ncell = nx * ny * nz
     start = np.zeros(ncell + 1, np.int64)
     for a in range(n_act):
@@ -423,6 +452,7 @@ def _build_neighbours(
         sp[m, 2] = p[j, 2]
     h2 = h * h
     cap = nb.shape[1]
+    q = 0
     for s in range(n_act):
         i = cell_items[s]
         pix = sp[s, 0]
@@ -431,6 +461,7 @@ def _build_neighbours(
         cx = int(math.floor(pix * inv)) - lo[0]
         cy = int(math.floor(piy * inv)) - lo[1]
         cz = int(math.floor(piz * inv)) - lo[2]
+        own = cx * ny + cy
         z0 = max(cz - 1, 0)
         z1 = min(cz + 1, nz - 1)
         cnt = 0
@@ -440,19 +471,22 @@ def _build_neighbours(
                 continue
             for oy in range(-1, 2):
                 y = cy + oy
-                if y < 0 or y >= ny:
+                if y < 0 or y >= ny or x * ny + y < own:
                     continue
                 col = (x * ny + y) * nz
-                for m in range(start[col + z0], start[col + z1 + 1]):
-                    if m == s:
-                        continue
+                m0 = start[col + z0]
+                if x * ny + y == own:
+                    m0 = s + 1
+                for m in range(m0, start[col + z1 + 1]):
                     dx = pix - sp[m, 0]
                     dy = piy - sp[m, 1]
                     dz = piz - sp[m, 2]
                     if dx * dx + dy * dy + dz * dz < h2 and cnt < cap:
-                        nb[i, cnt] = cell_items[m]
+                        pi[q] = i
+                        pj[q] = cell_items[m]
+                        q += 1
                         cnt += 1
-        nbc[i] = cnt
+    return q
 
 
 @njit(cache=True, _nrt=False)
@@ -558,6 +592,18 @@ def advance(
     codes = np.empty(n, np.int64)
     far = np.zeros(n, np.bool_)
     p0 = np.empty((n, 3))
+    # Each neighbour pair once (see _half_pairs) and its kernel terms within an iteration.
+    max_pairs = n * nb.shape[1]
+    pi = np.empty(max_pairs, np.int64)
+    pj = np.empty(max_pairs, np.int64)
+    pw = np.empty(max_pairs)
+    pgx = np.empty(max_pairs)
+    pgy = np.empty(max_pairs)
+    pgz = np.empty(max_pairs)
+    rho_acc = np.empty(n)
+    g_acc = np.empty((n, 3))
+    g2_acc = np.empty(n)
+    wall_dval = np.empty(n)  # the wall's density gradient of an iteration, used twice
     far_margin = skip_margin * rp
     far_margin2 = far_margin * far_margin
     far_reach = 2.5 * rp + far_margin  # _collide's reach plus the margin
@@ -620,38 +666,78 @@ def advance(
                 p0[i, 0] = p[i, 0]
                 p0[i, 1] = p[i, 1]
                 p0[i, 2] = p[i, 2]
-        _build_neighbours(
-            p, act_idx, n_act, h, table_size, nb, nbc, cell_start, cell_items, keys, codes
+        n_pairs = _build_pairs(
+            p, act_idx, n_act, h, table_size, nb, nbc, cell_start, cell_items, keys, codes, pi, pj
         )
-        # Density constraint iterations.
+        # Density constraint iterations, over each neighbour pair once: a pair's kernel terms
+        # are the same for both particles (its gradient with the opposite sign), and the
+        # gradient and s_corr of the first sum are kept for the second (positions move only
+        # after both).
         for _it in range(iters):
             for a in range(n_act):
                 i = act_idx[a]
-                rho = poly6 * h2**3
-                gx = 0.0
-                gy = 0.0
-                gz = 0.0
-                sum_g2 = 0.0
-                for m in range(nbc[i]):
-                    j = nb[i, m]
-                    dx = p[i, 0] - p[j, 0]
-                    dy = p[i, 1] - p[j, 1]
-                    dz = p[i, 2] - p[j, 2]
-                    r2 = dx * dx + dy * dy + dz * dz
-                    if r2 >= h2:
-                        continue
-                    rho += poly6 * (h2 - r2) ** 3
-                    r = math.sqrt(r2)
-                    if r > 1e-12:
-                        w = spiky * (h - r) ** 2 / r / rho0
-                        gx += w * dx
-                        gy += w * dy
-                        gz += w * dz
-                        sum_g2 += w * w * r2
+                rho_acc[i] = poly6 * h2**3
+                g_acc[i, 0] = 0.0
+                g_acc[i, 1] = 0.0
+                g_acc[i, 2] = 0.0
+                g2_acc[i] = 0.0
+            for q in range(n_pairs):
+                i = pi[q]
+                j = pj[q]
+                dx = p[i, 0] - p[j, 0]
+                dy = p[i, 1] - p[j, 1]
+                dz = p[i, 2] - p[j, 2]
+                r2 = dx * dx + dy * dy + dz * dz
+                if r2 >= h2:
+                    pw[q] = 0.0
+                    pgx[q] = 0.0
+                    pgy[q] = 0.0
+                    pgz[q] = 0.0
+                    continue
+                wpoly = poly6 * (h2 - r2) ** 3
+                rho_acc[i] += wpoly
+                rho_acc[j] += wpoly
+                if r2 < 1e-24:
+                    pw[q] = 0.0
+                    pgx[q] = 0.0
+                    pgy[q] = 0.0
+                    pgz[q] = 0.0
+                    continue
+                r = math.sqrt(r2)
+                w = spiky * (h - r) ** 2 / r / rho0
+                wx = w * dx
+                wy = w * dy
+                wz = w * dz
+                g_acc[i, 0] += wx
+                g_acc[i, 1] += wy
+                g_acc[i, 2] += wz
+                g_acc[j, 0] -= wx
+                g_acc[j, 1] -= wy
+                g_acc[j, 2] -= wz
+                g2 = w * w * r2
+                g2_acc[i] += g2
+                g2_acc[j] += g2
+                # Artificial pressure (Macklin & Mueller's s_corr) keeps neighbours from
+                # clumping where the constraint pulls.
+                wr = (h2 - r2) ** 3 * inv_wq
+                pw[q] = -scorr_k * wr * wr * wr * wr
+                pgx[q] = wx
+                pgy[q] = wy
+                pgz[q] = wz
+            for a in range(n_act):
+                i = act_idx[a]
+                rho = rho_acc[i]
+                gx = g_acc[i, 0]
+                gy = g_acc[i, 1]
+                gz = g_acc[i, 2]
+                dp[i, 0] = 0.0
+                dp[i, 1] = 0.0
+                dp[i, 2] = 0.0
                 if wd[i] < h:
                     val, dval = _wall_density(wd[i], h)
                     val *= wall_w
                     dval *= wall_w
+                    wall_dval[i] = dval
                     rho += rho0 * val
                     # d(rho_wall)/dp = dval * n; its constraint gradient joins the particle's own.
                     gx += dval * wn[i, 0]
@@ -660,41 +746,27 @@ def advance(
                 C = rho / rho0 - 1.0
                 if C < cmin:
                     C = cmin  # bounded pull at the free surface (cohesion), none below cmin
-                lam[i] = -C / (sum_g2 + gx * gx + gy * gy + gz * gz + eps)
+                lam[i] = -C / (g2_acc[i] + gx * gx + gy * gy + gz * gz + eps)
+            for q in range(n_pairs):
+                i = pi[q]
+                j = pj[q]
+                c = lam[i] + lam[j] + pw[q]
+                sx = c * pgx[q]
+                sy = c * pgy[q]
+                sz = c * pgz[q]
+                dp[i, 0] += sx
+                dp[i, 1] += sy
+                dp[i, 2] += sz
+                dp[j, 0] -= sx
+                dp[j, 1] -= sy
+                dp[j, 2] -= sz
             for a in range(n_act):
                 i = act_idx[a]
-                sx = 0.0
-                sy = 0.0
-                sz = 0.0
-                li = lam[i]
-                for m in range(nbc[i]):
-                    j = nb[i, m]
-                    dx = p[i, 0] - p[j, 0]
-                    dy = p[i, 1] - p[j, 1]
-                    dz = p[i, 2] - p[j, 2]
-                    r2 = dx * dx + dy * dy + dz * dz
-                    if r2 >= h2 or r2 < 1e-24:
-                        continue
-                    r = math.sqrt(r2)
-                    # Artificial pressure (Macklin & Mueller's s_corr) keeps neighbours from
-                    # clumping where the constraint pulls.
-                    wr = (h2 - r2) ** 3 * inv_wq
-                    scorr = -scorr_k * wr * wr * wr * wr
-                    w = (li + lam[j] + scorr) * spiky * (h - r) ** 2 / r / rho0
-                    sx += w * dx
-                    sy += w * dy
-                    sz += w * dz
                 if wd[i] < h:
-                    _, dval = _wall_density(wd[i], h)
-                    dval *= wall_w
-                    sx += li * dval * wn[i, 0]
-                    sy += li * dval * wn[i, 1]
-                    sz += li * dval * wn[i, 2]
-                dp[i, 0] = sx
-                dp[i, 1] = sy
-                dp[i, 2] = sz
-            for a in range(n_act):
-                i = act_idx[a]
+                    li = lam[i] * wall_dval[i]
+                    dp[i, 0] += li * wn[i, 0]
+                    dp[i, 1] += li * wn[i, 1]
+                    dp[i, 2] += li * wn[i, 2]
                 p[i, 0] += omega * dp[i, 0]
                 p[i, 1] += omega * dp[i, 1]
                 p[i, 2] += omega * dp[i, 2]
@@ -731,24 +803,35 @@ def advance(
             i = act_idx[a]
             for d in range(3):
                 dp[i, d] = (p[i, d] - x[i, d]) * inv_dt
-        # Viscosity: XSPH smoothing among neighbours, and the same coupling to the wall's velocity.
+            g_acc[i, 0] = 0.0
+            g_acc[i, 1] = 0.0
+            g_acc[i, 2] = 0.0
+        # Viscosity: XSPH smoothing among neighbours (each pair once, equal and opposite), and
+        # the same coupling to the wall's velocity.
+        for q in range(n_pairs):
+            i = pi[q]
+            j = pj[q]
+            dx = p[i, 0] - p[j, 0]
+            dy = p[i, 1] - p[j, 1]
+            dz = p[i, 2] - p[j, 2]
+            r2 = dx * dx + dy * dy + dz * dz
+            if r2 >= h2:
+                continue
+            w = poly6 * (h2 - r2) ** 3 / rho0
+            ux = w * (dp[j, 0] - dp[i, 0])
+            uy = w * (dp[j, 1] - dp[i, 1])
+            uz = w * (dp[j, 2] - dp[i, 2])
+            g_acc[i, 0] += ux
+            g_acc[i, 1] += uy
+            g_acc[i, 2] += uz
+            g_acc[j, 0] -= ux
+            g_acc[j, 1] -= uy
+            g_acc[j, 2] -= uz
         for a in range(n_act):
             i = act_idx[a]
-            ax = 0.0
-            ay = 0.0
-            az = 0.0
-            for m in range(nbc[i]):
-                j = nb[i, m]
-                dx = p[i, 0] - p[j, 0]
-                dy = p[i, 1] - p[j, 1]
-                dz = p[i, 2] - p[j, 2]
-                r2 = dx * dx + dy * dy + dz * dz
-                if r2 >= h2:
-                    continue
-                w = poly6 * (h2 - r2) ** 3 / rho0
-                ax += w * (dp[j, 0] - dp[i, 0])
-                ay += w * (dp[j, 1] - dp[i, 1])
-                az += w * (dp[j, 2] - dp[i, 2])
+            ax = g_acc[i, 0]
+            ay = g_acc[i, 1]
+            az = g_acc[i, 2]
             vw0 = 0.0
             vw1 = 0.0
             vw2 = 0.0
