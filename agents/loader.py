@@ -184,7 +184,12 @@ def _residual(agent: SB3Agent, model_path: Path):
             f"{model_path} is a residual policy (10 observations) but no residual.json "
             f"(its baseline and scale) lies beside it"
         )
-    return ResidualAgent(agent, kw.get("base", "p-controller-rate"), kw.get("scale", 0.3))
+    return ResidualAgent(
+        agent,
+        kw.get("base", "p-controller-rate"),
+        kw.get("scale", 0.3),
+        kw.get("target_offset_mm", 0.0),
+    )
 
 
 def load_agent(spec: str):

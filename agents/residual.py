@@ -14,6 +14,13 @@ whenever the filtered rate falls below 1 mm/s, so no correction can stall its po
 cascade, which creeps onto the target, exploration held at -0.015 rad/s stalls pours short of
 it until the time limit, and PPO learned to pour faster and less precisely (README, Train).
 
+With ``target_offset_mm`` > 0 the policy has a second action: it moves the baseline's target
+down by up to that many mm (up, for a negative action), so it can make the baseline stop earlier
+or later than at the target itself. A stop's delay over-pours by an amount that the
+observation predicts (the filtered rate, the liquid's optical class), and an offset of the
+setpoint shifts the final height almost one for one, where a velocity correction has to be
+timed to the control step; the offset never moves the wrist itself, so it cannot stall a pour.
+
 The policy observes the env's 9 entries plus the baseline's action (the baseline's memory of
 its stop, which the observation alone does not carry). It still sees only what the robot knows:
 the baseline acts on the same observation.
@@ -40,17 +47,36 @@ def _augment(obs: np.ndarray, base: np.ndarray) -> np.ndarray:
 
 
 def _combine(base: np.ndarray, residual, scale: float) -> np.ndarray:
-    a = np.clip(np.asarray(residual, np.float32).reshape(-1), -1.0, 1.0)
+    a = np.clip(np.asarray(residual, np.float32).reshape(-1)[:1], -1.0, 1.0)
     return np.clip(base.reshape(-1) + scale * a, -1.0, 1.0).astype(np.float32)
+
+
+def _offset_obs(obs: np.ndarray, residual, target_offset_mm: float) -> np.ndarray:
+    """The observation(s) with the target and the remaining height moved down by the offset the
+    residual's second entry asks for (``target_offset_mm`` x that entry, mm); unchanged when
+    ``target_offset_mm`` is 0."""
+    if target_offset_mm == 0.0:
+        return obs
+    from pour_gym.env import OBS_INDEX
+
+    res = np.asarray(residual, np.float32).reshape(-1, 2)
+    delta = target_offset_mm * np.clip(res[:, 1], -1.0, 1.0)
+    out = np.array(obs, np.float32, copy=True).reshape(len(res), -1)
+    out[:, OBS_INDEX["target_height"]] -= delta
+    out[:, OBS_INDEX["remaining_height"]] -= delta
+    return out.reshape(np.shape(obs))
 
 
 class ResidualAction(gym.Wrapper):
     """Pour-v0 whose action corrects a baseline controller's.
 
-    Observation: the env's ``Box(9)`` followed by the baseline's action (fraction of the
-    maximum wrist speed), ``Box(10)``. Action: ``Box(-1, 1, (1,))``; the env receives
-    ``clip(base + scale * action, -1, 1)``. The env's ``info`` is passed on unchanged, with
-    ``base_action`` added.
+    Observation: the env's ``Box(9)`` followed by the baseline's action for it (fraction of
+    the maximum wrist speed; with a target offset, the action at the offset of the previous
+    step), ``Box(10)``. Action: ``Box(-1, 1, (1,))``, or ``(2,)`` with a target offset; the env
+    receives ``clip(base + scale * action[0], -1, 1)``, where ``base`` is the baseline's action
+    for the observation with its target moved down by ``target_offset_mm * action[1]``. The
+    env's ``info`` is passed on unchanged, with ``base_action`` and ``target_offset_mm``
+    added.
 
     Args:
         env: A Pour-v0 env (vector observation).
@@ -59,6 +85,7 @@ class ResidualAction(gym.Wrapper):
         scale: Largest correction, fraction of the maximum wrist speed.
         time_weight: Weight of the env's ``reward_time`` term in the reward the policy is
             trained on (1: the env's reward; the other terms always count fully).
+        target_offset_mm: Largest offset of the baseline's target, mm (0: no offset action).
     """
 
     def __init__(
@@ -67,6 +94,7 @@ class ResidualAction(gym.Wrapper):
         base: str = "p-controller-rate",
         scale: float = 0.3,
         time_weight: float = 1.0,
+        target_offset_mm: float = 0.0,
     ):
         from agents.p_controller import controller
 
@@ -75,7 +103,10 @@ class ResidualAction(gym.Wrapper):
             raise ValueError(f"residual scale must be in (0, 2], got {scale}")
         if not 0.0 <= float(time_weight) <= 1.0:
             raise ValueError(f"time_weight must be in [0, 1], got {time_weight}")
+        if not 0.0 <= float(target_offset_mm) <= 20.0:
+            raise ValueError(f"target_offset_mm must be in [0, 20] mm, got {target_offset_mm}")
         self.base_spec, self.scale, self.time_weight = base, float(scale), float(time_weight)
+        self.target_offset_mm = float(target_offset_mm)
         self.base = controller(base)
         inner = env.observation_space
         if not isinstance(inner, spaces.Box) or inner.shape is None or len(inner.shape) != 1:
@@ -85,30 +116,49 @@ class ResidualAction(gym.Wrapper):
             np.append(inner.high, 1.0).astype(np.float32),
             dtype=np.float32,
         )
-        self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
+        n_act = 2 if self.target_offset_mm > 0.0 else 1
+        self.action_space = spaces.Box(-1.0, 1.0, (n_act,), np.float32)
         self._obs = None
         self._state = None
-        self._base_action = np.zeros(1, np.float32)
+        self._start = True
+        self._last = np.zeros(n_act, np.float32)
 
-    def _observe(self, obs, start: bool) -> np.ndarray:
+    def _observe(self, obs) -> np.ndarray:
+        # The baseline's action for this observation at the last offset, its latch untouched:
+        # what it would do next unless the policy moves the offset (without an offset, exactly
+        # the action it will take).
         self._obs = obs
-        act, self._state = self.base.predict(
-            obs, state=self._state, episode_start=np.array([start]), deterministic=True
+        preview, _ = self.base.predict(
+            _offset_obs(obs, self._last, self.target_offset_mm),
+            state=self._state,
+            episode_start=np.array([self._start]),
+            deterministic=True,
         )
-        self._base_action = np.asarray(act, np.float32).reshape(1)
-        return _augment(obs, self._base_action)
+        return _augment(obs, np.asarray(preview, np.float32).reshape(1))
 
     def reset(self, **kwargs):
         obs, info = self.env.reset(**kwargs)
-        self._state = None
-        return self._observe(obs, True), info
+        self._state, self._start = None, True
+        self._last = np.zeros(self.action_space.shape, np.float32)
+        return self._observe(obs), info
 
     def step(self, action):
-        cmd = _combine(self._base_action, action, self.scale)
-        obs, reward, term, trunc, info = self.env.step(cmd)
+        action = np.asarray(action, np.float32).reshape(self.action_space.shape)
+        base, self._state = self.base.predict(
+            _offset_obs(self._obs, action, self.target_offset_mm),
+            state=self._state,
+            episode_start=np.array([self._start]),
+            deterministic=True,
+        )
+        base = np.asarray(base, np.float32).reshape(1)
+        self._start, self._last = False, action
+        obs, reward, term, trunc, info = self.env.step(_combine(base, action, self.scale))
         reward = float(reward) - (1.0 - self.time_weight) * float(info["reward_time"])
-        info = {**info, "base_action": float(self._base_action[0])}
-        return self._observe(obs, False), reward, term, trunc, info
+        offset = (
+            self.target_offset_mm * float(np.clip(action[-1], -1, 1)) if len(action) > 1 else 0.0
+        )
+        info = {**info, "base_action": float(base[0]), "target_offset_mm": offset}
+        return self._observe(obs), reward, term, trunc, info
 
 
 class ResidualAgent:
@@ -120,27 +170,38 @@ class ResidualAgent:
         scale: The correction's scale it was trained with.
     """
 
-    def __init__(self, policy, base: str, scale: float) -> None:
+    def __init__(self, policy, base: str, scale: float, target_offset_mm: float = 0.0) -> None:
         from agents.p_controller import controller
 
         self.policy, self.base_spec, self.scale = policy, base, float(scale)
+        self.target_offset_mm = float(target_offset_mm)
         self.base = controller(base)
 
     def predict(self, observation, state=None, episode_start=None, deterministic=True):
         """Action(s) for observation(s) of Pour-v0: (9,) -> (1,), (n, 9) -> (n, 1).
 
-        ``state`` is the baseline's (pass back what was returned).
+        ``state`` is the baseline's latch and the last residual action (pass back what was
+        returned).
         """
         obs = np.asarray(observation, np.float32)
         single = obs.ndim == 1
         obs = obs.reshape(-1, obs.shape[-1])
-        base, state = self.base.predict(obs, state, episode_start, deterministic=True)
-        base = np.asarray(base, np.float32).reshape(len(obs), 1)
-        aug = np.concatenate([obs, base], axis=1)
+        n_act = 2 if self.target_offset_mm > 0.0 else 1
+        latch, last = (None, np.zeros((len(obs), n_act), np.float32)) if state is None else state
+        if episode_start is not None:
+            last = np.where(np.asarray(episode_start, bool).reshape(-1, 1), 0.0, last)
+        preview, _ = self.base.predict(
+            _offset_obs(obs, last, self.target_offset_mm), latch, episode_start, True
+        )
+        aug = np.concatenate([obs, np.asarray(preview, np.float32).reshape(len(obs), 1)], axis=1)
         res, _ = self.policy.predict(aug, deterministic=deterministic)
-        res = np.asarray(res, np.float32).reshape(len(obs), 1)
-        act = np.clip(base + self.scale * np.clip(res, -1.0, 1.0), -1.0, 1.0)
-        return (act[0] if single else act), state
+        res = np.asarray(res, np.float32).reshape(len(obs), n_act)
+        base, latch = self.base.predict(
+            _offset_obs(obs, res, self.target_offset_mm), latch, episode_start, True
+        )
+        base = np.asarray(base, np.float32).reshape(len(obs), 1)
+        act = np.clip(base + self.scale * np.clip(res[:, :1], -1.0, 1.0), -1.0, 1.0)
+        return (act[0] if single else act), (latch, res)
 
 
 def wrapper_spec(cfg: dict) -> tuple[str, dict] | None:

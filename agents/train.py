@@ -5,10 +5,11 @@ The run folder gets ``model.zip`` (and ``vecnormalize.pkl`` when the config norm
 ``config.yml`` (the hyperparameters and arguments used), ``command.txt``, ``progress.csv`` (per
 evaluation: timesteps, wall time, mean abs height error mm, spill ml, success rate on the held-out
 tasks), ``learning_curve.png``, ``checkpoints/`` and ``best_model.zip`` (with its statistics:
-the checkpoint of the highest held-out success rate, then the lowest held-out error,
+the checkpoint of the lowest held-out error within one pour of the highest held-out success,
 :func:`best_checkpoint`). ``--resume`` continues from the latest checkpoint.
 
-The periodic evaluation runs the deterministic policy on :data:`EVAL_TASKS`: volumes and targets
+The periodic evaluation runs the deterministic policy on :data:`EVAL_TASKS` (``--eval-tasks N``:
+those and more drawn from the env's distribution, :func:`heldout_tasks`): volumes and targets
 between the paper's grid values (so neither the grid nor the P-controller's tuning pours), over
 all cups, both bottles and all liquids, empty and pre-filled cups.
 """
@@ -70,6 +71,50 @@ EVAL_TASKS = (
     ("milk", "wide_opening", "patterned", 425.0, 55.0, 0.0, 9031),
     ("olive_oil", "wide_opening", "text", 475.0, 65.0, 22.5, 9032),
 )
+
+
+def heldout_tasks(n: int = len(EVAL_TASKS)) -> tuple:
+    """``n`` held-out tasks: :data:`EVAL_TASKS` first, then tasks drawn (a fixed seed) from the
+    env's distribution, off the grid: liquid, bottle and cup uniform, the cup empty or (half
+    of them) pre-filled 10-30 mm, volumes of 200-500 ml in 5 ml steps and targets of 20-70 mm
+    in 0.5 mm steps, never one of the paper's values nor a tuning pour, under the paper's
+    rules. More tasks make the choice of the best checkpoint less a matter of a few hard
+    pours (each task is one deterministic pour).
+
+    Raises:
+        ValueError: if ``n`` is not in [1, 1000].
+    """
+    from pour_gym.commands.tune import CONDITIONS
+    from pour_gym.task import PAPER_TARGETS_MM, PAPER_VOLUMES_ML, Task
+    from pour_gym.world.catalog import BOTTLES, CUPS, LIQUIDS
+
+    if not 1 <= int(n) <= 1000:
+        raise ValueError(f"--eval-tasks must be in [1, 1000], got {n}")
+    tasks = list(EVAL_TASKS[: int(n)])
+    tuning = {
+        (c.liquid, c.bottle, c.cup, c.initial_volume_ml, c.target_height_mm) for c in CONDITIONS
+    }
+    seen = {t[:6] for t in tasks}
+    rng = np.random.default_rng(9100)
+    while len(tasks) < int(n):
+        liquid, bottle, cup = (str(rng.choice(sorted(c))) for c in (LIQUIDS, BOTTLES, CUPS))
+        pre = round(float(rng.uniform(10.0, 30.0)) * 2) / 2 if rng.random() < 0.5 else 0.0
+        vol = float(5 * rng.integers(40, 101))
+        tgt = round(float(rng.uniform(20.0, 70.0)) * 2) / 2
+        task = (liquid, bottle, cup, vol, tgt, pre)
+        if vol in PAPER_VOLUMES_ML or tgt in PAPER_TARGETS_MM or task in seen:
+            continue
+        if task[:5] in tuning:
+            continue
+        try:
+            Task(*task).validate()
+        except ValueError:
+            continue
+        seen.add(task)
+        tasks.append((*task, 9100 + len(tasks)))
+    return tuple(tasks)
+
+
 PROGRESS_COLUMNS = (
     "timesteps",
     "wall_s",
@@ -139,6 +184,39 @@ def make_env(
         wrapper_class=None if residual is None else _residual_wrapper,
         wrapper_kwargs=residual,
     )
+
+
+def _load_policy(model, start) -> None:
+    """``start``'s policy weights into ``model``'s, where the config's action has more entries
+    than ``start``'s (a residual policy given a target offset): the shared entries keep
+    ``start``'s output layer and noise, the new ones the fresh near-zero initialisation, so the
+    policy starts by acting exactly as ``start`` did. The optimiser starts afresh.
+
+    Raises:
+        ValueError: on any other difference of shape (network sizes, fewer actions).
+    """
+    old_n = start.action_space.shape[0]
+    new_n = model.action_space.shape[0]
+    if old_n == new_n:
+        model.set_parameters(start.get_parameters(), exact_match=True, device="cpu")
+        return
+    mine = model.policy.state_dict()
+    theirs = start.policy.state_dict()
+    grown = {"action_net.weight": 0, "action_net.bias": 0, "log_std": -1}
+    for key, value in theirs.items():
+        target = mine.get(key)
+        if target is None or (target.shape != value.shape and key not in grown):
+            raise ValueError(f"--init: parameter {key} of shape {tuple(value.shape)} does not fit")
+        if target.shape == value.shape:
+            mine[key] = value.clone()
+        elif new_n > old_n:
+            axis = grown[key] % value.ndim
+            index = [slice(None)] * value.ndim
+            index[axis] = slice(0, old_n)
+            mine[key][tuple(index)] = value
+        else:
+            raise ValueError(f"--init: {old_n} actions cannot start a policy of {new_n}")
+    model.policy.load_state_dict(mine)
 
 
 def _residual_wrapper(env, **kwargs):
@@ -311,8 +389,15 @@ def write_progress(out: Path, row: dict) -> None:
 
 
 def best_checkpoint(out: Path) -> int | None:
-    """Timesteps of the run's best evaluated checkpoint: the highest held-out success rate,
-    then the lowest held-out mean abs error (None before the first evaluation)."""
+    """Timesteps of the run's best evaluated checkpoint: the lowest held-out mean abs error
+    among the checkpoints whose held-out success rate is within one pour of the highest
+    (None before the first evaluation).
+
+    One pour of slack: with many held-out tasks a single failed pour moves the success rate
+    less than the error separates the checkpoints, and ranking by success first then picks a
+    less accurate policy for one pour (the run's ``config.yml`` gives the number of tasks;
+    without it no slack).
+    """
     path = Path(out) / "progress.csv"
     if not path.exists():
         return None
@@ -320,9 +405,16 @@ def best_checkpoint(out: Path) -> int | None:
         rows = [r for r in csv.DictReader(fh) if int(r["timesteps"]) > 0]
     if not rows:
         return None
-    best = max(
-        rows,
-        key=lambda r: (float(r["eval_success_rate"]), -float(r["eval_mean_abs_error_mm"])),
+    slack = 0.0
+    used = Path(out) / "config.yml"
+    if used.is_file():
+        n_tasks = len(yaml.safe_load(used.read_text()).get("eval_tasks") or [])
+        slack = 1.0 / n_tasks if n_tasks else 0.0
+    top = max(float(r["eval_success_rate"]) for r in rows)
+    near = [r for r in rows if float(r["eval_success_rate"]) >= top - slack - 1e-9]
+    best = min(
+        near,
+        key=lambda r: (float(r["eval_mean_abs_error_mm"]), -float(r["eval_success_rate"])),
     )
     return int(best["timesteps"])
 
@@ -394,7 +486,7 @@ def train(
         algo: Only ``ppo``.
         tensorboard: Also log to ``out/tensorboard``.
         eval_freq: Timesteps between evaluations (default: a tenth of the run, >= 2048).
-        eval_tasks: The held-out tasks.
+        eval_tasks: The held-out tasks (:func:`heldout_tasks`); a resumed run keeps its own.
         pretrain: Agent spec of a teacher to clone before PPO starts (see
             :mod:`agents.pretrain`), or None.
         pretrain_episodes: Teacher episodes to clone (default :data:`agents.pretrain.EPISODES`).
@@ -437,6 +529,12 @@ def train(
         raise FileExistsError(
             f"{out} holds another run: pass --resume to continue it, or choose another --out"
         )
+    if resume and (out / "config.yml").is_file():
+        # The run's own held-out tasks, so that its curve and its best checkpoint stay on one
+        # set whatever this call passes.
+        saved = yaml.safe_load((out / "config.yml").read_text()).get("eval_tasks")
+        if saved:
+            eval_tasks = tuple(tuple(t) for t in saved)
     if init is not None and (pretrain or resume):
         raise ValueError("--init starts a new run from a policy: not with --pretrain or --resume")
     start = None
@@ -514,7 +612,7 @@ def train(
                     f"the config's env gives {model.observation_space.shape} (a residual policy "
                     "needs the config's env_wrapper, a plain one a config without it)"
                 )
-            model.set_parameters(start.model.get_parameters(), exact_match=True, device="cpu")
+            _load_policy(model, start.model)
             if normalize and start.vecnormalize is not None:
                 venv.obs_rms = start.vecnormalize.obs_rms
             used["init"] = str(init)
@@ -557,7 +655,7 @@ def train(
                 f"{res['eval_success_rate']:.0%}",
                 flush=True,
             )
-        if residual is not None:
+        if residual is not None and start is None:
             # The untrained residual policy is its baseline: the curve starts there.
             res = evaluate_policy_on_tasks(
                 model, model.get_vec_normalize_env(), liquid_model, env_kwargs, eval_tasks, residual
@@ -592,6 +690,7 @@ def train(
         if Path(str(ck) + ".vecnormalize.pkl").exists():
             shutil.copyfile(str(ck) + ".vecnormalize.pkl", out / "best_model.vecnormalize.pkl")
         (out / "best_model.txt").write_text(
-            f"checkpoint {best}: highest held-out success, then lowest mean abs error\n"
+            f"checkpoint {best}: lowest held-out mean abs error within one pour of the highest "
+            "held-out success\n"
         )
     return model

@@ -56,15 +56,15 @@ def _acting(agent):
 
 
 class _Constant:
-    """A stand-in residual policy with one output."""
+    """A stand-in residual policy with constant outputs (one, or a velocity and an offset)."""
 
-    def __init__(self, value):
-        self.value = value
+    def __init__(self, *value):
+        self.value = np.array(value, np.float32)
         self.seen = []
 
     def predict(self, obs, state=None, episode_start=None, deterministic=True):
         self.seen.append(np.array(obs))
-        return np.full((len(obs), 1), self.value, np.float32), None
+        return np.tile(self.value, (len(obs), 1)), None
 
 
 def test_zero_residual_pours_exactly_as_the_baseline():
@@ -92,6 +92,40 @@ def test_residual_moves_the_command_by_scale_and_clips():
     assert agent.predict(obs)[0][0] == 1.0
     with pytest.raises(ValueError, match=r"scale must be in \(0, 2\]"):
         ResidualAction(gym.make("Pour-v0", liquid_model="flow"), scale=0.0)
+
+
+def _wrist(env, act, options):
+    obs, _ = env.reset(seed=TASK[6], options=options)
+    angles, done = [], False
+    while not done:
+        obs, _, term, trunc, info = env.step(act(obs))
+        angles.append(info["wrist_angle_rad"])
+        done = term or trunc
+    return np.array(angles), info
+
+
+def test_target_offset_moves_the_baselines_target_exactly():
+    """Offset action 0.5 of 3 mm: the wrist moves as under the baseline asked for a target
+    1.5 mm lower (the env's physics and sensing do not depend on the target; to float32
+    rounding of the shifted remaining height), the env still scores against its own target;
+    the agent replays it; no offset: 1 action."""
+    low = {**OPTIONS, "target_height_mm": TASK[4] - 1.5}
+    ref, ref_info = _wrist(
+        gym.make("Pour-v0", liquid_model="flow"), _acting(load_agent("p-controller")), low
+    )
+    env = ResidualAction(gym.make("Pour-v0", liquid_model="flow"), "p-controller", 0.3, 1.0, 3.0)
+    assert env.action_space.shape == (2,)
+    got, info = _wrist(env, lambda obs: np.array([0.0, 0.5], np.float32), OPTIONS)
+    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-7)
+    assert info["true_height_mm"] == pytest.approx(ref_info["true_height_mm"], abs=1e-5)
+    assert info["target_height_mm"] == TASK[4] and info["target_offset_mm"] == 1.5
+    agent = ResidualAgent(_Constant(0.0, 0.5), "p-controller", 0.3, 3.0)
+    got, _ = _wrist(gym.make("Pour-v0", liquid_model="flow"), _acting(agent), OPTIONS)
+    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-7)
+    plain = ResidualAction(gym.make("Pour-v0", liquid_model="flow"), "p-controller")
+    assert plain.action_space.shape == (1,)
+    with pytest.raises(ValueError, match=r"target_offset_mm must be in \[0, 20\] mm"):
+        ResidualAction(gym.make("Pour-v0", liquid_model="flow"), target_offset_mm=-1.0)
 
 
 def test_time_weight_reweights_only_the_time_term():

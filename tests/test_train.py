@@ -1,6 +1,7 @@
 """Training: pour-gym train writes a usable run, resumes, is seeded; rl-zoo3 reads our config."""
 
 import importlib.util
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -17,10 +18,11 @@ CONFIG = REPO / "configs" / "ppo.yml"
 ONE_TASK = EVAL_TASKS[:1]
 
 
-def _small_config(tmp_path, plain: bool = False) -> Path:
-    """The repo's config with tiny rollouts; ``plain`` drops its residual ``env_wrapper`` and
-    gSDE (a plain policy with one action noise, as the pretraining sets it)."""
-    cfg = yaml.safe_load(CONFIG.read_text())
+def _small_config(tmp_path, plain: bool = False, source: Path = CONFIG) -> Path:
+    """The repo's config (or ``source``) with tiny rollouts; ``plain`` drops its residual
+    ``env_wrapper`` and gSDE (a plain policy with one action noise, as the pretraining sets
+    it)."""
+    cfg = yaml.safe_load(source.read_text())
     cfg["Pour-v0"].update({"n_steps": 256, "batch_size": 64, "n_epochs": 2})
     if plain:
         for key in ("env_wrapper", "use_sde", "sde_sample_freq"):
@@ -39,18 +41,26 @@ def test_config_is_zoo_format_and_parses():
 
 
 def test_eval_tasks_are_valid_and_off_the_grid():
+    from agents.train import heldout_tasks
     from pour_gym.commands.tune import CONDITIONS
     from pour_gym.task import PAPER_TARGETS_MM, PAPER_VOLUMES_ML, Task
 
     tuning = {
         (c.liquid, c.bottle, c.cup, c.initial_volume_ml, c.target_height_mm) for c in CONDITIONS
     }
-    for liquid, bottle, cup, vol, tgt, pre, _ in EVAL_TASKS:
+    many = heldout_tasks(96)
+    assert many[: len(EVAL_TASKS)] == EVAL_TASKS and heldout_tasks(5) == EVAL_TASKS[:5]
+    assert heldout_tasks(96) == many  # a fixed draw
+    for liquid, bottle, cup, vol, tgt, pre, _ in many:
         Task(liquid, bottle, cup, vol, tgt, pre).validate()
         assert vol not in PAPER_VOLUMES_ML or tgt not in PAPER_TARGETS_MM
         assert (liquid, bottle, cup, vol, tgt) not in tuning
-    assert len({t[:6] for t in EVAL_TASKS}) == len(EVAL_TASKS) >= 16
-    assert sum(t[5] > 0 for t in EVAL_TASKS) >= 4  # pre-filled cups too
+    for tasks in (EVAL_TASKS, many):
+        assert len({t[:6] for t in tasks}) == len(tasks) >= 16
+        assert sum(t[5] > 0 for t in tasks) >= len(tasks) / 8  # pre-filled cups too
+    assert len({t[0] for t in many[len(EVAL_TASKS) :]}) == 5  # every liquid among the drawn
+    with pytest.raises(ValueError, match=r"--eval-tasks must be in \[1, 1000\]"):
+        heldout_tasks(0)
 
 
 def test_train_writes_a_run_resumes_and_is_seeded(tmp_path):
@@ -76,7 +86,8 @@ def test_train_writes_a_run_resumes_and_is_seeded(tmp_path):
     model = PPO.load(out / "model.zip", device="cpu")
     n_obs = model.observation_space.shape[0]
     action, _ = model.predict(np.zeros(n_obs, np.float32), deterministic=True)
-    assert action.shape == (1,)
+    # The residual policy's own actions: the correction and the target offset.
+    assert action.shape == model.action_space.shape == (2,)
     from agents.loader import load_agent
 
     # As users replay it: on the env's observation (9 entries).
@@ -104,7 +115,7 @@ def test_train_init_starts_from_a_policy(tmp_path):
 
     cfg = _small_config(tmp_path)
     shipped = load_agent("ppo")  # a residual policy on the paper's controller, as the config
-    residual = {"base": shipped.base_spec, "scale": shipped.scale}
+    residual = json.loads(Path(SHIPPED_PPO).with_suffix(".residual.json").read_text())
     pol = shipped.policy
     ref = evaluate_policy_on_tasks(
         pol.model, pol.vecnormalize, "flow", tasks=ONE_TASK, residual=residual
@@ -121,6 +132,46 @@ def test_train_init_starts_from_a_policy(tmp_path):
         train(cfg, tmp_path / "x", timesteps=256, init=SHIPPED_PPO, pretrain="p-controller")
     with pytest.raises(FileNotFoundError):
         train(cfg, tmp_path / "y", timesteps=256, init=tmp_path / "missing.zip")
+
+
+def test_train_init_grows_a_policy_by_a_target_offset(tmp_path):
+    """``--init`` from a 1-action residual policy (stage 1, ``configs/ppo_velocity.yml``) into
+    a config with a target offset (2 actions, ``configs/ppo.yml``): with the actor frozen
+    (critic warm-up) the first action is the start's (to float32 rounding of a 2-row product)
+    and the new one starts near zero; a policy of other observations is refused."""
+    import torch
+    from stable_baselines3 import PPO
+
+    (tmp_path / "one").mkdir()
+    one_cfg = _small_config(tmp_path / "one", source=REPO / "configs" / "ppo_velocity.yml")
+    train(one_cfg, tmp_path / "stage1", timesteps=256, workers=1, seed=3, eval_tasks=ONE_TASK)
+    cfg_path = _small_config(tmp_path)
+    cfg = yaml.safe_load(cfg_path.read_text())
+    wrapper = cfg["Pour-v0"]["env_wrapper"][0]["agents.residual.ResidualAction"]
+    wrapper["target_offset_mm"] = 3.0
+    cfg_path.write_text(yaml.safe_dump(cfg))
+    model = train(
+        cfg_path,
+        tmp_path / "grown",
+        timesteps=256,
+        workers=1,
+        seed=3,
+        eval_tasks=ONE_TASK,
+        init=tmp_path / "stage1" / "model.zip",
+        critic_warmup=1024,
+    )
+    start = PPO.load(tmp_path / "stage1" / "model.zip", device="cpu")
+    obs = torch.as_tensor(np.random.default_rng(0).normal(size=(64, 10)), dtype=torch.float32)
+    with torch.no_grad():
+        new = model.policy.get_distribution(obs).distribution.mean.numpy()
+        old = start.policy.get_distribution(obs).distribution.mean.numpy()
+    assert new.shape == (64, 2) and old.shape == (64, 1)
+    np.testing.assert_allclose(new[:, 0], old[:, 0], rtol=0, atol=1e-6)
+    assert np.abs(new[:, 1]).max() < 0.1 and np.abs(old[:, 0]).max() > 1e-4
+    (tmp_path / "p").mkdir()
+    plain = _small_config(tmp_path / "p", plain=True)
+    with pytest.raises(ValueError, match="observations of shape"):
+        train(plain, tmp_path / "bad", timesteps=256, init=tmp_path / "stage1" / "model.zip")
 
 
 def test_critic_warmup_trains_only_the_value_function(tmp_path):
@@ -159,7 +210,7 @@ def test_critic_warmup_trains_only_the_value_function(tmp_path):
         train(cfg, tmp_path / "bad", timesteps=256, critic_warmup=-1)
 
 
-def test_best_checkpoint_is_highest_success_then_lowest_error(tmp_path):
+def test_best_checkpoint_is_lowest_error_within_one_pour_of_the_best_success(tmp_path):
     from agents.train import best_checkpoint
 
     assert best_checkpoint(tmp_path) is None
@@ -167,7 +218,12 @@ def test_best_checkpoint_is_highest_success_then_lowest_error(tmp_path):
         "timesteps,wall_s,eval_mean_abs_error_mm,eval_spill_ml,eval_success_rate\n"
         "0,1,0.1,0,1.0\n100,2,0.9,0,0.9\n200,3,1.5,0,1.0\n300,4,1.2,0,1.0\n400,5,0.5,0,0.8\n"
     )
-    assert best_checkpoint(tmp_path) == 300  # the pretrained row (0) has no checkpoint
+    assert best_checkpoint(tmp_path) == 300  # the start's row (0) has no checkpoint
+    # Ten held-out tasks: 0.9 is one pour below the best, and its error is the lowest.
+    (tmp_path / "config.yml").write_text(yaml.safe_dump({"eval_tasks": [[0]] * 10}))
+    assert best_checkpoint(tmp_path) == 100
+    (tmp_path / "config.yml").write_text(yaml.safe_dump({"eval_tasks": [[0]] * 20}))
+    assert best_checkpoint(tmp_path) == 300  # 0.9 is two pours below
 
 
 def test_labelling_teacher_reads_its_stop_from_the_observation():
@@ -278,6 +334,12 @@ def test_train_bad_input(tmp_path):
     )
     assert r.returncode == 2 and "unknown agent 'teacher'" in r.stderr
     assert not (tmp_path / "g").exists()
+    r = subprocess.run(
+        [sys.executable, "-m", "pour_gym.commands.cli", "train", "--eval-tasks", "0"],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 2 and "--eval-tasks must be in [1, 1000], got 0" in r.stderr
     with pytest.raises(ValueError, match="--pretrain-episodes must be >= 1"):
         train(CONFIG, tmp_path / "h", pretrain="p-controller", pretrain_episodes=0)
 

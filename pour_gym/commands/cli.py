@@ -64,8 +64,9 @@ def _fit_flow(args: argparse.Namespace) -> int:
 
 
 def _train(args: argparse.Namespace) -> int:
-    from agents.train import train
+    from agents.train import heldout_tasks, train
 
+    extra = {} if args.eval_tasks is None else {"eval_tasks": heldout_tasks(args.eval_tasks)}
     train(
         args.config,
         args.out,
@@ -80,6 +81,7 @@ def _train(args: argparse.Namespace) -> int:
         pretrain_episodes=args.pretrain_episodes,
         init=args.init,
         critic_warmup=args.critic_warmup,
+        **extra,
     )
     print(f"wrote {args.out}/model.zip")
     return 0
@@ -275,6 +277,14 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="PATH",
         default=None,
         help="start from this SB3 PPO zip or run folder (e.g. agents/ppo/Pour-v0.zip)",
+    )
+    tr.add_argument(
+        "--eval-tasks",
+        type=int,
+        default=None,
+        metavar="N",
+        help="held-out tasks per evaluation: the 32 fixed ones, then drawn off-grid ones "
+        "(default 32)",
     )
     tr.add_argument(
         "--critic-warmup",

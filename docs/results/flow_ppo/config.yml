@@ -87,4 +87,4 @@ args:
   liquid_model: flow
   resume: false
   backend: local
-wall_s: 73.0
+wall_s: 74.6
