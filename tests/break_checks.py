@@ -205,11 +205,11 @@ BREAKS = [
         "tests/test_bench.py",
     ),
     (
-        "the dense neighbour grid lists the hashed list's neighbours",
+        "the solver's pairs are every close pair once",
         "pour_gym/liquid/pbf_kernels.py",
         "        z1 = min(cz + 1, nz - 1)",
         "        z1 = min(cz, nz - 1)",
-        "tests/test_liquid.py -k dense_neighbour",
+        "tests/test_liquid.py -k solver_pairs",
     ),
     (
         "the iterations' wall-test skip changes nothing",
@@ -275,6 +275,27 @@ BREAKS = [
         "                p.requires_grad_(trainable)",
         "                p.requires_grad_(True)",
         "tests/test_train.py -k critic_warmup",
+    ),
+    (
+        "the target offset moves the baseline's remaining height",
+        "agents/residual.py",
+        '    out[:, OBS_INDEX["remaining_height"]] -= delta',
+        '    out[:, OBS_INDEX["remaining_height"]] -= 0.0',
+        "tests/test_residual.py -k target_offset",
+    ),
+    (
+        "a grown policy keeps its start's output layer",
+        "agents/train.py",
+        "            mine[key][tuple(index)] = value",
+        "            mine[key][tuple(index)] = 0.0 * value",
+        "tests/test_train.py -k grows",
+    ),
+    (
+        "the solver applies a pair's correction to both particles",
+        "pour_gym/liquid/pbf_kernels.py",
+        "                dp[j, 0] -= sx",
+        "                dp[j, 0] += 0.0 * sx",
+        "tests/test_pouring.py tests/test_liquid.py",
     ),
 ]
 

@@ -79,12 +79,12 @@ grid:
         - 30
       label: 10-30 mm
 args:
-  agent: p-controller
+  agent: p-controller-rate
   experiment: all
   pours: 1
   workers: 1
-  out: runs/particles_all1_p-controller
+  out: runs/particles_all1_p-controller-rate
   liquid_model: particles
   resume: false
   backend: local
-wall_s: 2700.5
+wall_s: 1103.9

@@ -82,9 +82,9 @@ args:
   agent: ppo
   experiment: all
   pours: 1
-  workers: 2
-  out: runs/particles_all1_ppo
+  workers: 1
+  out: runs/particles_all1_ppoB
   liquid_model: particles
   resume: false
   backend: local
-wall_s: 1108.5
+wall_s: 1069.0
