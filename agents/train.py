@@ -76,24 +76,21 @@ EVAL_TASKS = (
 def heldout_tasks(n: int = len(EVAL_TASKS)) -> tuple:
     """``n`` held-out tasks: :data:`EVAL_TASKS` first, then tasks drawn (a fixed seed) from the
     env's distribution, off the grid: liquid, bottle and cup uniform, the cup empty or (half
-    of them) pre-filled 10-30 mm, volumes of 200-500 ml in 5 ml steps and targets of 20-70 mm
-    in 0.5 mm steps, never one of the paper's values nor a tuning pour, under the paper's
-    rules. More tasks make the choice of the best checkpoint less a matter of a few hard
-    pours (each task is one deterministic pour).
+    of them) pre-filled 10-30 mm, volumes of 200-500 ml in 5 ml steps (never one of the paper's
+    values) and targets of 20-70 mm in 0.5 mm steps (never one of the paper's values), none a
+    tuning pour (:data:`pour_gym.task.TUNING_POURS`), under the paper's rules. More tasks make
+    the choice of the best checkpoint less a matter of a few hard pours (each task is one
+    deterministic pour).
 
     Raises:
         ValueError: if ``n`` is not in [1, 1000].
     """
-    from pour_gym.commands.tune import CONDITIONS
-    from pour_gym.task import PAPER_TARGETS_MM, PAPER_VOLUMES_ML, Task
+    from pour_gym.task import PAPER_TARGETS_MM, PAPER_VOLUMES_ML, TUNING_POURS, Task
     from pour_gym.world.catalog import BOTTLES, CUPS, LIQUIDS
 
     if not 1 <= int(n) <= 1000:
         raise ValueError(f"--eval-tasks must be in [1, 1000], got {n}")
     tasks = list(EVAL_TASKS[: int(n)])
-    tuning = {
-        (c.liquid, c.bottle, c.cup, c.initial_volume_ml, c.target_height_mm) for c in CONDITIONS
-    }
     seen = {t[:6] for t in tasks}
     rng = np.random.default_rng(9100)
     while len(tasks) < int(n):
@@ -104,7 +101,7 @@ def heldout_tasks(n: int = len(EVAL_TASKS)) -> tuple:
         task = (liquid, bottle, cup, vol, tgt, pre)
         if vol in PAPER_VOLUMES_ML or tgt in PAPER_TARGETS_MM or task in seen:
             continue
-        if task[:5] in tuning:
+        if task[:5] in TUNING_POURS:
             continue
         try:
             Task(*task).validate()

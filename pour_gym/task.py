@@ -18,6 +18,20 @@ from pour_gym.world.geometry import Container
 #: The paper's ranges (Sec. 4.1): initial volume and target height.
 PAPER_VOLUMES_ML = (200.0, 250.0, 300.0, 350.0, 400.0, 450.0, 500.0)
 PAPER_TARGETS_MM = (20.0, 30.0, 40.0, 50.0, 60.0, 70.0)
+#: The gain tuning's pours (``pour-gym tune``): (liquid, bottle, cup, initial volume ml, target mm),
+#: off the grid's 50 ml / 10 mm steps; training's held-out tasks avoid them too.
+TUNING_POURS = (
+    ("water", "small_opening", "blue", 375.0, 45.0),
+    ("milk", "small_opening", "text", 275.0, 55.0),
+    ("olive_oil", "wide_opening", "patterned", 425.0, 35.0),
+    ("orange_juice", "small_opening", "patterned", 325.0, 25.0),
+    ("carbonated_water", "wide_opening", "text", 475.0, 65.0),
+    ("milk", "wide_opening", "blue", 425.0, 35.0),
+    ("water", "small_opening", "patterned", 375.0, 45.0),
+    ("milk", "small_opening", "blue", 325.0, 35.0),
+    ("water", "wide_opening", "text", 225.0, 25.0),
+    ("orange_juice", "wide_opening", "blue", 475.0, 55.0),
+)
 #: "The initial volume in the bottle should be at least 100 ml more than the target height"
 #: (Sec. 4.1): more than the volume the target height takes in the cup, "to make sure the robot
 #: does not pour all the liquid out".

@@ -24,6 +24,7 @@ import yaml
 from tqdm import tqdm
 
 from pour_gym.commands.evaluate import PourSpec, run_pour
+from pour_gym.task import TUNING_POURS
 
 #: Gain grids per agent spec, and the section of p_controller.yml they fill.
 GRIDS = {
@@ -34,19 +35,7 @@ GRIDS = {
     "p-controller-rate": ("rate", {"kh": [0.3, 0.6, 1.2], "kv": [0.01, 0.02, 0.05]}),
     "p-controller-lead": ("lead", {"kh": [0.3, 0.6], "kv": [0.02, 0.05], "lead_s": [0.3, 0.6]}),
 }
-#: (liquid, bottle, cup, initial volume ml, target mm): off the grid's 50 ml / 10 mm steps.
-_CONDS = [
-    ("water", "small_opening", "blue", 375.0, 45.0),
-    ("milk", "small_opening", "text", 275.0, 55.0),
-    ("olive_oil", "wide_opening", "patterned", 425.0, 35.0),
-    ("orange_juice", "small_opening", "patterned", 325.0, 25.0),
-    ("carbonated_water", "wide_opening", "text", 475.0, 65.0),
-    ("milk", "wide_opening", "blue", 425.0, 35.0),
-    ("water", "small_opening", "patterned", 375.0, 45.0),
-    ("milk", "small_opening", "blue", 325.0, 35.0),
-    ("water", "wide_opening", "text", 225.0, 25.0),
-    ("orange_juice", "wide_opening", "blue", 475.0, 55.0),
-]
+_CONDS = TUNING_POURS
 #: Longest mean pour time of the tuning pours for gains to compete, s: half the episode's limit.
 MAX_MEAN_POUR_S = 30.0
 CONDITIONS = [

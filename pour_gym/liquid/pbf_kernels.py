@@ -9,7 +9,7 @@ This is the one place in pour_gym where speed tricks are allowed. They are:
 * the pairs of neighbours are found once per substep and each pair is kept once (not once per
   particle): the solver's sums are symmetric or antisymmetric in a pair, so its kernel terms
   are computed once and applied to both particles, and the gradient and artificial pressure of
-  an iteration's first sum are kept for its second (2x on the iterations, measured). The
+  an iteration's first sum are kept for its second (about 2x on the iterations). The
   pairs come from a dense cell grid over the particles' bounding box, with the positions
   copied in cell order so the 9 columns of 3 cells around a particle are 9 contiguous runs,
   of which only those later in the order are scanned (3x faster than a per-particle list,
