@@ -291,10 +291,10 @@ BREAKS = [
         "tests/test_train.py -k grows",
     ),
     (
-        "the solver applies a pair's correction to both particles",
+        "the solver applies a pair's terms to both particles",
         "pour_gym/liquid/pbf_kernels.py",
-        "                dp[j, 0] -= sx",
-        "                dp[j, 0] += 0.0 * sx",
+        "    acc[j, 0] -= x",
+        "    acc[j, 0] += 0.0 * x",
         "tests/test_pouring.py tests/test_liquid.py",
     ),
 ]

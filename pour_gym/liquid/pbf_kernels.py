@@ -382,6 +382,26 @@ _GRID_CELLS_PER_PARTICLE = 64
 
 
 @njit(cache=True, _nrt=False)
+def _pair(p, i, j):
+    """Separation of particles i and j, p_i - p_j (m), and its squared length."""
+    dx = p[i, 0] - p[j, 0]
+    dy = p[i, 1] - p[j, 1]
+    dz = p[i, 2] - p[j, 2]
+    return dx, dy, dz, dx * dx + dy * dy + dz * dz
+
+
+@njit(cache=True, _nrt=False)
+def _scatter(acc, i, j, x, y, z):
+    """A pair's antisymmetric term: (x, y, z) onto particle i, its opposite onto j."""
+    acc[i, 0] += x
+    acc[i, 1] += y
+    acc[i, 2] += z
+    acc[j, 0] -= x
+    acc[j, 1] -= y
+    acc[j, 2] -= z
+
+
+@njit(cache=True, _nrt=False)
 def _half_pairs(act_idx, n_act, nb, nbc, pi, pj):
     """Each pair of a full neighbour table (``nb``/``nbc``) once, (i, j) with i < j, into
     ``pi``/``pj``; returns their count."""
@@ -684,43 +704,30 @@ def advance(
             for q in range(n_pairs):
                 i = pi[q]
                 j = pj[q]
-                dx = p[i, 0] - p[j, 0]
-                dy = p[i, 1] - p[j, 1]
-                dz = p[i, 2] - p[j, 2]
-                r2 = dx * dx + dy * dy + dz * dz
-                if r2 >= h2:
-                    pw[q] = 0.0
-                    pgx[q] = 0.0
-                    pgy[q] = 0.0
-                    pgz[q] = 0.0
-                    continue
-                wpoly = poly6 * (h2 - r2) ** 3
-                rho_acc[i] += wpoly
-                rho_acc[j] += wpoly
-                if r2 < 1e-24:
-                    pw[q] = 0.0
-                    pgx[q] = 0.0
-                    pgy[q] = 0.0
-                    pgz[q] = 0.0
-                    continue
-                r = math.sqrt(r2)
-                w = spiky * (h - r) ** 2 / r / rho0
-                wx = w * dx
-                wy = w * dy
-                wz = w * dz
-                g_acc[i, 0] += wx
-                g_acc[i, 1] += wy
-                g_acc[i, 2] += wz
-                g_acc[j, 0] -= wx
-                g_acc[j, 1] -= wy
-                g_acc[j, 2] -= wz
-                g2 = w * w * r2
-                g2_acc[i] += g2
-                g2_acc[j] += g2
-                # Artificial pressure (Macklin & Mueller's s_corr) keeps neighbours from
-                # clumping where the constraint pulls.
-                wr = (h2 - r2) ** 3 * inv_wq
-                pw[q] = -scorr_k * wr * wr * wr * wr
+                dx, dy, dz, r2 = _pair(p, i, j)
+                wx = 0.0
+                wy = 0.0
+                wz = 0.0
+                sc = 0.0
+                if r2 < h2:
+                    wpoly = poly6 * (h2 - r2) ** 3
+                    rho_acc[i] += wpoly
+                    rho_acc[j] += wpoly
+                    if r2 >= 1e-24:
+                        r = math.sqrt(r2)
+                        w = spiky * (h - r) ** 2 / r / rho0
+                        wx = w * dx
+                        wy = w * dy
+                        wz = w * dz
+                        _scatter(g_acc, i, j, wx, wy, wz)
+                        g2 = w * w * r2
+                        g2_acc[i] += g2
+                        g2_acc[j] += g2
+                        # Artificial pressure (Macklin & Mueller's s_corr) keeps neighbours
+                        # from clumping where the constraint pulls.
+                        wr = (h2 - r2) ** 3 * inv_wq
+                        sc = -scorr_k * wr * wr * wr * wr
+                pw[q] = sc
                 pgx[q] = wx
                 pgy[q] = wy
                 pgz[q] = wz
@@ -751,15 +758,7 @@ def advance(
                 i = pi[q]
                 j = pj[q]
                 c = lam[i] + lam[j] + pw[q]
-                sx = c * pgx[q]
-                sy = c * pgy[q]
-                sz = c * pgz[q]
-                dp[i, 0] += sx
-                dp[i, 1] += sy
-                dp[i, 2] += sz
-                dp[j, 0] -= sx
-                dp[j, 1] -= sy
-                dp[j, 2] -= sz
+                _scatter(dp, i, j, c * pgx[q], c * pgy[q], c * pgz[q])
             for a in range(n_act):
                 i = act_idx[a]
                 if wd[i] < h:
@@ -811,22 +810,18 @@ def advance(
         for q in range(n_pairs):
             i = pi[q]
             j = pj[q]
-            dx = p[i, 0] - p[j, 0]
-            dy = p[i, 1] - p[j, 1]
-            dz = p[i, 2] - p[j, 2]
-            r2 = dx * dx + dy * dy + dz * dz
+            _, _, _, r2 = _pair(p, i, j)
             if r2 >= h2:
                 continue
             w = poly6 * (h2 - r2) ** 3 / rho0
-            ux = w * (dp[j, 0] - dp[i, 0])
-            uy = w * (dp[j, 1] - dp[i, 1])
-            uz = w * (dp[j, 2] - dp[i, 2])
-            g_acc[i, 0] += ux
-            g_acc[i, 1] += uy
-            g_acc[i, 2] += uz
-            g_acc[j, 0] -= ux
-            g_acc[j, 1] -= uy
-            g_acc[j, 2] -= uz
+            _scatter(
+                g_acc,
+                i,
+                j,
+                w * (dp[j, 0] - dp[i, 0]),
+                w * (dp[j, 1] - dp[i, 1]),
+                w * (dp[j, 2] - dp[i, 2]),
+            )
         for a in range(n_act):
             i = act_idx[a]
             ax = g_acc[i, 0]
