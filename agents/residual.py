@@ -122,19 +122,20 @@ class ResidualAction(gym.Wrapper):
         self._state = None
         self._start = True
         self._last = np.zeros(n_act, np.float32)
+        self._preview = None
 
     def _observe(self, obs) -> np.ndarray:
         # The baseline's action for this observation at the last offset, its latch untouched:
         # what it would do next unless the policy moves the offset (without an offset, exactly
         # the action it will take).
         self._obs = obs
-        preview, _ = self.base.predict(
+        self._preview = self.base.predict(
             _offset_obs(obs, self._last, self.target_offset_mm),
             state=self._state,
             episode_start=np.array([self._start]),
             deterministic=True,
         )
-        return _augment(obs, np.asarray(preview, np.float32).reshape(1))
+        return _augment(obs, np.asarray(self._preview[0], np.float32).reshape(1))
 
     def reset(self, **kwargs):
         obs, info = self.env.reset(**kwargs)
@@ -144,12 +145,15 @@ class ResidualAction(gym.Wrapper):
 
     def step(self, action):
         action = np.asarray(action, np.float32).reshape(self.action_space.shape)
-        base, self._state = self.base.predict(
-            _offset_obs(self._obs, action, self.target_offset_mm),
-            state=self._state,
-            episode_start=np.array([self._start]),
-            deterministic=True,
-        )
+        if self.target_offset_mm == 0.0:
+            base, self._state = self._preview  # the same inputs: no need to ask again
+        else:
+            base, self._state = self.base.predict(
+                _offset_obs(self._obs, action, self.target_offset_mm),
+                state=self._state,
+                episode_start=np.array([self._start]),
+                deterministic=True,
+            )
         base = np.asarray(base, np.float32).reshape(1)
         self._start, self._last = False, action
         obs, reward, term, trunc, info = self.env.step(_combine(base, action, self.scale))
@@ -190,15 +194,18 @@ class ResidualAgent:
         latch, last = (None, np.zeros((len(obs), n_act), np.float32)) if state is None else state
         if episode_start is not None:
             last = np.where(np.asarray(episode_start, bool).reshape(-1, 1), 0.0, last)
-        preview, _ = self.base.predict(
+        preview, preview_latch = self.base.predict(
             _offset_obs(obs, last, self.target_offset_mm), latch, episode_start, True
         )
         aug = np.concatenate([obs, np.asarray(preview, np.float32).reshape(len(obs), 1)], axis=1)
         res, _ = self.policy.predict(aug, deterministic=deterministic)
         res = np.asarray(res, np.float32).reshape(len(obs), n_act)
-        base, latch = self.base.predict(
-            _offset_obs(obs, res, self.target_offset_mm), latch, episode_start, True
-        )
+        if self.target_offset_mm == 0.0:
+            base, latch = preview, preview_latch  # the same inputs: no need to ask again
+        else:
+            base, latch = self.base.predict(
+                _offset_obs(obs, res, self.target_offset_mm), latch, episode_start, True
+            )
         base = np.asarray(base, np.float32).reshape(len(obs), 1)
         act = np.clip(base + self.scale * np.clip(res[:, :1], -1.0, 1.0), -1.0, 1.0)
         return (act[0] if single else act), (latch, res)

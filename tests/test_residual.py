@@ -33,14 +33,15 @@ def _residual_config(tmp_path, scale=0.3):
     return path
 
 
-def _episode(env, act):
-    obs, _ = env.reset(seed=TASK[6], options=OPTIONS)
-    heights, done = [], False
+def _episode(env, act, options=OPTIONS, key="true_height_mm"):
+    """One pour of TASK (or ``options``): ``info[key]`` per step, the last observation and info."""
+    obs, _ = env.reset(seed=TASK[6], options=options)
+    values, done = [], False
     while not done:
         obs, _, term, trunc, info = env.step(act(obs))
-        heights.append(info["true_height_mm"])
+        values.append(info[key])
         done = term or trunc
-    return np.array(heights), obs
+    return np.array(values), obs, info
 
 
 def _acting(agent):
@@ -69,15 +70,15 @@ class _Constant:
 
 def test_zero_residual_pours_exactly_as_the_baseline():
     env = gym.make("Pour-v0", liquid_model="flow")
-    ref, _ = _episode(env, _acting(load_agent("p-controller-rate")))
+    ref, *_ = _episode(env, _acting(load_agent("p-controller-rate")))
     wrapped = ResidualAction(gym.make("Pour-v0", liquid_model="flow"), scale=0.3)
     assert wrapped.observation_space.shape == (10,)
-    got, last = _episode(wrapped, lambda obs: np.zeros(1, np.float32))
+    got, last, _ = _episode(wrapped, lambda obs: np.zeros(1, np.float32))
     np.testing.assert_array_equal(got, ref)
     assert last.shape == (10,) and last[-1] == -1.0  # the baseline's rotate-back, observed
     # The agent that replays a residual policy is the same pour.
     agent = ResidualAgent(_Constant(0.0), "p-controller-rate", 0.3)
-    got, _ = _episode(gym.make("Pour-v0", liquid_model="flow"), _acting(agent))
+    got, *_ = _episode(gym.make("Pour-v0", liquid_model="flow"), _acting(agent))
     np.testing.assert_array_equal(got, ref)
 
 
@@ -94,33 +95,24 @@ def test_residual_moves_the_command_by_scale_and_clips():
         ResidualAction(gym.make("Pour-v0", liquid_model="flow"), scale=0.0)
 
 
-def _wrist(env, act, options):
-    obs, _ = env.reset(seed=TASK[6], options=options)
-    angles, done = [], False
-    while not done:
-        obs, _, term, trunc, info = env.step(act(obs))
-        angles.append(info["wrist_angle_rad"])
-        done = term or trunc
-    return np.array(angles), info
-
-
 def test_target_offset_moves_the_baselines_target_exactly():
     """Offset action 0.5 of 3 mm: the wrist moves as under the baseline asked for a target
     1.5 mm lower (the env's physics and sensing do not depend on the target; to float32
     rounding of the shifted remaining height), the env still scores against its own target;
     the agent replays it; no offset: 1 action."""
     low = {**OPTIONS, "target_height_mm": TASK[4] - 1.5}
-    ref, ref_info = _wrist(
-        gym.make("Pour-v0", liquid_model="flow"), _acting(load_agent("p-controller")), low
+    wrist = "wrist_angle_rad"
+    ref, _, ref_info = _episode(
+        gym.make("Pour-v0", liquid_model="flow"), _acting(load_agent("p-controller")), low, wrist
     )
     env = ResidualAction(gym.make("Pour-v0", liquid_model="flow"), "p-controller", 0.3, 1.0, 3.0)
     assert env.action_space.shape == (2,)
-    got, info = _wrist(env, lambda obs: np.array([0.0, 0.5], np.float32), OPTIONS)
+    got, _, info = _episode(env, lambda obs: np.array([0.0, 0.5], np.float32), OPTIONS, wrist)
     np.testing.assert_allclose(got, ref, rtol=0, atol=1e-7)
     assert info["true_height_mm"] == pytest.approx(ref_info["true_height_mm"], abs=1e-5)
     assert info["target_height_mm"] == TASK[4] and info["target_offset_mm"] == 1.5
     agent = ResidualAgent(_Constant(0.0, 0.5), "p-controller", 0.3, 3.0)
-    got, _ = _wrist(gym.make("Pour-v0", liquid_model="flow"), _acting(agent), OPTIONS)
+    got, *_ = _episode(gym.make("Pour-v0", liquid_model="flow"), _acting(agent), OPTIONS, wrist)
     np.testing.assert_allclose(got, ref, rtol=0, atol=1e-7)
     plain = ResidualAction(gym.make("Pour-v0", liquid_model="flow"), "p-controller")
     assert plain.action_space.shape == (1,)
@@ -171,7 +163,7 @@ def test_train_residual_run_loads_as_an_agent(tmp_path):
         tasks=[TASK],
         residual={"base": "p-controller-rate", "scale": 0.2},
     )
-    heights, _ = _episode(gym.make("Pour-v0", liquid_model="flow"), _acting(agent))
+    heights, *_ = _episode(gym.make("Pour-v0", liquid_model="flow"), _acting(agent))
     assert abs(heights[-1] - TASK[4]) == pytest.approx(res["eval_mean_abs_error_mm"], abs=1e-3)
     # Without its residual.json the policy cannot be replayed: one clear error.
     (out / "residual.json").unlink()
