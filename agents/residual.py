@@ -46,7 +46,15 @@ def _augment(obs: np.ndarray, base: np.ndarray) -> np.ndarray:
     )
 
 
+def n_actions(scale: float, target_offset_mm: float) -> int:
+    """Entries of the residual action: the correction (when ``scale`` > 0), then the offset
+    (when ``target_offset_mm`` > 0)."""
+    return int(scale > 0.0) + int(target_offset_mm > 0.0)
+
+
 def _combine(base: np.ndarray, residual, scale: float) -> np.ndarray:
+    if scale == 0.0:
+        return np.clip(base.reshape(-1), -1.0, 1.0).astype(np.float32)
     a = np.clip(np.asarray(residual, np.float32).reshape(-1)[:1], -1.0, 1.0)
     return np.clip(base.reshape(-1) + scale * a, -1.0, 1.0).astype(np.float32)
 
@@ -59,9 +67,10 @@ def _offset_obs(obs: np.ndarray, residual, target_offset_mm: float) -> np.ndarra
         return obs
     from pour_gym.env import OBS_INDEX
 
-    res = np.asarray(residual, np.float32).reshape(-1, 2)
-    delta = target_offset_mm * np.clip(res[:, 1], -1.0, 1.0)
-    out = np.array(obs, np.float32, copy=True).reshape(len(res), -1)
+    n_obs = 1 if np.ndim(obs) == 1 else len(obs)
+    res = np.asarray(residual, np.float32).reshape(n_obs, -1)
+    delta = target_offset_mm * np.clip(res[:, -1], -1.0, 1.0)  # the offset is the last entry
+    out = np.array(obs, np.float32, copy=True).reshape(n_obs, -1)
     out[:, OBS_INDEX["target_height"]] -= delta
     out[:, OBS_INDEX["remaining_height"]] -= delta
     return out.reshape(np.shape(obs))
@@ -72,9 +81,11 @@ class ResidualAction(gym.Wrapper):
 
     Observation: the env's ``Box(9)`` followed by the baseline's action for it (fraction of
     the maximum wrist speed; with a target offset, the action at the offset of the previous
-    step), ``Box(10)``. Action: ``Box(-1, 1, (1,))``, or ``(2,)`` with a target offset; the env
-    receives ``clip(base + scale * action[0], -1, 1)``, where ``base`` is the baseline's action
-    for the observation with its target moved down by ``target_offset_mm * action[1]``. The
+    step), ``Box(10)``. Action: ``Box(-1, 1, (k,))``: the correction (when ``scale`` > 0), then
+    the offset (when ``target_offset_mm`` > 0); the env receives ``clip(base + scale *
+    correction, -1, 1)``, where ``base`` is the baseline's action for the observation with its
+    target moved down by ``target_offset_mm * offset`` (with ``scale`` 0 the policy only moves
+    the baseline's target, and the wrist command is the baseline's own). The
     env's ``info`` is passed on unchanged, with ``base_action`` and ``target_offset_mm``
     added.
 
@@ -82,7 +93,8 @@ class ResidualAction(gym.Wrapper):
         env: A Pour-v0 env (vector observation).
         base: Spec of the baseline controller (:func:`agents.p_controller.controller`), e.g.
             ``"p-controller"``.
-        scale: Largest correction, fraction of the maximum wrist speed.
+        scale: Largest correction, fraction of the maximum wrist speed (0: no correction
+            action).
         time_weight: Weight of the env's ``reward_time`` term in the reward the policy is
             trained on (1: the env's reward; the other terms always count fully).
         target_offset_mm: Largest offset of the baseline's target, mm (0: no offset action).
@@ -99,12 +111,14 @@ class ResidualAction(gym.Wrapper):
         from agents.p_controller import controller
 
         super().__init__(env)
-        if not 0.0 < float(scale) <= 2.0:
-            raise ValueError(f"residual scale must be in (0, 2], got {scale}")
+        if not 0.0 <= float(scale) <= 2.0:
+            raise ValueError(f"residual scale must be in [0, 2], got {scale}")
         if not 0.0 <= float(time_weight) <= 1.0:
             raise ValueError(f"time_weight must be in [0, 1], got {time_weight}")
         if not 0.0 <= float(target_offset_mm) <= 20.0:
             raise ValueError(f"target_offset_mm must be in [0, 20] mm, got {target_offset_mm}")
+        if n_actions(float(scale), float(target_offset_mm)) == 0:
+            raise ValueError("a residual policy needs scale > 0 or target_offset_mm > 0")
         self.base_spec, self.scale, self.time_weight = base, float(scale), float(time_weight)
         self.target_offset_mm = float(target_offset_mm)
         self.base = controller(base)
@@ -116,7 +130,7 @@ class ResidualAction(gym.Wrapper):
             np.append(inner.high, 1.0).astype(np.float32),
             dtype=np.float32,
         )
-        n_act = 2 if self.target_offset_mm > 0.0 else 1
+        n_act = n_actions(self.scale, self.target_offset_mm)
         self.action_space = spaces.Box(-1.0, 1.0, (n_act,), np.float32)
         self._obs = None
         self._state = None
@@ -159,7 +173,9 @@ class ResidualAction(gym.Wrapper):
         obs, reward, term, trunc, info = self.env.step(_combine(base, action, self.scale))
         reward = float(reward) - (1.0 - self.time_weight) * float(info["reward_time"])
         offset = (
-            self.target_offset_mm * float(np.clip(action[-1], -1, 1)) if len(action) > 1 else 0.0
+            self.target_offset_mm * float(np.clip(action[-1], -1, 1))
+            if self.target_offset_mm > 0.0
+            else 0.0
         )
         info = {**info, "base_action": float(base[0]), "target_offset_mm": offset}
         return self._observe(obs), reward, term, trunc, info
@@ -190,7 +206,7 @@ class ResidualAgent:
         obs = np.asarray(observation, np.float32)
         single = obs.ndim == 1
         obs = obs.reshape(-1, obs.shape[-1])
-        n_act = 2 if self.target_offset_mm > 0.0 else 1
+        n_act = n_actions(self.scale, self.target_offset_mm)
         latch, last = (None, np.zeros((len(obs), n_act), np.float32)) if state is None else state
         if episode_start is not None:
             last = np.where(np.asarray(episode_start, bool).reshape(-1, 1), 0.0, last)
@@ -207,7 +223,8 @@ class ResidualAgent:
                 _offset_obs(obs, res, self.target_offset_mm), latch, episode_start, True
             )
         base = np.asarray(base, np.float32).reshape(len(obs), 1)
-        act = np.clip(base + self.scale * np.clip(res[:, :1], -1.0, 1.0), -1.0, 1.0)
+        corr = np.clip(res[:, :1], -1.0, 1.0) if self.scale > 0.0 else 0.0
+        act = np.clip(base + self.scale * corr, -1.0, 1.0)
         return (act[0] if single else act), (latch, res)
 
 

@@ -91,7 +91,9 @@ def test_residual_moves_the_command_by_scale_and_clips():
     assert agent.policy.seen[0].shape == (1, 10) and agent.policy.seen[0][0, 9] == base[0]
     agent = ResidualAgent(_Constant(1.0), "p-controller-rate", 2.0)
     assert agent.predict(obs)[0][0] == 1.0
-    with pytest.raises(ValueError, match=r"scale must be in \(0, 2\]"):
+    with pytest.raises(ValueError, match=r"scale must be in \[0, 2\]"):
+        ResidualAction(gym.make("Pour-v0", liquid_model="flow"), scale=2.5)
+    with pytest.raises(ValueError, match="needs scale > 0 or target_offset_mm > 0"):
         ResidualAction(gym.make("Pour-v0", liquid_model="flow"), scale=0.0)
 
 
@@ -112,6 +114,15 @@ def test_target_offset_moves_the_baselines_target_exactly():
     assert info["true_height_mm"] == pytest.approx(ref_info["true_height_mm"], abs=1e-5)
     assert info["target_height_mm"] == TASK[4] and info["target_offset_mm"] == 1.5
     agent = ResidualAgent(_Constant(0.0, 0.5), "p-controller", 0.3, 3.0)
+    got, *_ = _episode(gym.make("Pour-v0", liquid_model="flow"), _acting(agent), OPTIONS, wrist)
+    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-7)
+    # Offset only (scale 0): one action, the offset; the wrist command is the baseline's.
+    env = ResidualAction(gym.make("Pour-v0", liquid_model="flow"), "p-controller", 0.0, 1.0, 3.0)
+    assert env.action_space.shape == (1,)
+    got, _, info = _episode(env, lambda obs: np.array([0.5], np.float32), OPTIONS, wrist)
+    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-7)
+    assert info["target_offset_mm"] == 1.5
+    agent = ResidualAgent(_Constant(0.5), "p-controller", 0.0, 3.0)
     got, *_ = _episode(gym.make("Pour-v0", liquid_model="flow"), _acting(agent), OPTIONS, wrist)
     np.testing.assert_allclose(got, ref, rtol=0, atol=1e-7)
     plain = ResidualAction(gym.make("Pour-v0", liquid_model="flow"), "p-controller")

@@ -138,7 +138,8 @@ def test_train_init_grows_a_policy_by_a_target_offset(tmp_path):
     """``--init`` from a 1-action residual policy (stage 1, ``configs/ppo_velocity.yml``) into
     a config with a target offset (2 actions, ``configs/ppo.yml``): with the actor frozen
     (critic warm-up) the first action is the start's (to float32 rounding of a 2-row product)
-    and the new one starts near zero; a policy of other observations is refused."""
+    and the new one starts near zero; a policy of other observations, or of other actions, is
+    refused."""
     import torch
     from stable_baselines3 import PPO
 
@@ -172,6 +173,12 @@ def test_train_init_grows_a_policy_by_a_target_offset(tmp_path):
     plain = _small_config(tmp_path / "p", plain=True)
     with pytest.raises(ValueError, match="observations of shape"):
         train(plain, tmp_path / "bad", timesteps=256, init=tmp_path / "stage1" / "model.zip")
+    # An offset-only config (scale 0) has one action too, but not the start's correction.
+    wrapper["scale"] = 0.0
+    cfg_path.write_text(yaml.safe_dump(cfg))
+    with pytest.raises(ValueError, match=r"its actions \(correction\) are not the first"):
+        train(cfg_path, tmp_path / "bad2", timesteps=256, init=tmp_path / "stage1" / "model.zip")
+    assert not (tmp_path / "bad2").exists()
 
 
 def test_critic_warmup_trains_only_the_value_function(tmp_path):
