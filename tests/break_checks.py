@@ -297,6 +297,20 @@ BREAKS = [
         "    acc[j, 0] += 0.0 * x",
         "tests/test_pouring.py tests/test_liquid.py",
     ),
+    (
+        "the offset is the residual action's last entry",
+        "agents/residual.py",
+        "    delta = target_offset_mm * np.clip(res[:, -1], -1.0, 1.0)",
+        "    delta = target_offset_mm * np.clip(res[:, 0], -1.0, 1.0)",
+        "tests/test_residual.py -k target_offset",
+    ),
+    (
+        "--init refuses a start of other actions",
+        "agents/train.py",
+        "        if mine[: len(start_actions)] != start_actions:",
+        "        if False:",
+        "tests/test_train.py -k grows",
+    ),
 ]
 
 
