@@ -14,7 +14,8 @@ whenever the filtered rate falls below 1 mm/s, so no correction can stall its po
 cascade, which creeps onto the target, exploration held at -0.015 rad/s stalls pours short of
 it until the time limit, and PPO learned to pour faster and less precisely (README, Train).
 
-With ``target_offset_mm`` > 0 the policy has a second action: it moves the baseline's target
+With ``target_offset_mm`` > 0 the policy has an offset action (after the correction, or alone
+with ``scale`` 0): it moves the baseline's target
 down by up to that many mm (up, for a negative action), so it can make the baseline stop earlier
 or later than at the target itself. A stop's delay over-pours by an amount that the
 observation predicts (the filtered rate, the liquid's optical class), and an offset of the
@@ -46,10 +47,17 @@ def _augment(obs: np.ndarray, base: np.ndarray) -> np.ndarray:
     )
 
 
-def n_actions(scale: float, target_offset_mm: float) -> int:
-    """Entries of the residual action: the correction (when ``scale`` > 0), then the offset
-    (when ``target_offset_mm`` > 0)."""
-    return int(scale > 0.0) + int(target_offset_mm > 0.0)
+def action_names(scale: float, target_offset_mm: float) -> tuple[str, ...]:
+    """The entries of the residual action: ``"correction"`` (when ``scale`` > 0), then
+    ``"offset"`` (when ``target_offset_mm`` > 0)."""
+    return ("correction",) * (float(scale) > 0.0) + ("offset",) * (float(target_offset_mm) > 0.0)
+
+
+def _offset_mm(residual, n: int, target_offset_mm: float) -> np.ndarray:
+    """(n,) offsets of the baseline's target, mm, that ``n`` residual actions ask for (the
+    offset is an action's last entry)."""
+    res = np.asarray(residual, np.float32).reshape(n, -1)
+    return target_offset_mm * np.clip(res[:, -1], -1.0, 1.0)
 
 
 def _combine(base: np.ndarray, residual, scale: float) -> np.ndarray:
@@ -61,15 +69,14 @@ def _combine(base: np.ndarray, residual, scale: float) -> np.ndarray:
 
 def _offset_obs(obs: np.ndarray, residual, target_offset_mm: float) -> np.ndarray:
     """The observation(s) with the target and the remaining height moved down by the offset the
-    residual's second entry asks for (``target_offset_mm`` x that entry, mm); unchanged when
+    residual's last entry asks for (``target_offset_mm`` x that entry, mm); unchanged when
     ``target_offset_mm`` is 0."""
     if target_offset_mm == 0.0:
         return obs
     from pour_gym.env import OBS_INDEX
 
     n_obs = 1 if np.ndim(obs) == 1 else len(obs)
-    res = np.asarray(residual, np.float32).reshape(n_obs, -1)
-    delta = target_offset_mm * np.clip(res[:, -1], -1.0, 1.0)  # the offset is the last entry
+    delta = _offset_mm(residual, n_obs, target_offset_mm)
     out = np.array(obs, np.float32, copy=True).reshape(n_obs, -1)
     out[:, OBS_INDEX["target_height"]] -= delta
     out[:, OBS_INDEX["remaining_height"]] -= delta
@@ -117,7 +124,7 @@ class ResidualAction(gym.Wrapper):
             raise ValueError(f"time_weight must be in [0, 1], got {time_weight}")
         if not 0.0 <= float(target_offset_mm) <= 20.0:
             raise ValueError(f"target_offset_mm must be in [0, 20] mm, got {target_offset_mm}")
-        if n_actions(float(scale), float(target_offset_mm)) == 0:
+        if not action_names(scale, target_offset_mm):
             raise ValueError("a residual policy needs scale > 0 or target_offset_mm > 0")
         self.base_spec, self.scale, self.time_weight = base, float(scale), float(time_weight)
         self.target_offset_mm = float(target_offset_mm)
@@ -130,7 +137,7 @@ class ResidualAction(gym.Wrapper):
             np.append(inner.high, 1.0).astype(np.float32),
             dtype=np.float32,
         )
-        n_act = n_actions(self.scale, self.target_offset_mm)
+        n_act = len(action_names(self.scale, self.target_offset_mm))
         self.action_space = spaces.Box(-1.0, 1.0, (n_act,), np.float32)
         self._obs = None
         self._state = None
@@ -173,9 +180,7 @@ class ResidualAction(gym.Wrapper):
         obs, reward, term, trunc, info = self.env.step(_combine(base, action, self.scale))
         reward = float(reward) - (1.0 - self.time_weight) * float(info["reward_time"])
         offset = (
-            self.target_offset_mm * float(np.clip(action[-1], -1, 1))
-            if self.target_offset_mm > 0.0
-            else 0.0
+            float(_offset_mm(action, 1, self.target_offset_mm)[0]) if self.target_offset_mm else 0.0
         )
         info = {**info, "base_action": float(base[0]), "target_offset_mm": offset}
         return self._observe(obs), reward, term, trunc, info
@@ -206,7 +211,7 @@ class ResidualAgent:
         obs = np.asarray(observation, np.float32)
         single = obs.ndim == 1
         obs = obs.reshape(-1, obs.shape[-1])
-        n_act = n_actions(self.scale, self.target_offset_mm)
+        n_act = len(action_names(self.scale, self.target_offset_mm))
         latch, last = (None, np.zeros((len(obs), n_act), np.float32)) if state is None else state
         if episode_start is not None:
             last = np.where(np.asarray(episode_start, bool).reshape(-1, 1), 0.0, last)

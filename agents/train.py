@@ -216,16 +216,6 @@ def _load_policy(model, start) -> None:
     model.policy.load_state_dict(mine)
 
 
-def _action_names(scale, spec) -> tuple[str, ...] | None:
-    """The entries of a residual policy's action ("correction", "offset"), from its scale and
-    its ``target_offset_mm`` (an attribute or a key of ``spec``); None when ``scale`` is None
-    (not a residual policy)."""
-    if scale is None:
-        return None
-    offset = spec.get("target_offset_mm", 0.0) if isinstance(spec, dict) else spec.target_offset_mm
-    return ("correction",) * (scale > 0.0) + ("offset",) * (float(offset) > 0.0)
-
-
 def _residual_wrapper(env, **kwargs):
     from agents.residual import ResidualAction
 
@@ -544,13 +534,15 @@ def train(
             eval_tasks = tuple(tuple(t) for t in saved)
     if init is not None and (pretrain or resume):
         raise ValueError("--init starts a new run from a policy: not with --pretrain or --resume")
-    start = None
+    start = start_actions = None
     if init is not None:
         from agents.loader import load_sb3
+        from agents.residual import ResidualAgent, action_names
 
         start = load_sb3(init)  # a bad path fails before anything is written
-        start_actions = _action_names(getattr(start, "scale", None), start)
-        start = getattr(start, "policy", start)  # a residual agent: its policy
+        if isinstance(start, ResidualAgent):
+            start_actions = action_names(start.scale, start.target_offset_mm)
+            start = start.policy
     teacher = None
     if pretrain and not resume:
         from agents.loader import load_agent
@@ -569,8 +561,8 @@ def train(
         raise ValueError(
             "--pretrain clones a teacher into a plain policy: not with a residual env_wrapper"
         )
-    if start is not None and residual is not None and start_actions is not None:
-        mine = _action_names(float(residual.get("scale", 0.3)), residual)
+    if start_actions is not None and residual is not None:
+        mine = action_names(residual.get("scale", 0.3), residual.get("target_offset_mm", 0.0))
         if mine[: len(start_actions)] != start_actions:
             raise ValueError(
                 f"--init {init}: its actions ({', '.join(start_actions)}) are not the first of "

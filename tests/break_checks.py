@@ -300,8 +300,8 @@ BREAKS = [
     (
         "the offset is the residual action's last entry",
         "agents/residual.py",
-        "    delta = target_offset_mm * np.clip(res[:, -1], -1.0, 1.0)",
-        "    delta = target_offset_mm * np.clip(res[:, 0], -1.0, 1.0)",
+        "    return target_offset_mm * np.clip(res[:, -1], -1.0, 1.0)",
+        "    return target_offset_mm * np.clip(res[:, 0], -1.0, 1.0)",
         "tests/test_residual.py -k target_offset",
     ),
     (

@@ -35,12 +35,11 @@ GRIDS = {
     "p-controller-rate": ("rate", {"kh": [0.3, 0.6, 1.2], "kv": [0.01, 0.02, 0.05]}),
     "p-controller-lead": ("lead", {"kh": [0.3, 0.6], "kv": [0.02, 0.05], "lead_s": [0.3, 0.6]}),
 }
-_CONDS = TUNING_POURS
 #: Longest mean pour time of the tuning pours for gains to compete, s: half the episode's limit.
 MAX_MEAN_POUR_S = 30.0
 CONDITIONS = [
     PourSpec("tune", f"{liq}/{b}/{c}", liq, b, c, v, t, 0.0, 101 + i)
-    for i, (liq, b, c, v, t) in enumerate(_CONDS)
+    for i, (liq, b, c, v, t) in enumerate(TUNING_POURS)
 ]
 
 
@@ -117,7 +116,7 @@ def main(
         "max_mean_pour_s": MAX_MEAN_POUR_S,
         "command": f"pour-gym tune --agent {agent} --liquid-model {liquid_model}",
         "grid": grid,
-        "conditions": [list(c) for c in _CONDS],
+        "conditions": [list(c) for c in TUNING_POURS],
     }
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     print(
@@ -184,7 +183,7 @@ def calibrate_latency(
         "chosen": chosen,
         "candidates": rows,
         "target_opaque_signed_mm": PAPER_OPAQUE_OVERPOUR_MM,
-        "conditions": [list(c) for c in _CONDS],
+        "conditions": [list(c) for c in TUNING_POURS],
         "command": command,
     }
     Path(out).write_text(yaml.safe_dump(data, sort_keys=False))
