@@ -226,12 +226,16 @@ def test_solver_pairs_are_every_close_pair_once_on_both_cell_lists():
         nbc = np.zeros(n, np.int64)
         ints = (np.empty(n, np.int64) for _ in range(3))
         scratch = (np.zeros(size + 1, np.int64), *ints)
-        pi = np.empty(n * K.MAX_NEIGHBOURS, np.int64)
+        pi = np.empty(n * K.MAX_NEIGHBOURS + 1, np.uint32)
         pj = np.empty_like(pi)
-        q = K._build_pairs(pts, act, n, liq.h, size, nb, nbc, *scratch, pi, pj)
-        got = [
-            (min(a, b), max(a, b)) for a, b in zip(pi[:q].tolist(), pj[:q].tolist(), strict=True)
-        ]
+        order = np.empty(n, np.int64)
+        q = K._build_pairs(pts, act, n, liq.h, size, nb, nbc, *scratch, pi, pj, order)
+        assert sorted(order.tolist()) == list(range(n))  # every particle once
+        # Pairs are positions in `order`, each particle's pairs contiguous and its partners
+        # later in the order (what the solver's per-particle sums rely on).
+        assert np.all(np.diff(pi[:q].astype(np.int64)) >= 0) and np.all(pj[:q] > pi[:q])
+        a, b = order[pi[:q]].tolist(), order[pj[:q]].tolist()
+        got = [(min(u, v), max(u, v)) for u, v in zip(a, b, strict=True)]
         assert len(got) == len(set(got))  # each pair once
         want = _pairs_by_brute_force(pts, liq.h)
         assert set(got) == want and len(want) > 10 * n / 2

@@ -86,7 +86,8 @@ class PBFConfig:
             raise ValueError(f"wall_skip_margin must be >= 0, got {self.wall_skip_margin}")
 
 
-def _pack_containers(bottle: Container, cup: Container):
+def _pack_containers(bottle: Container, cup: Container) -> np.ndarray:
+    """The kernels' ``geo`` array of the bottle (row 0) and the cup (row 1), m."""
     conts = (bottle, cup)
     kmax = max(len(c.profile_z) for c in conts)
     seg_data = [c.wall_segments() for c in conts]
@@ -114,7 +115,7 @@ def _pack_containers(bottle: Container, cup: Container):
         # cos of the steepest wall slope: normal distance >= radial clearance * this.
         cos_min = float(np.min(np.abs(dz[walls]) / np.hypot(drho[walls], dz[walls])))
         scal[c] = (cont.wall_thickness, cont.floor_z, cont.rim_z, cont.max_outer_radius, cos_min)
-    return prof_z, prof_r, nprof, scal, segs, segn, segk, nseg
+    return K.pack_geometry(prof_z, prof_r, nprof, scal, segs, segn, segk, nseg)
 
 
 def lattice_in(container: Container, n: int, spacing: float) -> np.ndarray:
@@ -195,7 +196,7 @@ class ParticleLiquid(LiquidModel):
     ) -> None:
         super().__init__(liquid, bottle, cup, cup_pose)
         self.config = config or PBFConfig()
-        self._pack = _pack_containers(bottle, cup)
+        self._geo = _pack_containers(bottle, cup)
         self._gravity = np.array([0.0, 0.0, -9.81])
         self._domain = 1.0
         self._numerics(self.config.spacing)
@@ -294,23 +295,18 @@ class ParticleLiquid(LiquidModel):
             np.zeros((n, 3)),
         )
         if self._bottle_pose is not None and self.n:
-            Rs, ts = self._poses([self._bottle_pose])
-            pz, pr, npf, scal = self._pack[:4]
+            poses = self._poses([self._bottle_pose])
             K._classify(
                 self._x,
                 self._active,
                 self._region,
-                Rs[0],
-                ts[0],
-                pz,
-                pr,
-                npf,
-                scal,
+                poses[0],
+                self._geo,
                 0.5 * self._spacing,
                 self._domain,
             )
 
-    def _poses(self, bottle_poses: Sequence[Pose]) -> tuple[np.ndarray, np.ndarray]:
+    def _poses(self, bottle_poses: Sequence[Pose]) -> np.ndarray:
         k = len(bottle_poses)
         Rs = np.empty((k, 2, 3, 3))
         ts = np.empty((k, 2, 3))
@@ -319,20 +315,19 @@ class ParticleLiquid(LiquidModel):
             ts[j, 0] = bp.position
         Rs[:, 1] = self.cup_pose.rotation
         ts[:, 1] = self.cup_pose.position
-        return Rs, ts
+        return K.pack_poses(Rs, ts)
 
     # ------------------------------------------------------------------ stepping
     def _advance(self, bottle_poses: Sequence[Pose], dt: float) -> None:
         if self.n:
-            Rs, ts = self._poses([self._bottle_pose, *bottle_poses])
+            poses = self._poses([self._bottle_pose, *bottle_poses])
             cfg = self.config
             K.advance(
                 self._x,
                 self._v,
                 self._active,
                 self._region,
-                Rs,
-                ts,
+                poses,
                 float(dt),
                 self._gravity,
                 self.h,
@@ -349,7 +344,7 @@ class ParticleLiquid(LiquidModel):
                 cfg.wall_weight,
                 self._wall_visc,
                 cfg.wall_skip_margin,
-                *self._pack,
+                self._geo,
                 *self._scratch,
             )
 

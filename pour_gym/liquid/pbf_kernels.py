@@ -17,20 +17,38 @@ This is the one place in pour_gym where speed tricks are allowed. They are:
   (bounded memory), halved;
 * containers are analytic: a particle is tested against the wall cross-section of a surface of
   revolution in the container's own frame, never against a mesh;
+* the containers' description and poses are packed into one array each (``geo``, ``pose``):
+  a call passes every array argument as a struct of its ~10 fields, and the wall tests, called
+  a few thousand times per solver iteration, took ~100 ns a particle with the eight arrays they
+  used to take; the small wall helpers are inlined (``inline='always'``) into the wall test,
+  which is ``_nrt=False`` (inlining the wall test itself into :func:`advance`, which allocates,
+  was 1.4x slower, measured);
+* the solver works on the active particles copied in the pairs' order, a particle's pairs are
+  contiguous with its partners later in the order, so its own sums stay in registers while
+  its partners' shares go to memory; in the same order of additions as pair by pair, so
+  the result is the same to the bit;
+* the indices of the hot loops (pairs, candidates, wall segments) are unsigned: numba indexes
+  a signed integer with a negative-index wraparound (a few instructions per access; 1.2x on
+  the whole step, measured), and a candidate pair is written always and kept when close
+  rather than branched on (a branch taken by ~1 candidate in 8 is mispredicted often);
 * walls take part in the density constraint and in viscosity through the closed-form integral
   of the poly6 kernel over a half-space, so no boundary particles are needed.
 
 Units are SI (m, s, m/s). Particles carry unit mass; densities are number densities (1/m^3).
 
-Containers are indexed 0 (bottle, moving) and 1 (cup, static). Their packed description:
+Containers are indexed 0 (bottle, moving) and 1 (cup, static). Row ``geo[c]`` describes
+container c in its own frame (m; built by :func:`pack_geometry`):
 
-* ``prof_z[c, k], prof_r[c, k]`` for ``k < nprof[c]``: inner profile nodes in the container frame;
-* ``segs[c, s, :]`` ``(rho0, z0, rho1, z1)``, ``segn[c, s, :]`` outward normal, ``segk[c, s]`` kind
-  (0 inner, 1 rim, 2 outer) for ``s < nseg[c]``;
-* ``scal[c, :] = (wall_thickness, floor_z, rim_z, max_outer_radius, min_cos_slope)``.
+* ``geo[c, 0:5] = (wall_thickness, floor_z, rim_z, max_outer_radius, min_cos_slope)``;
+* ``geo[c, 5:9] = (nprof, nseg, kmax, smax)``: counts of profile nodes and wall segments, and
+  the room for them in the row;
+* from ``_G_HEAD``: the inner profile nodes' z (kmax entries), their radii (kmax), the wall
+  segments ``(rho0, z0, rho1, z1)`` (4 x smax), their outward normals ``(n_rho, n_z)``
+  (2 x smax) and kinds (0 inner, 1 rim, 2 outer; smax).
 
-Poses ``Rs[k, c]`` (3x3, container to world) and ``ts[k, c]`` (origin) for k = 0..K: k = 0 is the
-pose at the start of the control step, k the pose at the end of substep k.
+Poses ``poses[k, c, :]`` for k = 0..K: the rotation (container to world, row-major 3x3) in
+entries 0-8 and the origin (m) in 9-11; k = 0 is the pose at the start of the control step, k
+the pose at the end of substep k. ``pose`` below is one such ``(2, 12)`` slice.
 """
 
 from __future__ import annotations
@@ -44,58 +62,110 @@ REGION_BOTTLE, REGION_FLIGHT, REGION_CUP, REGION_SPILLED = 0, 1, 2, 3
 MAX_NEIGHBOURS = 64
 _NO_WALL = -1
 _TABLE = 2
+_G_WALL, _G_FLOOR, _G_RIM, _G_OUTER, _G_COS, _G_NPROF, _G_NSEG, _G_KMAX, _G_SMAX = range(9)
+_G_HEAD = 9
 
 
-@njit(cache=True, _nrt=False)
-def _interp(z, zs, rs, c, n):
-    # Row c of the profile tables; indexed in place (slicing rows costs reference counting).
-    if z <= zs[c, 0]:
-        return rs[c, 0]
-    if z >= zs[c, n - 1]:
-        return rs[c, n - 1]
-    for k in range(n - 1):
-        if z <= zs[c, k + 1]:
-            t = (z - zs[c, k]) / (zs[c, k + 1] - zs[c, k])
-            return rs[c, k] + t * (rs[c, k + 1] - rs[c, k])
-    return rs[c, n - 1]
+def pack_geometry(prof_z, prof_r, nprof, scal, segs, segn, segk, nseg) -> np.ndarray:
+    """The ``geo`` array (see the module docstring) from per-container tables.
+
+    Args:
+        prof_z, prof_r: (2, kmax) inner profile nodes, m; ``nprof`` (2,) of them are used.
+        scal: (2, 5) wall thickness, floor z, rim z, max outer radius (m), min cos slope.
+        segs: (2, smax, 4) wall segments (m); segn (2, smax, 2) outward normals; segk (2, smax)
+            kinds; ``nseg`` (2,) of them are used.
+    """
+    kmax = prof_z.shape[1]
+    smax = segs.shape[1]
+    geo = np.zeros((2, _G_HEAD + 2 * kmax + 7 * smax))
+    for c in range(2):
+        geo[c, :5] = scal[c]
+        geo[c, 5:9] = (nprof[c], nseg[c], kmax, smax)
+        o = _G_HEAD
+        for block in (prof_z[c], prof_r[c], segs[c].ravel(), segn[c].ravel(), segk[c]):
+            geo[c, o : o + len(block)] = block
+            o += len(block)
+    return geo
 
 
-@njit(cache=True, _nrt=False)
-def _in_cavity(rho, z, c, prof_z, prof_r, nprof, scal):
-    if z < scal[c, 1] or z > scal[c, 2]:
+def pack_poses(Rs, ts) -> np.ndarray:
+    """``poses`` (see the module docstring) from rotations ``Rs[k, c]`` (3x3) and origins ``ts[k, c]``."""
+    k = Rs.shape[0]
+    return np.concatenate((Rs.reshape(k, 2, 9), ts.reshape(k, 2, 3)), axis=2)
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def _interp(z, g, c):
+    """Inner radius of container c at height z of its frame (m), linear between profile nodes."""
+    # Row c indexed in place (slicing rows costs reference counting).
+    # Unsigned offsets: numba indexes them without its negative-index wraparound.
+    u1 = np.uint64(1)
+    last = np.uint64(g[c, _G_NPROF]) - u1
+    oz = np.uint64(_G_HEAD)
+    orr = oz + np.uint64(g[c, _G_KMAX])
+    if z <= g[c, oz]:
+        return g[c, orr]
+    if z >= g[c, oz + last]:
+        return g[c, orr + last]
+    for k in range(last):
+        if z <= g[c, oz + k + u1]:
+            t = (z - g[c, oz + k]) / (g[c, oz + k + u1] - g[c, oz + k])
+            return g[c, orr + k] + t * (g[c, orr + k + u1] - g[c, orr + k])
+    return g[c, orr + last]
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def _in_cavity(rho, z, c, g):
+    if z < g[c, _G_FLOOR] or z > g[c, _G_RIM]:
         return False
-    return rho <= _interp(z, prof_z, prof_r, c, nprof[c])
+    return rho <= _interp(z, g, c)
 
 
-@njit(cache=True, _nrt=False)
-def _in_body(rho, z, c, prof_z, prof_r, nprof, scal):
+@njit(cache=True, _nrt=False, inline="always")
+def _in_body(rho, z, c, g):
     # Inside the outer skin (cavity included), below the rim.
-    if z < 0.0 or z > scal[c, 2]:
+    if z < 0.0 or z > g[c, _G_RIM]:
         return False
-    zc = max(z, scal[c, 1])
-    return rho <= _interp(zc, prof_z, prof_r, c, nprof[c]) + scal[c, 0]
+    zc = max(z, g[c, _G_FLOOR])
+    return rho <= _interp(zc, g, c) + g[c, _G_WALL]
 
 
-@njit(cache=True, _nrt=False)
-def _closest(rho, z, c, segs, segn, segk, nseg, mode):
+@njit(cache=True, _nrt=False, inline="always")
+def _closest(rho, z, c, g, mode):
     """Closest wall point in (rho, z). mode 0: inner skin, 1: rim and outer skin, 2: all."""
     best = 1e30
     qr = 0.0
     qz = 0.0
     nr = 1.0
     nz = 0.0
-    for s in range(nseg[c]):
-        k = segk[c, s]
-        if mode == 0 and k != 0:
+    # Unsigned offsets: numba indexes them without its negative-index wraparound.
+    u1 = np.uint64(1)
+    u2 = np.uint64(2)
+    u4 = np.uint64(4)
+    smax = np.uint64(g[c, _G_SMAX])
+    o_seg = np.uint64(_G_HEAD) + u2 * np.uint64(g[c, _G_KMAX])
+    o_nrm = o_seg + u4 * smax
+    o_kind = o_nrm + u2 * smax
+    for s in range(np.uint64(g[c, _G_NSEG])):
+        kind = g[c, o_kind + s]
+        if mode == 0 and kind != 0.0:
             continue
-        if mode == 1 and k == 0:
+        if mode == 1 and kind == 0.0:
             continue
-        ar = segs[c, s, 0]
-        az = segs[c, s, 1]
-        dr = segs[c, s, 2] - ar
-        dz = segs[c, s, 3] - az
-        t = ((rho - ar) * dr + (z - az) * dz) / (dr * dr + dz * dz)
-        t = min(1.0, max(0.0, t))
+        b = o_seg + u4 * s
+        ar = g[c, b]
+        az = g[c, b + u1]
+        dr = g[c, b + u2] - ar
+        dz = g[c, b + np.uint64(3)] - az
+        # The clamped ends need no division (the same t as clamping the quotient).
+        num = (rho - ar) * dr + (z - az) * dz
+        den = dr * dr + dz * dz
+        if num <= 0.0:
+            t = 0.0
+        elif num >= den:
+            t = 1.0
+        else:
+            t = num / den
         cr = ar + t * dr
         cz = az + t * dz
         d2 = (rho - cr) ** 2 + (z - cz) ** 2
@@ -103,67 +173,69 @@ def _closest(rho, z, c, segs, segn, segk, nseg, mode):
             best = d2
             qr = cr
             qz = cz
-            nr = segn[c, s, 0]
-            nz = segn[c, s, 1]
+            nr = g[c, o_nrm + u2 * s]
+            nz = g[c, o_nrm + u2 * s + u1]
     return math.sqrt(best), qr, qz, nr, nz
 
 
 @njit(cache=True, _nrt=False)
-def _side(px, py, pz, c, R, t, prof_z, prof_r, nprof, scal):
+def _side(px, py, pz, c, pose, g):
     """Which side of container c a point is on: 0 cavity, 1 beside (below rim, outside), 2 other."""
-    dx = px - t[c, 0]
-    dy = py - t[c, 1]
-    dz = pz - t[c, 2]
-    lx = R[c, 0, 0] * dx + R[c, 1, 0] * dy + R[c, 2, 0] * dz
-    ly = R[c, 0, 1] * dx + R[c, 1, 1] * dy + R[c, 2, 1] * dz
-    lz = R[c, 0, 2] * dx + R[c, 1, 2] * dy + R[c, 2, 2] * dz
+    dx = px - pose[c, 9]
+    dy = py - pose[c, 10]
+    dz = pz - pose[c, 11]
+    lx = pose[c, 0] * dx + pose[c, 3] * dy + pose[c, 6] * dz
+    ly = pose[c, 1] * dx + pose[c, 4] * dy + pose[c, 7] * dz
+    lz = pose[c, 2] * dx + pose[c, 5] * dy + pose[c, 8] * dz
     rho = math.sqrt(lx * lx + ly * ly)
-    if _in_cavity(rho, lz, c, prof_z, prof_r, nprof, scal):
+    if _in_cavity(rho, lz, c, g):
         return 0
-    if lz < scal[c, 2] and not _in_body(rho, lz, c, prof_z, prof_r, nprof, scal):
+    if lz < g[c, _G_RIM] and not _in_body(rho, lz, c, g):
         return 1
     return 2
 
 
-@njit(cache=True, _nrt=False)
-def _collide(p, i, c, mode, R, t, rp, prof_z, prof_r, nprof, scal, segs, segn, segk, nseg, out):
+@njit(cache=True, _nrt=False, inline="always")
+def _collide(p, i, c, mode, pose, rp, g, out):
     """Project particle i out of container c's wall; the particle keeps its side.
 
     Writes into ``out``: (distance to the wall after projection, normal x, y, z) when the wall is
     within reach, else distance 1e30. Returns True when the particle was moved.
     """
     out[0] = 1e30
-    dx = p[i, 0] - t[c, 0]
-    dy = p[i, 1] - t[c, 1]
-    dz = p[i, 2] - t[c, 2]
-    lx = R[c, 0, 0] * dx + R[c, 1, 0] * dy + R[c, 2, 0] * dz
-    ly = R[c, 0, 1] * dx + R[c, 1, 1] * dy + R[c, 2, 1] * dz
-    lz = R[c, 0, 2] * dx + R[c, 1, 2] * dy + R[c, 2, 2] * dz
+    dx = p[i, 0] - pose[c, 9]
+    dy = p[i, 1] - pose[c, 10]
+    dz = p[i, 2] - pose[c, 11]
+    lx = pose[c, 0] * dx + pose[c, 3] * dy + pose[c, 6] * dz
+    ly = pose[c, 1] * dx + pose[c, 4] * dy + pose[c, 7] * dz
+    lz = pose[c, 2] * dx + pose[c, 5] * dy + pose[c, 8] * dz
     rho = math.sqrt(lx * lx + ly * ly)
-    rim = scal[c, 2]
+    rim = g[c, _G_RIM]
     reach = 2.5 * rp
     if mode == 0 and lz > rim:
         mode = 2  # left through the opening: from now on the wall is seen from outside
-    if mode != 0 and (rho > scal[c, 3] + reach or lz < -reach or lz > rim + reach):
+    if mode != 0 and (rho > g[c, _G_OUTER] + reach or lz < -reach or lz > rim + reach):
         return False
     if mode == 0:
-        inside_ok = _in_cavity(rho, lz, c, prof_z, prof_r, nprof, scal)
-        if inside_ok and lz - scal[c, 1] > reach:
+        # _in_cavity, with the radius kept for the clearance below.
+        inside_ok = False
+        if lz >= g[c, _G_FLOOR] and lz <= rim:
+            r_in = _interp(lz, g, c)
+            inside_ok = rho <= r_in
+        if inside_ok and lz - g[c, _G_FLOOR] > reach:
             # Deep inside: the radial clearance bounds the wall distance from above by at most
-            # 1/cos of the steepest profile slope (scal[c, 4]); far enough means untouched.
-            clear = _interp(lz, prof_z, prof_r, c, nprof[c]) - rho
-            if clear * scal[c, 4] > reach:
+            # 1/cos of the steepest profile slope (_G_COS); far enough means untouched.
+            clear = r_in - rho
+            if clear * g[c, _G_COS] > reach:
                 return False
-        d, qr, qz, nr, nz = _closest(rho, lz, c, segs, segn, segk, nseg, 0)
+        d, qr, qz, nr, nz = _closest(rho, lz, c, g, 0)
     elif mode == 1:
-        inside_ok = not _in_body(rho, lz, c, prof_z, prof_r, nprof, scal)
-        d, qr, qz, nr, nz = _closest(rho, lz, c, segs, segn, segk, nseg, 1)
+        inside_ok = not _in_body(rho, lz, c, g)
+        d, qr, qz, nr, nz = _closest(rho, lz, c, g, 1)
     else:
-        in_wall = _in_body(rho, lz, c, prof_z, prof_r, nprof, scal) and not _in_cavity(
-            rho, lz, c, prof_z, prof_r, nprof, scal
-        )
+        in_wall = _in_body(rho, lz, c, g) and not _in_cavity(rho, lz, c, g)
         inside_ok = not in_wall
-        d, qr, qz, nr, nz = _closest(rho, lz, c, segs, segn, segk, nseg, 2)
+        d, qr, qz, nr, nz = _closest(rho, lz, c, g, 2)
     moved = False
     if inside_ok and d > 1e-9:
         # Normal from the closest point: exact for the side of the wall the particle is on.
@@ -186,39 +258,39 @@ def _collide(p, i, c, mode, R, t, rp, prof_z, prof_r, nprof, scal, segs, segn, s
     if moved:
         nlx = rho_new * ex
         nly = rho_new * ey
-        p[i, 0] = R[c, 0, 0] * nlx + R[c, 0, 1] * nly + R[c, 0, 2] * z_new + t[c, 0]
-        p[i, 1] = R[c, 1, 0] * nlx + R[c, 1, 1] * nly + R[c, 1, 2] * z_new + t[c, 1]
-        p[i, 2] = R[c, 2, 0] * nlx + R[c, 2, 1] * nly + R[c, 2, 2] * z_new + t[c, 2]
+        p[i, 0] = pose[c, 0] * nlx + pose[c, 1] * nly + pose[c, 2] * z_new + pose[c, 9]
+        p[i, 1] = pose[c, 3] * nlx + pose[c, 4] * nly + pose[c, 5] * z_new + pose[c, 10]
+        p[i, 2] = pose[c, 6] * nlx + pose[c, 7] * nly + pose[c, 8] * z_new + pose[c, 11]
     if d < reach:
         out[0] = d
         wx = nr * ex
         wy = nr * ey
-        out[1] = R[c, 0, 0] * wx + R[c, 0, 1] * wy + R[c, 0, 2] * nz
-        out[2] = R[c, 1, 0] * wx + R[c, 1, 1] * wy + R[c, 1, 2] * nz
-        out[3] = R[c, 2, 0] * wx + R[c, 2, 1] * wy + R[c, 2, 2] * nz
+        out[1] = pose[c, 0] * wx + pose[c, 1] * wy + pose[c, 2] * nz
+        out[2] = pose[c, 3] * wx + pose[c, 4] * wy + pose[c, 5] * nz
+        out[3] = pose[c, 6] * wx + pose[c, 7] * wy + pose[c, 8] * nz
     return moved
 
 
 @njit(cache=True, _nrt=False)
-def _far(p, i, c, mode, R, t, reach, prof_z, prof_r, nprof, scal):
+def _far(p, i, c, mode, pose, reach, g):
     """True when container c's wall is surely beyond ``reach`` of particle i: the early exits of
     :func:`_collide`, with ``reach`` given (so a particle found farther than its reach plus a
     margin stays out of reach while it moves less than the margin)."""
-    dx = p[i, 0] - t[c, 0]
-    dy = p[i, 1] - t[c, 1]
-    dz = p[i, 2] - t[c, 2]
-    lx = R[c, 0, 0] * dx + R[c, 1, 0] * dy + R[c, 2, 0] * dz
-    ly = R[c, 0, 1] * dx + R[c, 1, 1] * dy + R[c, 2, 1] * dz
-    lz = R[c, 0, 2] * dx + R[c, 1, 2] * dy + R[c, 2, 2] * dz
+    dx = p[i, 0] - pose[c, 9]
+    dy = p[i, 1] - pose[c, 10]
+    dz = p[i, 2] - pose[c, 11]
+    lx = pose[c, 0] * dx + pose[c, 3] * dy + pose[c, 6] * dz
+    ly = pose[c, 1] * dx + pose[c, 4] * dy + pose[c, 7] * dz
+    lz = pose[c, 2] * dx + pose[c, 5] * dy + pose[c, 8] * dz
     rho = math.sqrt(lx * lx + ly * ly)
-    rim = scal[c, 2]
+    rim = g[c, _G_RIM]
     if mode == 0 and lz > rim:
         mode = 2
     if mode != 0:
-        return rho > scal[c, 3] + reach or lz < -reach or lz > rim + reach
-    if not _in_cavity(rho, lz, c, prof_z, prof_r, nprof, scal) or lz - scal[c, 1] <= reach:
+        return rho > g[c, _G_OUTER] + reach or lz < -reach or lz > rim + reach
+    if not _in_cavity(rho, lz, c, g) or lz - g[c, _G_FLOOR] <= reach:
         return False
-    return (_interp(lz, prof_z, prof_r, c, nprof[c]) - rho) * scal[c, 4] > reach
+    return (_interp(lz, g, c) - rho) * g[c, _G_COS] > reach
 
 
 @njit(cache=True, _nrt=False)
@@ -245,33 +317,19 @@ def _wall_density(d, h):
 
 
 @njit(cache=True, _nrt=False)
-def _collide_all(
-    p, i, side, R, t, rp, prof_z, prof_r, nprof, scal, segs, segn, segk, nseg, wd, wn, wid, tmp
-):
+def _collide_all(p, i, side, pose, rp, g, wd, wn, wid, tmp, skip):
+    """Project particle i out of both containers' walls and the table top and record its nearest
+    wall (distance, normal, which); the containers whose bit is set in ``skip`` are known to
+    be out of reach (their test would change nothing)."""
     wd[i] = 1e30
     wid[i] = _NO_WALL
     for c in range(2):
+        if (skip >> c) & 1:
+            continue
         # A projection onto one face can land too close to the next one at a corner (floor and
         # side wall); repeating it settles the particle in the corner.
         for _ in range(3):
-            if not _collide(
-                p,
-                i,
-                c,
-                side[i, c],
-                R,
-                t,
-                rp,
-                prof_z,
-                prof_r,
-                nprof,
-                scal,
-                segs,
-                segn,
-                segk,
-                nseg,
-                tmp,
-            ):
+            if not _collide(p, i, c, side[i, c], pose, rp, g, tmp):
                 break
         if tmp[0] < wd[i]:
             wd[i] = tmp[0]
@@ -391,11 +449,8 @@ def _pair(p, i, j):
 
 
 @njit(cache=True, _nrt=False)
-def _scatter(acc, i, j, x, y, z):
-    """A pair's antisymmetric term: (x, y, z) onto particle i, its opposite onto j."""
-    acc[i, 0] += x
-    acc[i, 1] += y
-    acc[i, 2] += z
+def _give(acc, j, x, y, z):
+    """The partner's share of a pair's antisymmetric term (x, y, z): its opposite onto j."""
     acc[j, 0] -= x
     acc[j, 1] -= y
     acc[j, 2] -= z
@@ -419,10 +474,12 @@ def _half_pairs(act_idx, n_act, nb, nbc, pi, pj):
 
 @njit(cache=True)
 def _build_pairs(
-    p, act_idx, n_act, h, table_size, nb, nbc, cell_start, cell_items, keys, codes, pi, pj
+    p, act_idx, n_act, h, table_size, nb, nbc, cell_start, cell_items, keys, codes, pi, pj, order
 ):
     """Every pair of active particles closer than ``h``, once, into ``pi``/``pj``; returns their
-    count.
+    count. The pairs are positions in ``order``, which receives the active particles' indices
+    in the order the solver works on them (the cell order on the dense grid, ``act_idx``'s on
+    the hashed cell list).
 
     The solver's sums are symmetric in a pair (the density, the gradient norm) or antisymmetric
     (the gradient, the position correction, the viscous exchange), so each pair's kernel terms
@@ -454,7 +511,16 @@ def _build_pairs(
         _build_neighbours_hashed(
             p, act_idx, n_act, h, table_size, nb, nbc, cell_start, cell_items, keys, codes
         )
-        return _half_pairs(act_idx, n_act, nb, nbc, pi, pj)
+        q = _half_pairs(act_idx, n_act, nb, nbc, pi, pj)
+        # In the active particles' order: positions in act_idx.
+        pos = np.empty(p.shape[0], np.int64)
+        for a in range(n_act):
+            order[a] = act_idx[a]
+            pos[act_idx[a]] = a
+        for m in range(q):
+            pi[m] = pos[pi[m]]
+            pj[m] = pos[pj[m]]
+        return q
     ncell = nx * ny * nz
     start = np.zeros(ncell + 1, np.int64)
     for a in range(n_act):
@@ -472,9 +538,9 @@ def _build_pairs(
         sp[m, 2] = p[j, 2]
     h2 = h * h
     cap = nb.shape[1]
-    q = 0
+    q = np.uint64(0)
     for s in range(n_act):
-        i = cell_items[s]
+        order[s] = cell_items[s]
         pix = sp[s, 0]
         piy = sp[s, 1]
         piz = sp[s, 2]
@@ -497,20 +563,23 @@ def _build_pairs(
                 m0 = start[col + z0]
                 if x * ny + y == own:
                     m0 = s + 1
-                for m in range(m0, start[col + z1 + 1]):
+                # Unsigned, so that numba indexes without its negative-index wraparound.
+                for m in range(np.uint64(m0), np.uint64(start[col + z1 + 1])):
                     dx = pix - sp[m, 0]
                     dy = piy - sp[m, 1]
                     dz = piz - sp[m, 2]
-                    if dx * dx + dy * dy + dz * dz < h2 and cnt < cap:
-                        pi[q] = i
-                        pj[q] = cell_items[m]
-                        q += 1
-                        cnt += 1
-    return q
+                    # Written always, kept when close: ~1 candidate in 8 is, so a branch on
+                    # it would be mispredicted often (pi, pj have one slot of room for this).
+                    ok = (dx * dx + dy * dy + dz * dz < h2) & (cnt < cap)
+                    pi[q] = s
+                    pj[q] = m
+                    q += np.uint64(ok)
+                    cnt += ok
+    return np.int64(q)
 
 
 @njit(cache=True, _nrt=False)
-def _classify(x, active, region, Rs, ts, prof_z, prof_r, nprof, scal, rp, domain):
+def _classify(x, active, region, pose, g, rp, domain):
     for i in range(x.shape[0]):
         if not active[i]:
             region[i] = REGION_SPILLED
@@ -520,13 +589,13 @@ def _classify(x, active, region, Rs, ts, prof_z, prof_r, nprof, scal, rp, domain
         pz = x[i, 2]
         r = REGION_FLIGHT
         for c in range(2):
-            dx = px - ts[c, 0]
-            dy = py - ts[c, 1]
-            dz = pz - ts[c, 2]
-            lx = Rs[c, 0, 0] * dx + Rs[c, 1, 0] * dy + Rs[c, 2, 0] * dz
-            ly = Rs[c, 0, 1] * dx + Rs[c, 1, 1] * dy + Rs[c, 2, 1] * dz
-            lz = Rs[c, 0, 2] * dx + Rs[c, 1, 2] * dy + Rs[c, 2, 2] * dz
-            if _in_cavity(math.sqrt(lx * lx + ly * ly), lz, c, prof_z, prof_r, nprof, scal):
+            dx = px - pose[c, 9]
+            dy = py - pose[c, 10]
+            dz = pz - pose[c, 11]
+            lx = pose[c, 0] * dx + pose[c, 3] * dy + pose[c, 6] * dz
+            ly = pose[c, 1] * dx + pose[c, 4] * dy + pose[c, 7] * dz
+            lz = pose[c, 2] * dx + pose[c, 5] * dy + pose[c, 8] * dz
+            if _in_cavity(math.sqrt(lx * lx + ly * ly), lz, c, g):
                 r = REGION_BOTTLE if c == 0 else REGION_CUP
                 break
         if r == REGION_FLIGHT:
@@ -544,8 +613,7 @@ def advance(
     v,
     active,
     region,
-    Rs,
-    ts,
+    poses,
     dt,
     gravity,
     h,
@@ -562,14 +630,7 @@ def advance(
     wall_w,
     wall_visc,
     skip_margin,
-    prof_z,
-    prof_r,
-    nprof,
-    scal,
-    segs,
-    segn,
-    segk,
-    nseg,
+    geo,
     p,
     nb,
     nbc,
@@ -580,18 +641,19 @@ def advance(
     lam,
     dp,
 ):
-    """Advance the liquid through ``Rs.shape[0] - 1`` substeps of length ``dt``.
+    """Advance the liquid through ``poses.shape[0] - 1`` substeps of length ``dt``.
 
     Args:
         x, v: (N, 3) positions (m) and velocities (m/s), updated in place.
         active: (N,) False for frozen (spilled) particles.
         region: (N,) region code per particle, written after every substep.
-        Rs, ts: container poses per substep, see the module docstring.
+        poses: (substeps + 1, 2, 12) container poses, see the module docstring.
         dt: substep, s. gravity: (3,) m/s^2. h: kernel radius, m. spacing: rest spacing, m.
         rho0: rest number density of the lattice, 1/m^3. eps: constraint relaxation.
         iters: solver iterations per substep. visc: XSPH/wall viscosity fraction per substep.
         skip_margin: margin of the wall-test skip, particle radii (0: no skip).
         vmax: speed limit, m/s. domain: half-size of the scene box, m.
+        geo: the containers, see the module docstring.
         The remaining arrays are scratch space sized by the caller.
     """
     n = x.shape[0]
@@ -610,16 +672,26 @@ def advance(
     cell_items = np.empty(n, np.int64)
     keys = np.empty(n, np.int64)
     codes = np.empty(n, np.int64)
-    far = np.zeros(n, np.bool_)
+    far = np.zeros(n, np.int64)
     p0 = np.empty((n, 3))
+    # The same per-particle state in the solver's order (see below).
+    order = np.empty(n, np.int64)
+    poff = np.empty(n + 1, np.uint64)
+    ps = np.empty((n, 3))
+    p0s = np.empty((n, 3))
+    sides = np.empty((n, 2), np.int64)
+    wds = np.empty(n)
+    wns = np.empty((n, 3))
+    wids = np.empty(n, np.int64)
+    fars = np.zeros(n, np.int64)
     # Each neighbour pair once (see _half_pairs) and its kernel terms within an iteration.
     max_pairs = n * nb.shape[1]
-    pi = np.empty(max_pairs, np.int64)
-    pj = np.empty(max_pairs, np.int64)
-    pw = np.empty(max_pairs)
-    pgx = np.empty(max_pairs)
-    pgy = np.empty(max_pairs)
-    pgz = np.empty(max_pairs)
+    # Indices of the hot loops are unsigned, so that numba indexes without its negative-index
+    # wraparound (a few instructions per access).
+    pi = np.empty(max_pairs + 1, np.uint32)
+    pj = np.empty(max_pairs + 1, np.uint32)
+    # A pair's kept terms side by side: its s_corr and its kernel gradient.
+    pterm = np.empty((max_pairs, 4))
     rho_acc = np.empty(n)
     g_acc = np.empty((n, 3))
     g2_acc = np.empty(n)
@@ -627,12 +699,10 @@ def advance(
     far_margin = skip_margin * rp
     far_margin2 = far_margin * far_margin
     far_reach = 2.5 * rp + far_margin  # _collide's reach plus the margin
-    n_steps = Rs.shape[0] - 1
+    n_steps = poses.shape[0] - 1
     for k in range(n_steps):
-        R0 = Rs[k]
-        t0 = ts[k]
-        R1 = Rs[k + 1]
-        t1 = ts[k + 1]
+        pose0 = poses[k]
+        pose1 = poses[k + 1]
         n_act = 0
         for i in range(n):
             if active[i]:
@@ -650,89 +720,125 @@ def advance(
                 v[i, 1] *= s
                 v[i, 2] *= s
             for c in range(2):
-                side[i, c] = _side(
-                    x[i, 0], x[i, 1], x[i, 2], c, R0, t0, prof_z, prof_r, nprof, scal
-                )
+                side[i, c] = _side(x[i, 0], x[i, 1], x[i, 2], c, pose0, geo)
             for d in range(3):
                 p[i, d] = x[i, d] + v[i, d] * dt
         for a in range(n_act):
             i = act_idx[a]
-            _collide_all(
-                p,
-                i,
-                side,
-                R1,
-                t1,
-                rp,
-                prof_z,
-                prof_r,
-                nprof,
-                scal,
-                segs,
-                segn,
-                segk,
-                nseg,
-                wd,
-                wn,
-                wid,
-                tmp,
-            )
-            # Particles out of reach of both walls by a margin skip the iterations' wall tests
-            # while they move less than the margin (the tests' outcome is then known).
-            far[i] = _far(p, i, 0, side[i, 0], R1, t1, far_reach, prof_z, prof_r, nprof, scal) and (
-                _far(p, i, 1, side[i, 1], R1, t1, far_reach, prof_z, prof_r, nprof, scal)
-            )
+            _collide_all(p, i, side, pose1, rp, geo, wd, wn, wid, tmp, 0)
+            # A container whose wall is out of a particle's reach by a margin is skipped in the
+            # iterations' wall tests while the particle moves less than the margin (the test's
+            # outcome is then known): bit c of far[i] for container c.
+            far[i] = 0
+            for c in range(2):
+                if _far(p, i, c, side[i, c], pose1, far_reach, geo):
+                    far[i] |= 1 << c
             if far[i]:
                 p0[i, 0] = p[i, 0]
                 p0[i, 1] = p[i, 1]
                 p0[i, 2] = p[i, 2]
         n_pairs = _build_pairs(
-            p, act_idx, n_act, h, table_size, nb, nbc, cell_start, cell_items, keys, codes, pi, pj
+            p,
+            act_idx,
+            n_act,
+            h,
+            table_size,
+            nb,
+            nbc,
+            cell_start,
+            cell_items,
+            keys,
+            codes,
+            pi,
+            pj,
+            order,
         )
+        # The solver works on the active particles copied in the pairs' order (the cell order
+        # on the dense grid), so that a pair's two particles mostly lie close in memory; every
+        # per-particle sum runs in the same order as on the particles' own indices, so the
+        # result is the same to the bit.
+        for s in range(n_act):
+            i = order[s]
+            for d in range(3):
+                ps[s, d] = p[i, d]
+                wns[s, d] = wn[i, d]
+                p0s[s, d] = p0[i, d]
+            sides[s, 0] = side[i, 0]
+            sides[s, 1] = side[i, 1]
+            wds[s] = wd[i]
+            wids[s] = wid[i]
+            fars[s] = far[i]
+        # Each particle's pairs are contiguous (the pairs come by first particle): their range.
+        for s in range(n_act + 1):
+            poff[s] = 0
+        for q in range(n_pairs):
+            poff[pi[q] + 1] += 1
+        for s in range(n_act):
+            poff[s + 1] += poff[s]
         # Density constraint iterations, over each neighbour pair once: a pair's kernel terms
         # are the same for both particles (its gradient with the opposite sign), and the
         # gradient and s_corr of the first sum are kept for the second (positions move only
         # after both).
         for _it in range(iters):
-            for a in range(n_act):
-                i = act_idx[a]
+            for i in range(n_act):
                 rho_acc[i] = poly6 * h2**3
                 g_acc[i, 0] = 0.0
                 g_acc[i, 1] = 0.0
                 g_acc[i, 2] = 0.0
                 g2_acc[i] = 0.0
-            for q in range(n_pairs):
-                i = pi[q]
-                j = pj[q]
-                dx, dy, dz, r2 = _pair(p, i, j)
-                wx = 0.0
-                wy = 0.0
-                wz = 0.0
-                sc = 0.0
-                if r2 < h2:
-                    wpoly = poly6 * (h2 - r2) ** 3
-                    rho_acc[i] += wpoly
-                    rho_acc[j] += wpoly
-                    if r2 >= 1e-24:
-                        r = math.sqrt(r2)
-                        w = spiky * (h - r) ** 2 / r / rho0
-                        wx = w * dx
-                        wy = w * dy
-                        wz = w * dz
-                        _scatter(g_acc, i, j, wx, wy, wz)
-                        g2 = w * w * r2
-                        g2_acc[i] += g2
-                        g2_acc[j] += g2
-                        # Artificial pressure (Macklin & Mueller's s_corr) keeps neighbours
-                        # from clumping where the constraint pulls.
-                        wr = (h2 - r2) ** 3 * inv_wq
-                        sc = -scorr_k * wr * wr * wr * wr
-                pw[q] = sc
-                pgx[q] = wx
-                pgy[q] = wy
-                pgz[q] = wz
-            for a in range(n_act):
-                i = act_idx[a]
+            # A particle's pairs are contiguous and its partners come later in the order, so
+            # all of their terms reach it before its own pairs start: its own sums are kept in
+            # registers (the same additions in the same order as one pair at a time).
+            for i in range(n_act):
+                rho_i = rho_acc[i]
+                gxi = g_acc[i, 0]
+                gyi = g_acc[i, 1]
+                gzi = g_acc[i, 2]
+                g2i = g2_acc[i]
+                pix = ps[i, 0]
+                piy = ps[i, 1]
+                piz = ps[i, 2]
+                for q in range(poff[i], poff[i + 1]):
+                    j = pj[q]
+                    dx = pix - ps[j, 0]
+                    dy = piy - ps[j, 1]
+                    dz = piz - ps[j, 2]
+                    r2 = dx * dx + dy * dy + dz * dz
+                    wx = 0.0
+                    wy = 0.0
+                    wz = 0.0
+                    sc = 0.0
+                    if r2 < h2:
+                        wpoly = poly6 * (h2 - r2) ** 3
+                        rho_i += wpoly
+                        rho_acc[j] += wpoly
+                        if r2 >= 1e-24:
+                            r = math.sqrt(r2)
+                            w = spiky * (h - r) ** 2 / r / rho0
+                            wx = w * dx
+                            wy = w * dy
+                            wz = w * dz
+                            gxi += wx
+                            gyi += wy
+                            gzi += wz
+                            _give(g_acc, j, wx, wy, wz)
+                            g2 = w * w * r2
+                            g2i += g2
+                            g2_acc[j] += g2
+                            # Artificial pressure (Macklin & Mueller's s_corr) keeps neighbours
+                            # from clumping where the constraint pulls.
+                            wr = (h2 - r2) ** 3 * inv_wq
+                            sc = -scorr_k * wr * wr * wr * wr
+                    pterm[q, 0] = sc
+                    pterm[q, 1] = wx
+                    pterm[q, 2] = wy
+                    pterm[q, 3] = wz
+                rho_acc[i] = rho_i
+                g_acc[i, 0] = gxi
+                g_acc[i, 1] = gyi
+                g_acc[i, 2] = gzi
+                g2_acc[i] = g2i
+            for i in range(n_act):
                 rho = rho_acc[i]
                 gx = g_acc[i, 0]
                 gy = g_acc[i, 1]
@@ -740,133 +846,133 @@ def advance(
                 dp[i, 0] = 0.0
                 dp[i, 1] = 0.0
                 dp[i, 2] = 0.0
-                if wd[i] < h:
-                    val, dval = _wall_density(wd[i], h)
+                if wds[i] < h:
+                    val, dval = _wall_density(wds[i], h)
                     val *= wall_w
                     dval *= wall_w
                     wall_dval[i] = dval
                     rho += rho0 * val
                     # d(rho_wall)/dp = dval * n; its constraint gradient joins the particle's own.
-                    gx += dval * wn[i, 0]
-                    gy += dval * wn[i, 1]
-                    gz += dval * wn[i, 2]
+                    gx += dval * wns[i, 0]
+                    gy += dval * wns[i, 1]
+                    gz += dval * wns[i, 2]
                 C = rho / rho0 - 1.0
                 if C < cmin:
                     C = cmin  # bounded pull at the free surface (cohesion), none below cmin
                 lam[i] = -C / (g2_acc[i] + gx * gx + gy * gy + gz * gz + eps)
-            for q in range(n_pairs):
-                i = pi[q]
-                j = pj[q]
-                c = lam[i] + lam[j] + pw[q]
-                _scatter(dp, i, j, c * pgx[q], c * pgy[q], c * pgz[q])
-            for a in range(n_act):
-                i = act_idx[a]
-                if wd[i] < h:
+            for i in range(n_act):
+                li = lam[i]
+                dxi = dp[i, 0]
+                dyi = dp[i, 1]
+                dzi = dp[i, 2]
+                for q in range(poff[i], poff[i + 1]):
+                    j = pj[q]
+                    c = li + lam[j] + pterm[q, 0]
+                    ux = c * pterm[q, 1]
+                    uy = c * pterm[q, 2]
+                    uz = c * pterm[q, 3]
+                    dxi += ux
+                    dyi += uy
+                    dzi += uz
+                    _give(dp, j, ux, uy, uz)
+                dp[i, 0] = dxi
+                dp[i, 1] = dyi
+                dp[i, 2] = dzi
+            for i in range(n_act):
+                if wds[i] < h:
                     li = lam[i] * wall_dval[i]
-                    dp[i, 0] += li * wn[i, 0]
-                    dp[i, 1] += li * wn[i, 1]
-                    dp[i, 2] += li * wn[i, 2]
-                p[i, 0] += omega * dp[i, 0]
-                p[i, 1] += omega * dp[i, 1]
-                p[i, 2] += omega * dp[i, 2]
-                if far[i]:
-                    ex = p[i, 0] - p0[i, 0]
-                    ey = p[i, 1] - p0[i, 1]
-                    ez = p[i, 2] - p0[i, 2]
+                    dp[i, 0] += li * wns[i, 0]
+                    dp[i, 1] += li * wns[i, 1]
+                    dp[i, 2] += li * wns[i, 2]
+                ps[i, 0] += omega * dp[i, 0]
+                ps[i, 1] += omega * dp[i, 1]
+                ps[i, 2] += omega * dp[i, 2]
+                skip = 0
+                if fars[i]:
+                    ex = ps[i, 0] - p0s[i, 0]
+                    ey = ps[i, 1] - p0s[i, 1]
+                    ez = ps[i, 2] - p0s[i, 2]
                     if ex * ex + ey * ey + ez * ez < far_margin2:
-                        _collide_table(p, i, rp, wd, wn, wid)
-                        continue
-                _collide_all(
-                    p,
-                    i,
-                    side,
-                    R1,
-                    t1,
-                    rp,
-                    prof_z,
-                    prof_r,
-                    nprof,
-                    scal,
-                    segs,
-                    segn,
-                    segk,
-                    nseg,
-                    wd,
-                    wn,
-                    wid,
-                    tmp,
-                )
+                        skip = fars[i]
+                if skip == 3:
+                    _collide_table(ps, i, rp, wds, wns, wids)
+                else:
+                    _collide_all(ps, i, sides, pose1, rp, geo, wds, wns, wids, tmp, skip)
         # Velocity from positions.
         inv_dt = 1.0 / dt
-        for a in range(n_act):
-            i = act_idx[a]
+        for i in range(n_act):
             for d in range(3):
-                dp[i, d] = (p[i, d] - x[i, d]) * inv_dt
+                dp[i, d] = (ps[i, d] - x[order[i], d]) * inv_dt
             g_acc[i, 0] = 0.0
             g_acc[i, 1] = 0.0
             g_acc[i, 2] = 0.0
         # Viscosity: XSPH smoothing among neighbours (each pair once, equal and opposite), and
         # the same coupling to the wall's velocity.
-        for q in range(n_pairs):
-            i = pi[q]
-            j = pj[q]
-            _, _, _, r2 = _pair(p, i, j)
-            if r2 >= h2:
-                continue
-            w = poly6 * (h2 - r2) ** 3 / rho0
-            _scatter(
-                g_acc,
-                i,
-                j,
-                w * (dp[j, 0] - dp[i, 0]),
-                w * (dp[j, 1] - dp[i, 1]),
-                w * (dp[j, 2] - dp[i, 2]),
-            )
-        for a in range(n_act):
-            i = act_idx[a]
+        for i in range(n_act):
+            axi = g_acc[i, 0]
+            ayi = g_acc[i, 1]
+            azi = g_acc[i, 2]
+            for q in range(poff[i], poff[i + 1]):
+                j = pj[q]
+                _, _, _, r2 = _pair(ps, i, j)
+                if r2 >= h2:
+                    continue
+                w = poly6 * (h2 - r2) ** 3 / rho0
+                ux = w * (dp[j, 0] - dp[i, 0])
+                uy = w * (dp[j, 1] - dp[i, 1])
+                uz = w * (dp[j, 2] - dp[i, 2])
+                axi += ux
+                ayi += uy
+                azi += uz
+                _give(g_acc, j, ux, uy, uz)
+            g_acc[i, 0] = axi
+            g_acc[i, 1] = ayi
+            g_acc[i, 2] = azi
+        for i in range(n_act):
             ax = g_acc[i, 0]
             ay = g_acc[i, 1]
             az = g_acc[i, 2]
             vw0 = 0.0
             vw1 = 0.0
             vw2 = 0.0
-            if wid[i] != _NO_WALL and wd[i] < h:
-                val, _ = _wall_density(wd[i], h)
-                if wid[i] == 0:
+            if wids[i] != _NO_WALL and wds[i] < h:
+                val, _ = _wall_density(wds[i], h)
+                if wids[i] == 0:
                     # Velocity of the bottle's material point under the particle.
-                    qx = p[i, 0] - t1[0, 0]
-                    qy = p[i, 1] - t1[0, 1]
-                    qz = p[i, 2] - t1[0, 2]
-                    lx = R1[0, 0, 0] * qx + R1[0, 1, 0] * qy + R1[0, 2, 0] * qz
-                    ly = R1[0, 0, 1] * qx + R1[0, 1, 1] * qy + R1[0, 2, 1] * qz
-                    lz = R1[0, 0, 2] * qx + R1[0, 1, 2] * qy + R1[0, 2, 2] * qz
+                    qx = ps[i, 0] - pose1[0, 9]
+                    qy = ps[i, 1] - pose1[0, 10]
+                    qz = ps[i, 2] - pose1[0, 11]
+                    lx = pose1[0, 0] * qx + pose1[0, 3] * qy + pose1[0, 6] * qz
+                    ly = pose1[0, 1] * qx + pose1[0, 4] * qy + pose1[0, 7] * qz
+                    lz = pose1[0, 2] * qx + pose1[0, 5] * qy + pose1[0, 8] * qz
                     vw0 = (
-                        p[i, 0]
-                        - (R0[0, 0, 0] * lx + R0[0, 0, 1] * ly + R0[0, 0, 2] * lz + t0[0, 0])
+                        ps[i, 0]
+                        - (pose0[0, 0] * lx + pose0[0, 1] * ly + pose0[0, 2] * lz + pose0[0, 9])
                     ) * inv_dt
                     vw1 = (
-                        p[i, 1]
-                        - (R0[0, 1, 0] * lx + R0[0, 1, 1] * ly + R0[0, 1, 2] * lz + t0[0, 1])
+                        ps[i, 1]
+                        - (pose0[0, 3] * lx + pose0[0, 4] * ly + pose0[0, 5] * lz + pose0[0, 10])
                     ) * inv_dt
                     vw2 = (
-                        p[i, 2]
-                        - (R0[0, 2, 0] * lx + R0[0, 2, 1] * ly + R0[0, 2, 2] * lz + t0[0, 2])
+                        ps[i, 2]
+                        - (pose0[0, 6] * lx + pose0[0, 7] * ly + pose0[0, 8] * lz + pose0[0, 11])
                     ) * inv_dt
                 # Wall shear, full at the first layer (d = rp) and fading with the kernel.
                 fw = wall_visc * wall_w * val / val_rp
                 vw0 = fw * (vw0 - dp[i, 0])
                 vw1 = fw * (vw1 - dp[i, 1])
                 vw2 = fw * (vw2 - dp[i, 2])
-            v[i, 0] = dp[i, 0] + visc * ax + vw0
-            v[i, 1] = dp[i, 1] + visc * ay + vw1
-            v[i, 2] = dp[i, 2] + visc * az + vw2
-        for a in range(n_act):
-            i = act_idx[a]
+            o = order[i]
+            v[o, 0] = dp[i, 0] + visc * ax + vw0
+            v[o, 1] = dp[i, 1] + visc * ay + vw1
+            v[o, 2] = dp[i, 2] + visc * az + vw2
+        for s in range(n_act):
+            i = order[s]
             for d in range(3):
-                if not math.isfinite(p[i, d]):
+                if not math.isfinite(ps[s, d]):
                     raise FloatingPointError("non-finite particle position")
-                x[i, d] = p[i, d]
-        _classify(x, active, region, R1, t1, prof_z, prof_r, nprof, scal, rp, domain)
+                x[i, d] = ps[s, d]
+        _classify(x, active, region, pose1, geo, rp, domain)
         for i in range(n):
             if not active[i]:
                 v[i, 0] = 0.0
