@@ -228,13 +228,19 @@ def test_solver_pairs_are_every_close_pair_once_on_both_cell_lists():
         scratch = (np.zeros(size + 1, np.int64), *ints)
         pi = np.empty(n * K.MAX_NEIGHBOURS + 1, np.uint32)
         pj = np.empty_like(pi)
+        poff = np.empty(n + 1, np.uint64)
         order = np.empty(n, np.int64)
-        q = K._build_pairs(pts, act, n, liq.h, size, nb, nbc, *scratch, pi, pj, order)
+        q = K._build_pairs(pts, act, n, liq.h, size, nb, nbc, *scratch, pi, pj, poff, order)
         assert sorted(order.tolist()) == list(range(n))  # every particle once
-        # Pairs are positions in `order`, each particle's pairs contiguous and its partners
-        # later in the order (what the solver's per-particle sums rely on).
-        assert np.all(np.diff(pi[:q].astype(np.int64)) >= 0) and np.all(pj[:q] > pi[:q])
-        a, b = order[pi[:q]].tolist(), order[pj[:q]].tolist()
+        # Pairs are positions in `order`: position s's partners are pj[poff[s]:poff[s + 1]],
+        # later in the order and ascending (what the solver's per-particle sums rely on).
+        assert poff[0] == 0 and poff[n] == q and np.all(np.diff(poff.astype(np.int64)) >= 0)
+        first = np.repeat(np.arange(n), np.diff(poff.astype(np.int64)))
+        assert np.all(pj[:q] > first)
+        assert all(
+            np.all(np.diff(pj[poff[s] : poff[s + 1]].astype(np.int64)) > 0) for s in range(n)
+        )
+        a, b = order[first].tolist(), order[pj[:q]].tolist()
         got = [(min(u, v), max(u, v)) for u, v in zip(a, b, strict=True)]
         assert len(got) == len(set(got))  # each pair once
         want = _pairs_by_brute_force(pts, liq.h)

@@ -474,12 +474,28 @@ def _half_pairs(act_idx, n_act, nb, nbc, pi, pj):
 
 @njit(cache=True)
 def _build_pairs(
-    p, act_idx, n_act, h, table_size, nb, nbc, cell_start, cell_items, keys, codes, pi, pj, order
+    p,
+    act_idx,
+    n_act,
+    h,
+    table_size,
+    nb,
+    nbc,
+    cell_start,
+    cell_items,
+    keys,
+    codes,
+    pi,
+    pj,
+    poff,
+    order,
 ):
-    """Every pair of active particles closer than ``h``, once, into ``pi``/``pj``; returns their
-    count. The pairs are positions in ``order``, which receives the active particles' indices
-    in the order the solver works on them (the cell order on the dense grid, ``act_idx``'s on
-    the hashed cell list).
+    """Every pair of active particles closer than ``h``, once; returns their count.
+
+    ``order`` receives the active particles' indices in the order the solver works on them
+    (the cell order on the dense grid, ``act_idx``'s on the hashed cell list), and the pairs
+    are positions in it: the partners of position s are ``pj[poff[s]:poff[s + 1]]``, all
+    later in the order and ascending. ``pi`` is scratch.
 
     The solver's sums are symmetric in a pair (the density, the gradient norm) or antisymmetric
     (the gradient, the position correction, the viscous exchange), so each pair's kernel terms
@@ -517,9 +533,13 @@ def _build_pairs(
         for a in range(n_act):
             order[a] = act_idx[a]
             pos[act_idx[a]] = a
+        for a in range(n_act + 1):
+            poff[a] = 0
         for m in range(q):
-            pi[m] = pos[pi[m]]
             pj[m] = pos[pj[m]]
+            poff[pos[pi[m]] + 1] += 1
+        for a in range(n_act):
+            poff[a + 1] += poff[a]
         return q
     ncell = nx * ny * nz
     start = np.zeros(ncell + 1, np.int64)
@@ -541,6 +561,7 @@ def _build_pairs(
     q = np.uint64(0)
     for s in range(n_act):
         order[s] = cell_items[s]
+        poff[s] = q
         pix = sp[s, 0]
         piy = sp[s, 1]
         piz = sp[s, 2]
@@ -569,12 +590,12 @@ def _build_pairs(
                     dy = piy - sp[m, 1]
                     dz = piz - sp[m, 2]
                     # Written always, kept when close: ~1 candidate in 8 is, so a branch on
-                    # it would be mispredicted often (pi, pj have one slot of room for this).
+                    # it would be mispredicted often (pj has one slot of room for this).
                     ok = (dx * dx + dy * dy + dz * dz < h2) & (cnt < cap)
-                    pi[q] = s
                     pj[q] = m
                     q += np.uint64(ok)
                     cnt += ok
+    poff[n_act] = q
     return np.int64(q)
 
 
@@ -737,7 +758,7 @@ def advance(
                 p0[i, 0] = p[i, 0]
                 p0[i, 1] = p[i, 1]
                 p0[i, 2] = p[i, 2]
-        n_pairs = _build_pairs(
+        _build_pairs(  # the pairs: pj[poff[s]:poff[s + 1]] for position s
             p,
             act_idx,
             n_act,
@@ -751,6 +772,7 @@ def advance(
             codes,
             pi,
             pj,
+            poff,
             order,
         )
         # The solver works on the active particles copied in the pairs' order (the cell order
@@ -768,13 +790,6 @@ def advance(
             wds[s] = wd[i]
             wids[s] = wid[i]
             fars[s] = far[i]
-        # Each particle's pairs are contiguous (the pairs come by first particle): their range.
-        for s in range(n_act + 1):
-            poff[s] = 0
-        for q in range(n_pairs):
-            poff[pi[q] + 1] += 1
-        for s in range(n_act):
-            poff[s + 1] += poff[s]
         # Density constraint iterations, over each neighbour pair once: a pair's kernel terms
         # are the same for both particles (its gradient with the opposite sign), and the
         # gradient and s_corr of the first sum are kept for the second (positions move only
