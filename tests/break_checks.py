@@ -219,6 +219,27 @@ BREAKS = [
         "tests/test_liquid.py -k wall_test_skip",
     ),
     (
+        "the wall-test skip of one container still tests the other",
+        "pour_gym/liquid/pbf_kernels.py",
+        "                        skip = fars[i]",
+        "                        skip = 3",
+        "tests/test_liquid.py -k wall_test_skip",
+    ),
+    (
+        "a particle's own share of its pairs' density reaches it",
+        "pour_gym/liquid/pbf_kernels.py",
+        "                        rho_i += wpoly",
+        "                        rho_i += 0.0 * wpoly",
+        "tests/test_liquid.py",
+    ),
+    (
+        "the device model kept per window is redone where a pixel changed",
+        "pour_gym/sensing/raycast.py",
+        "                and inv == q[5]",
+        "                or inv == q[5]",
+        "tests/test_sensing.py -k kept_per_window",
+    ),
+    (
         "the refracted ray leaves the wall where a bisection finds it",
         "pour_gym/sensing/liquid_kernels.py",
         "                    best = r",

@@ -433,3 +433,41 @@ def test_wall_hit_is_where_a_fine_bisection_leaves_the_wall(cup):
         assert wall_hit(*a, *t, s_floor, pz, pr) == pytest.approx(hi, abs=1e-9)
         checked += 1
     assert checked > 100
+
+
+def test_device_model_kept_per_window_is_the_one_redone(monkeypatch):
+    """The per-step capture keeps the device model's noise-free part from the window's previous
+    frame and redoes the pixels whose inputs changed: over pours of water and milk (the
+    bottle, the stream and the surface moving, refraction included), every frame's depth is
+    the device model computed afresh, with the same noise draws."""
+    import copy
+
+    import gymnasium as gym
+
+    import pour_gym  # noqa: F401
+
+    fresh = RGBDSensor._device
+    kept = []
+
+    def both(self, z, rays, normal, disp_extra, invalid, rng, w_out=None, win=None):
+        twin = copy.deepcopy(rng)
+        a = fresh(self, z, rays, normal, disp_extra, invalid, rng, w_out, win)
+        b = fresh(self, z, rays, normal, disp_extra, invalid, twin, w_out, None)
+        assert np.array_equal(a, b)
+        kept.append(win is not None)
+        return a
+
+    from agents.p_controller import PController
+
+    monkeypatch.setattr(RGBDSensor, "_device", both)
+    for liquid in ("water", "milk"):
+        env = gym.make("Pour-v0", liquid_model="flow", liquid=liquid, target_height_mm=40.0)
+        obs, _ = env.reset(seed=2)
+        agent, state, done = PController(), None, False
+        while not done:
+            action, state = agent.predict(obs, state)
+            obs, _, term, trunc, info = env.step(action)
+            done = term or trunc
+        assert term and abs(info["true_height_mm"] - 40.0) < 5.0  # a whole pour
+        env.close()
+    assert sum(kept) > 300

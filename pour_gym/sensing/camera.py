@@ -229,6 +229,7 @@ class RGBDSensor(NumpyReference):
         self._trace_cache = None
         self._static: dict = {}  # the ray caster's table and cup, by window
         self._rays: dict = {}  # pixel rays by (window, sample offset)
+        self._device_geo: dict = {}  # the device model's noise-free part by window, the last few
         self._light = np.array(LIGHT_DIRECTION) / np.linalg.norm(LIGHT_DIRECTION)
 
     # ------------------------------------------------------------------ geometry
@@ -381,7 +382,9 @@ class RGBDSensor(NumpyReference):
         elif len(view.stream):
             self._splat_stream(view, win, z, normal, rgb, invalid, disp_extra)
 
-        depth = self._device(z, rays, normal, disp_extra, invalid, rng, asked.width)
+        depth = self._device(
+            z, rays, normal, disp_extra, invalid, rng, asked.width, None if full else win
+        )
         return DepthFrame(
             np.ascontiguousarray(rgb[:, : asked.width]),
             depth.astype(np.float32),
@@ -511,10 +514,14 @@ class RGBDSensor(NumpyReference):
         raycast.shade(normal, body, self._colors, self._light, rgb)
         return normal, rgb
 
-    def _device(self, z, rays, normal, disp_extra, invalid, rng, w_out=None) -> np.ndarray:
+    def _device(
+        self, z, rays, normal, disp_extra, invalid, rng, w_out=None, win=None
+    ) -> np.ndarray:
         """Triangulate as the device: disparity, noise, quantisation, invalid pixels.
 
-        Reports the first ``w_out`` columns (default all); the others only shadow them.
+        Reports the first ``w_out`` columns (default all); the others only shadow them. With
+        ``win`` (the frame's window) the noise-free part is kept from the window's previous
+        frame and redone where the scene changed.
 
         The compiled kernel (:func:`pour_gym.sensing.raycast.device`) by default; the numpy
         version below with ``CameraConfig(renderer="tinyrenderer")``, the reference the tests
@@ -523,23 +530,71 @@ class RGBDSensor(NumpyReference):
         cfg = self.config
         w_out = z.shape[1] if w_out is None else w_out
         if cfg.renderer == "raycast":
-            b = cfg.noise_block
+            fb, grazing = cfg.focal_px * cfg.baseline, float(np.radians(cfg.grazing_deg))
             block, white, bits = self._noise(z.shape[0], w_out, rng)
-            return raycast.device(
+            if win is None:
+                return raycast.device(
+                    z,
+                    rays,
+                    normal,
+                    disp_extra,
+                    invalid,
+                    fb,
+                    cfg.subpixel,
+                    grazing,
+                    cfg.z_min,
+                    cfg.z_max,
+                    cfg.edge_jump,
+                    cfg.noise,
+                    block,
+                    cfg.noise_block,
+                    white,
+                    bits,
+                    w_out,
+                )
+            # The noise-free part, kept per window from the previous frame and redone where
+            # the scene changed (the same values: it is a function of the pixel's inputs).
+            geo = self._device_geo.pop(win, None)
+            if geo is None:
+                h, w = z.shape
+                floats = [np.empty((h, w)) for _ in range(3)]
+                flags = [np.empty((h, w), np.bool_) for _ in range(3)]
+                geo = (np.full((h, w, 6), np.nan), *floats, *flags)
+            self._device_geo[win] = geo  # most recent last
+            while len(self._device_geo) > 4:
+                del self._device_geo[next(iter(self._device_geo))]
+            last, disp, sig, jump, flag, finite, shadow = geo
+            raycast.device_geometry_changed(
                 z,
                 rays,
                 normal,
                 disp_extra,
                 invalid,
-                cfg.focal_px * cfg.baseline,
+                fb,
+                grazing,
+                last,
+                disp,
+                sig,
+                jump,
+                flag,
+                finite,
+            )
+            raycast.device_shadow(disp, finite, shadow)
+            return raycast.device_report(
+                disp,
+                sig,
+                jump,
+                flag,
+                finite,
+                shadow,
+                fb,
                 cfg.subpixel,
-                float(np.radians(cfg.grazing_deg)),
                 cfg.z_min,
                 cfg.z_max,
                 cfg.edge_jump,
                 cfg.noise,
                 block,
-                b,
+                cfg.noise_block,
                 white,
                 bits,
                 w_out,

@@ -306,20 +306,87 @@ def device_geometry(
     h, w = z.shape
     for i in range(h):
         for j in range(w):
-            f = np.isfinite(z[i, j]) and z[i, j] > 0.0
-            finite[i, j] = f
-            d = disp_extra[i, j] if disp_extra[i, j] > 0.0 else fb / (z[i, j] if f else 1.0)
-            disp[i, j] = d
-            rx, ry, rz = rays[i, j, 0], rays[i, j, 1], rays[i, j, 2]
-            ln = math.sqrt(rx * rx + ry * ry + rz * rz)
-            c = -(normal[i, j, 0] * rx + normal[i, j, 1] * ry + normal[i, j, 2] * rz) / ln
-            th = math.acos(min(1.0, max(-1.0, c)))
-            za = fb / max(d, 1e-6)
-            sig[i, j] = _sigma_axial(za, th) * fb / (za * za)
-            # The sample position jitters by round(N(0, (sigma_L / 2)^2)) px, clipped to +-1:
-            # one pixel to a side with probability P(N(0, 1) > 1 / sigma_L).
-            jump[i, j] = 0.5 * math.erfc(1.0 / (_sigma_lateral(th) * math.sqrt(2.0)))
-            flag[i, j] = invalid[i, j] or not f or th > grazing
+            _geometry_pixel(
+                z,
+                rays,
+                normal,
+                disp_extra,
+                invalid,
+                fb,
+                grazing,
+                disp,
+                sig,
+                jump,
+                flag,
+                finite,
+                i,
+                j,
+            )
+
+
+@njit(cache=True)
+def _geometry_pixel(
+    z, rays, normal, disp_extra, invalid, fb, grazing, disp, sig, jump, flag, finite, i, j
+):
+    """:func:`device_geometry` of pixel (i, j)."""
+    f = np.isfinite(z[i, j]) and z[i, j] > 0.0
+    finite[i, j] = f
+    d = disp_extra[i, j] if disp_extra[i, j] > 0.0 else fb / (z[i, j] if f else 1.0)
+    disp[i, j] = d
+    rx, ry, rz = rays[i, j, 0], rays[i, j, 1], rays[i, j, 2]
+    ln = math.sqrt(rx * rx + ry * ry + rz * rz)
+    c = -(normal[i, j, 0] * rx + normal[i, j, 1] * ry + normal[i, j, 2] * rz) / ln
+    th = math.acos(min(1.0, max(-1.0, c)))
+    za = fb / max(d, 1e-6)
+    sig[i, j] = _sigma_axial(za, th) * fb / (za * za)
+    # The sample position jitters by round(N(0, (sigma_L / 2)^2)) px, clipped to +-1:
+    # one pixel to a side with probability P(N(0, 1) > 1 / sigma_L).
+    jump[i, j] = 0.5 * math.erfc(1.0 / (_sigma_lateral(th) * math.sqrt(2.0)))
+    flag[i, j] = invalid[i, j] or not f or th > grazing
+
+
+@njit(cache=True)
+def device_geometry_changed(
+    z, rays, normal, disp_extra, invalid, fb, grazing, last, disp, sig, jump, flag, finite
+):
+    """:func:`device_geometry` redone only where a pixel's inputs differ from ``last``, the
+    previous frame's ``(z, normal, disp_extra, invalid)`` per pixel ((H, W, 6), updated; NaN
+    for none): a pixel whose inputs are the same keeps the same outputs, so the part of the
+    frame that did not move (the table, the cup, a resting surface) is not redone. ``rays``,
+    ``fb`` and ``grazing`` must be those of the frame the outputs were computed for.
+    """
+    h, w = z.shape
+    for i in range(h):
+        for j in range(w):
+            zz, de, inv = z[i, j], disp_extra[i, j], 1.0 if invalid[i, j] else 0.0
+            n0, n1, n2 = normal[i, j, 0], normal[i, j, 1], normal[i, j, 2]
+            q = last[i, j]
+            if (
+                zz == q[0]
+                and n0 == q[1]
+                and n1 == q[2]
+                and n2 == q[3]
+                and de == q[4]
+                and inv == q[5]
+            ):
+                continue
+            q[0], q[1], q[2], q[3], q[4], q[5] = zz, n0, n1, n2, de, inv
+            _geometry_pixel(
+                z,
+                rays,
+                normal,
+                disp_extra,
+                invalid,
+                fb,
+                grazing,
+                disp,
+                sig,
+                jump,
+                flag,
+                finite,
+                i,
+                j,
+            )
 
 
 @njit(cache=True)
@@ -377,7 +444,11 @@ def device_report(
                 jj = min(w - 1, max(0, j + du))  # may read a shadowing column
             d = disp[ii, jj]
             if noise:
-                d += sig[ii, jj] * (0.8 * block[ii // nb, jj // nb] + 0.6 * white[ii, jj])
+                # The draws cover the reported columns only: a sample moved into a shadowing
+                # column (jj >= w_out) takes the last reported column's (indexing beyond it
+                # read past the arrays' rows, and past their end on the last row).
+                jn = min(jj, w_out - 1)
+                d += sig[ii, jj] * (0.8 * block[ii // nb, jn // nb] + 0.6 * white[ii, jn])
             dq = np.round(d / subpixel) * subpixel
             depth = fb / max(dq, 1e-6)
             bad = flag[ii, jj] or depth < z_min or depth > z_max or shadow[ii, jj]
