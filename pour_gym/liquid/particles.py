@@ -288,9 +288,6 @@ class ParticleLiquid(LiquidModel):
             np.zeros((n, K.MAX_NEIGHBOURS), np.int64),
             np.zeros(n, np.int64),
             np.zeros((n, 2), np.int64),
-            np.full(n, 1e30),
-            np.zeros((n, 3)),
-            np.full(n, -1, np.int64),
             np.zeros(n),
             np.zeros((n, 3)),
         )

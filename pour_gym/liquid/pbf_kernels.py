@@ -17,9 +17,10 @@ This is the one place in pour_gym where speed tricks are allowed. They are:
   (bounded memory), halved;
 * containers are analytic: a particle is tested against the wall cross-section of a surface of
   revolution in the container's own frame, never against a mesh;
-* the containers' description and poses are packed into one array each (``geo``, ``pose``):
-  a call passes every array argument as a struct of its ~10 fields, and the wall tests, called
-  a few thousand times per solver iteration, took ~100 ns a particle with the eight arrays they
+* the containers' description and poses are packed into one array each (``geo``, ``pose``),
+  and a particle's nearest wall is one row of one array (``_W_D``, ``_W_ID``): a call passes
+  every array argument as a struct of its ~10 fields, and the wall tests, called a few
+  thousand times per solver iteration, took ~100 ns a particle with the eleven arrays they
   used to take; the small wall helpers are inlined (``inline='always'``) into the wall test,
   which is ``_nrt=False`` (inlining the wall test itself into :func:`advance`, which allocates,
   was 1.4x slower, measured);
@@ -64,6 +65,10 @@ _NO_WALL = -1
 _TABLE = 2
 _G_WALL, _G_FLOOR, _G_RIM, _G_OUTER, _G_COS, _G_NPROF, _G_NSEG, _G_KMAX, _G_SMAX = range(9)
 _G_HEAD = 9
+# A particle's nearest wall, one row per particle (one array: see the calls' cost above):
+# distance (m), outward normal (entries 1-3, world frame), which (0 bottle, 1 cup, _TABLE,
+# _NO_WALL).
+_W_D, _W_ID = 0, 4
 
 
 def pack_geometry(prof_z, prof_r, nprof, scal, segs, segn, segk, nseg) -> np.ndarray:
@@ -317,12 +322,12 @@ def _wall_density(d, h):
 
 
 @njit(cache=True, _nrt=False)
-def _collide_all(p, i, side, pose, rp, g, wd, wn, wid, tmp, skip):
+def _collide_all(p, i, side, pose, rp, g, wall, tmp, skip):
     """Project particle i out of both containers' walls and the table top and record its nearest
     wall (distance, normal, which); the containers whose bit is set in ``skip`` are known to
     be out of reach (their test would change nothing)."""
-    wd[i] = 1e30
-    wid[i] = _NO_WALL
+    wall[i, _W_D] = 1e30
+    wall[i, _W_ID] = _NO_WALL
     for c in range(2):
         if (skip >> c) & 1:
             continue
@@ -331,37 +336,37 @@ def _collide_all(p, i, side, pose, rp, g, wd, wn, wid, tmp, skip):
         for _ in range(3):
             if not _collide(p, i, c, side[i, c], pose, rp, g, tmp):
                 break
-        if tmp[0] < wd[i]:
-            wd[i] = tmp[0]
-            wn[i, 0] = tmp[1]
-            wn[i, 1] = tmp[2]
-            wn[i, 2] = tmp[3]
-            wid[i] = c
+        if tmp[0] < wall[i, _W_D]:
+            wall[i, _W_D] = tmp[0]
+            wall[i, 1] = tmp[1]
+            wall[i, 2] = tmp[2]
+            wall[i, 3] = tmp[3]
+            wall[i, _W_ID] = c
     # Table top at z = 0.
     if p[i, 2] < rp:
         p[i, 2] = rp
     dt_ = p[i, 2]
-    if dt_ < wd[i]:
-        wd[i] = dt_
-        wn[i, 0] = 0.0
-        wn[i, 1] = 0.0
-        wn[i, 2] = 1.0
-        wid[i] = _TABLE
+    if dt_ < wall[i, _W_D]:
+        wall[i, _W_D] = dt_
+        wall[i, 1] = 0.0
+        wall[i, 2] = 0.0
+        wall[i, 3] = 1.0
+        wall[i, _W_ID] = _TABLE
 
 
 @njit(cache=True, _nrt=False)
-def _collide_table(p, i, rp, wd, wn, wid):
+def _collide_table(p, i, rp, wall):
     """What :func:`_collide_all` does for a particle out of reach of both containers."""
-    wd[i] = 1e30
-    wid[i] = _NO_WALL
+    wall[i, _W_D] = 1e30
+    wall[i, _W_ID] = _NO_WALL
     if p[i, 2] < rp:
         p[i, 2] = rp
-    if p[i, 2] < wd[i]:
-        wd[i] = p[i, 2]
-        wn[i, 0] = 0.0
-        wn[i, 1] = 0.0
-        wn[i, 2] = 1.0
-        wid[i] = _TABLE
+    if p[i, 2] < wall[i, _W_D]:
+        wall[i, _W_D] = p[i, 2]
+        wall[i, 1] = 0.0
+        wall[i, 2] = 0.0
+        wall[i, 3] = 1.0
+        wall[i, _W_ID] = _TABLE
 
 
 @njit(cache=True, _nrt=False)
@@ -656,9 +661,6 @@ def advance(
     nb,
     nbc,
     side,
-    wd,
-    wn,
-    wid,
     lam,
     dp,
 ):
@@ -701,9 +703,8 @@ def advance(
     ps = np.empty((n, 3))
     p0s = np.empty((n, 3))
     sides = np.empty((n, 2), np.int64)
-    wds = np.empty(n)
-    wns = np.empty((n, 3))
-    wids = np.empty(n, np.int64)
+    wall = np.empty((n, 5))
+    wall_s = np.empty((n, 5))
     fars = np.zeros(n, np.int64)
     # Each neighbour pair once (see _half_pairs) and its kernel terms within an iteration.
     max_pairs = n * nb.shape[1]
@@ -746,7 +747,7 @@ def advance(
                 p[i, d] = x[i, d] + v[i, d] * dt
         for a in range(n_act):
             i = act_idx[a]
-            _collide_all(p, i, side, pose1, rp, geo, wd, wn, wid, tmp, 0)
+            _collide_all(p, i, side, pose1, rp, geo, wall, tmp, 0)
             # A container whose wall is out of a particle's reach by a margin is skipped in the
             # iterations' wall tests while the particle moves less than the margin (the test's
             # outcome is then known): bit c of far[i] for container c.
@@ -783,12 +784,12 @@ def advance(
             i = order[s]
             for d in range(3):
                 ps[s, d] = p[i, d]
-                wns[s, d] = wn[i, d]
+                wall_s[s, 1 + d] = wall[i, 1 + d]
                 p0s[s, d] = p0[i, d]
             sides[s, 0] = side[i, 0]
             sides[s, 1] = side[i, 1]
-            wds[s] = wd[i]
-            wids[s] = wid[i]
+            wall_s[s, _W_D] = wall[i, _W_D]
+            wall_s[s, _W_ID] = wall[i, _W_ID]
             fars[s] = far[i]
         # Density constraint iterations, over each neighbour pair once: a pair's kernel terms
         # are the same for both particles (its gradient with the opposite sign), and the
@@ -861,16 +862,16 @@ def advance(
                 dp[i, 0] = 0.0
                 dp[i, 1] = 0.0
                 dp[i, 2] = 0.0
-                if wds[i] < h:
-                    val, dval = _wall_density(wds[i], h)
+                if wall_s[i, _W_D] < h:
+                    val, dval = _wall_density(wall_s[i, _W_D], h)
                     val *= wall_w
                     dval *= wall_w
                     wall_dval[i] = dval
                     rho += rho0 * val
                     # d(rho_wall)/dp = dval * n; its constraint gradient joins the particle's own.
-                    gx += dval * wns[i, 0]
-                    gy += dval * wns[i, 1]
-                    gz += dval * wns[i, 2]
+                    gx += dval * wall_s[i, 1]
+                    gy += dval * wall_s[i, 2]
+                    gz += dval * wall_s[i, 3]
                 C = rho / rho0 - 1.0
                 if C < cmin:
                     C = cmin  # bounded pull at the free surface (cohesion), none below cmin
@@ -894,11 +895,11 @@ def advance(
                 dp[i, 1] = dyi
                 dp[i, 2] = dzi
             for i in range(n_act):
-                if wds[i] < h:
+                if wall_s[i, _W_D] < h:
                     li = lam[i] * wall_dval[i]
-                    dp[i, 0] += li * wns[i, 0]
-                    dp[i, 1] += li * wns[i, 1]
-                    dp[i, 2] += li * wns[i, 2]
+                    dp[i, 0] += li * wall_s[i, 1]
+                    dp[i, 1] += li * wall_s[i, 2]
+                    dp[i, 2] += li * wall_s[i, 3]
                 ps[i, 0] += omega * dp[i, 0]
                 ps[i, 1] += omega * dp[i, 1]
                 ps[i, 2] += omega * dp[i, 2]
@@ -910,9 +911,9 @@ def advance(
                     if ex * ex + ey * ey + ez * ez < far_margin2:
                         skip = fars[i]
                 if skip == 3:
-                    _collide_table(ps, i, rp, wds, wns, wids)
+                    _collide_table(ps, i, rp, wall_s)
                 else:
-                    _collide_all(ps, i, sides, pose1, rp, geo, wds, wns, wids, tmp, skip)
+                    _collide_all(ps, i, sides, pose1, rp, geo, wall_s, tmp, skip)
         # Velocity from positions.
         inv_dt = 1.0 / dt
         for i in range(n_act):
@@ -950,9 +951,9 @@ def advance(
             vw0 = 0.0
             vw1 = 0.0
             vw2 = 0.0
-            if wids[i] != _NO_WALL and wds[i] < h:
-                val, _ = _wall_density(wds[i], h)
-                if wids[i] == 0:
+            if wall_s[i, _W_ID] != _NO_WALL and wall_s[i, _W_D] < h:
+                val, _ = _wall_density(wall_s[i, _W_D], h)
+                if wall_s[i, _W_ID] == 0:
                     # Velocity of the bottle's material point under the particle.
                     qx = ps[i, 0] - pose1[0, 9]
                     qy = ps[i, 1] - pose1[0, 10]
