@@ -100,6 +100,18 @@ def pack_poses(Rs, ts) -> np.ndarray:
 
 
 @njit(cache=True, _nrt=False, inline="always")
+def _to_local(x, y, z, pose, c):
+    """World point (m) in container c's frame (``pose`` as in the module docstring)."""
+    dx = x - pose[c, 9]
+    dy = y - pose[c, 10]
+    dz = z - pose[c, 11]
+    lx = pose[c, 0] * dx + pose[c, 3] * dy + pose[c, 6] * dz
+    ly = pose[c, 1] * dx + pose[c, 4] * dy + pose[c, 7] * dz
+    lz = pose[c, 2] * dx + pose[c, 5] * dy + pose[c, 8] * dz
+    return lx, ly, lz
+
+
+@njit(cache=True, _nrt=False, inline="always")
 def _interp(z, g, c):
     """Inner radius of container c at height z of its frame (m), linear between profile nodes."""
     # Row c indexed in place (slicing rows costs reference counting).
@@ -186,12 +198,7 @@ def _closest(rho, z, c, g, mode):
 @njit(cache=True, _nrt=False)
 def _side(px, py, pz, c, pose, g):
     """Which side of container c a point is on: 0 cavity, 1 beside (below rim, outside), 2 other."""
-    dx = px - pose[c, 9]
-    dy = py - pose[c, 10]
-    dz = pz - pose[c, 11]
-    lx = pose[c, 0] * dx + pose[c, 3] * dy + pose[c, 6] * dz
-    ly = pose[c, 1] * dx + pose[c, 4] * dy + pose[c, 7] * dz
-    lz = pose[c, 2] * dx + pose[c, 5] * dy + pose[c, 8] * dz
+    lx, ly, lz = _to_local(px, py, pz, pose, c)
     rho = math.sqrt(lx * lx + ly * ly)
     if _in_cavity(rho, lz, c, g):
         return 0
@@ -208,12 +215,7 @@ def _collide(p, i, c, mode, pose, rp, g, out):
     within reach, else distance 1e30. Returns True when the particle was moved.
     """
     out[0] = 1e30
-    dx = p[i, 0] - pose[c, 9]
-    dy = p[i, 1] - pose[c, 10]
-    dz = p[i, 2] - pose[c, 11]
-    lx = pose[c, 0] * dx + pose[c, 3] * dy + pose[c, 6] * dz
-    ly = pose[c, 1] * dx + pose[c, 4] * dy + pose[c, 7] * dz
-    lz = pose[c, 2] * dx + pose[c, 5] * dy + pose[c, 8] * dz
+    lx, ly, lz = _to_local(p[i, 0], p[i, 1], p[i, 2], pose, c)
     rho = math.sqrt(lx * lx + ly * ly)
     rim = g[c, _G_RIM]
     reach = 2.5 * rp
@@ -281,12 +283,7 @@ def _far(p, i, c, mode, pose, reach, g):
     """True when container c's wall is surely beyond ``reach`` of particle i: the early exits of
     :func:`_collide`, with ``reach`` given (so a particle found farther than its reach plus a
     margin stays out of reach while it moves less than the margin)."""
-    dx = p[i, 0] - pose[c, 9]
-    dy = p[i, 1] - pose[c, 10]
-    dz = p[i, 2] - pose[c, 11]
-    lx = pose[c, 0] * dx + pose[c, 3] * dy + pose[c, 6] * dz
-    ly = pose[c, 1] * dx + pose[c, 4] * dy + pose[c, 7] * dz
-    lz = pose[c, 2] * dx + pose[c, 5] * dy + pose[c, 8] * dz
+    lx, ly, lz = _to_local(p[i, 0], p[i, 1], p[i, 2], pose, c)
     rho = math.sqrt(lx * lx + ly * ly)
     rim = g[c, _G_RIM]
     if mode == 0 and lz > rim:
@@ -615,12 +612,7 @@ def _classify(x, active, region, pose, g, rp, domain):
         pz = x[i, 2]
         r = REGION_FLIGHT
         for c in range(2):
-            dx = px - pose[c, 9]
-            dy = py - pose[c, 10]
-            dz = pz - pose[c, 11]
-            lx = pose[c, 0] * dx + pose[c, 3] * dy + pose[c, 6] * dz
-            ly = pose[c, 1] * dx + pose[c, 4] * dy + pose[c, 7] * dz
-            lz = pose[c, 2] * dx + pose[c, 5] * dy + pose[c, 8] * dz
+            lx, ly, lz = _to_local(px, py, pz, pose, c)
             if _in_cavity(math.sqrt(lx * lx + ly * ly), lz, c, g):
                 r = REGION_BOTTLE if c == 0 else REGION_CUP
                 break

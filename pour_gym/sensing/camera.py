@@ -186,6 +186,13 @@ _RENDERS_MAX = 8  # ~11 MB each: every bottle and cup of the catalogs
 _GEOMETRY: dict = {}
 
 
+def _geometry_arrays(h: int, w: int) -> tuple[np.ndarray, ...]:
+    """Room for the noise-free part of the device model on an (h, w) frame: disparity, axial
+    and lateral noise scales (float), invalid flag, surface, projector shadow (bool), in the
+    order of :func:`~pour_gym.sensing.raycast.device_report`'s first arguments."""
+    return (*(np.empty((h, w)) for _ in range(3)), *(np.empty((h, w), np.bool_) for _ in range(3)))
+
+
 class RGBDSensor(NumpyReference):
     """Simulated structured-light RGB-D camera over a :class:`~pour_gym.world.scene.Scene`.
 
@@ -523,7 +530,7 @@ class RGBDSensor(NumpyReference):
         ``win`` (the frame's window) the noise-free part is kept from the window's previous
         frame and redone where the scene changed.
 
-        The compiled kernel (:func:`pour_gym.sensing.raycast.device`) by default; the numpy
+        The compiled kernels (:mod:`pour_gym.sensing.raycast`) by default; the numpy
         version below with ``CameraConfig(renderer="tinyrenderer")``, the reference the tests
         hold the kernel to.
         """
@@ -531,75 +538,44 @@ class RGBDSensor(NumpyReference):
         w_out = z.shape[1] if w_out is None else w_out
         if cfg.renderer == "raycast":
             fb, grazing = cfg.focal_px * cfg.baseline, float(np.radians(cfg.grazing_deg))
-            block, white, bits = self._noise(z.shape[0], w_out, rng)
+            args = (z, rays, normal, disp_extra, invalid, fb, grazing)
             if win is None:
-                return raycast.device(
-                    z,
-                    rays,
-                    normal,
-                    disp_extra,
-                    invalid,
-                    fb,
-                    cfg.subpixel,
-                    grazing,
-                    cfg.z_min,
-                    cfg.z_max,
-                    cfg.edge_jump,
-                    cfg.noise,
-                    block,
-                    cfg.noise_block,
-                    white,
-                    bits,
-                    w_out,
-                )
-            # The noise-free part, kept per window from the previous frame and redone where
-            # the scene changed (the same values: it is a function of the pixel's inputs).
-            geo = self._device_geo.pop(win, None)
-            if geo is None:
-                h, w = z.shape
-                floats = [np.empty((h, w)) for _ in range(3)]
-                flags = [np.empty((h, w), np.bool_) for _ in range(3)]
-                geo = (np.full((h, w, 6), np.nan), *floats, *flags)
-            self._device_geo[win] = geo  # most recent last
-            while len(self._device_geo) > 4:
-                del self._device_geo[next(iter(self._device_geo))]
-            last, disp, sig, jump, flag, finite, shadow = geo
-            raycast.device_geometry_changed(
-                z,
-                rays,
-                normal,
-                disp_extra,
-                invalid,
-                fb,
-                grazing,
-                last,
-                disp,
-                sig,
-                jump,
-                flag,
-                finite,
-            )
-            raycast.device_shadow(disp, finite, shadow)
-            return raycast.device_report(
-                disp,
-                sig,
-                jump,
-                flag,
-                finite,
-                shadow,
-                fb,
-                cfg.subpixel,
-                cfg.z_min,
-                cfg.z_max,
-                cfg.edge_jump,
-                cfg.noise,
-                block,
-                cfg.noise_block,
-                white,
-                bits,
-                w_out,
-            )
+                geo = _geometry_arrays(*z.shape)
+                raycast.device_geometry(*args, *geo[:5])
+            else:
+                # Kept per window from the previous frame and redone where the scene changed
+                # (the same values: it is a function of the pixel's inputs).
+                kept = self._device_geo.pop(win, None)
+                if kept is None:
+                    kept = (np.full((*z.shape, 6), np.nan), _geometry_arrays(*z.shape))
+                self._device_geo[win] = kept  # most recent last
+                while len(self._device_geo) > 4:
+                    del self._device_geo[next(iter(self._device_geo))]
+                last, geo = kept
+                raycast.device_geometry_changed(*args, last, *geo[:5])
+            raycast.device_shadow(geo[0], geo[4], geo[5])
+            return self._report(geo, self._noise(z.shape[0], w_out, rng), w_out)
         return self._device_numpy(z, rays, normal, disp_extra, invalid, rng, w_out)
+
+    def _report(self, geo, noise, w_out: int) -> np.ndarray:
+        """:func:`~pour_gym.sensing.raycast.device_report` of the noise-free part ``geo`` (see
+        :func:`_geometry_arrays`) with the draws ``noise`` of :meth:`_noise`."""
+        cfg, (block, white, bits) = self.config, noise
+        fb = cfg.focal_px * cfg.baseline
+        return raycast.device_report(
+            *geo,
+            fb,
+            cfg.subpixel,
+            cfg.z_min,
+            cfg.z_max,
+            cfg.edge_jump,
+            cfg.noise,
+            block,
+            cfg.noise_block,
+            white,
+            bits,
+            w_out,
+        )
 
     def _noise(self, h: int, w: int, rng: np.random.Generator):
         """The device's random numbers for an (h, w) frame, in the order both paths draw them:
@@ -624,9 +600,7 @@ class RGBDSensor(NumpyReference):
         h, w = z0.shape
         full = Window(0, 0, w, h)
         if key not in _GEOMETRY:
-            geo = tuple(np.empty((h, w)) for _ in range(3)) + tuple(
-                np.empty((h, w), np.bool_) for _ in range(3)
-            )
+            geo = _geometry_arrays(h, w)
             disp, sig, jump, flag, finite, shadow = geo
             raycast.device_geometry(
                 z0,
@@ -676,26 +650,7 @@ class RGBDSensor(NumpyReference):
                 finite[rows, cols],
             )
             raycast.device_shadow(disp[rows], finite[rows], shadow[rows])
-            block, white, bits = self._noise(h, w, rng)
-            depth = raycast.device_report(
-                disp,
-                sig,
-                jump,
-                flag,
-                finite,
-                shadow,
-                fb,
-                cfg.subpixel,
-                cfg.z_min,
-                cfg.z_max,
-                cfg.edge_jump,
-                cfg.noise,
-                block,
-                cfg.noise_block,
-                white,
-                bits,
-                w,
-            )
+            depth = self._report(geo, self._noise(h, w, rng), w)
         finally:
             for a, b in zip(geo, saved, strict=True):
                 a[rows] = b

@@ -220,76 +220,6 @@ def _sigma_lateral(th):
 
 
 @njit(cache=True)
-def device(
-    z,
-    rays,
-    normal,
-    disp_extra,
-    invalid,
-    fb,
-    subpixel,
-    grazing,
-    z_min,
-    z_max,
-    edge_jump,
-    noise,
-    block,
-    nb,
-    white,
-    bits_uv,
-    w_out,
-):
-    """The structured-light device on a frame: the numpy path of ``RGBDSensor._device`` in one
-    compiled pass (same formulas, same random numbers, drawn by the caller).
-
-    Only the first ``w_out`` columns are reported; the columns to their right are the surfaces
-    that can shadow them from the projector (it sits to the camera's right), read for that alone.
-
-    Args:
-        z: (H, W) depth along the optical axis, m (inf: nothing). rays: (H, W, 3) pixel rays.
-        normal: (H, W, 3) surface normals. disp_extra: (H, W) disparity of refracted pixels, px
-            (0: none). invalid: (H, W) pixels invalid before the device (transparent stream).
-        fb: focal length x baseline, px m. subpixel: disparity step, px. grazing: rad.
-        z_min, z_max: valid range, m. edge_jump: depth jump of an edge, m.
-        noise: whether to add noise. block: (H / nb, W / nb) standard normals of the correlated
-            noise, nb its block size; white: (H, W) standard normals (white disparity noise);
-            bits_uv: (H, W) uint64 random bits (the lateral jitter: low 32 in u, high 32 in v);
-            both ``w_out`` columns wide.
-        w_out: Columns reported (<= W).
-
-    Returns:
-        (H, w_out) reported depth, m (0 = invalid).
-    """
-    h, w = z.shape
-    disp, sig, jump = np.empty((h, w)), np.empty((h, w)), np.empty((h, w))
-    flag, finite = np.empty((h, w), np.bool_), np.empty((h, w), np.bool_)
-    shadow = np.empty((h, w), np.bool_)
-    device_geometry(
-        z, rays, normal, disp_extra, invalid, fb, grazing, disp, sig, jump, flag, finite
-    )
-    device_shadow(disp, finite, shadow)
-    return device_report(
-        disp,
-        sig,
-        jump,
-        flag,
-        finite,
-        shadow,
-        fb,
-        subpixel,
-        z_min,
-        z_max,
-        edge_jump,
-        noise,
-        block,
-        nb,
-        white,
-        bits_uv,
-        w_out,
-    )
-
-
-@njit(cache=True)
 def device_geometry(
     z, rays, normal, disp_extra, invalid, fb, grazing, disp, sig, jump, flag, finite
 ):
@@ -297,7 +227,7 @@ def device_geometry(
     static scene's can be kept and only the pixels that change redone).
 
     Args:
-        z, rays, normal, disp_extra, invalid, fb, grazing: As :func:`device`.
+        z, rays, normal, disp_extra, invalid, fb, grazing: As :func:`device_report`.
         disp: (H, W) out: disparity, px. sig: (H, W) out: axial noise as disparity, px.
         jump: (H, W) out: probability that the lateral noise moves the sample by one pixel to
             either side, along each axis. flag: (H, W) out: invalid whatever the noise
@@ -423,8 +353,31 @@ def device_report(
     bits_uv,
     w_out,
 ):
-    """What the device reports from :func:`device_geometry` and :func:`device_shadow`: lateral
-    and axial noise, quantisation, range, depth edges (arguments as :func:`device`)."""
+    """What the structured-light device reports from :func:`device_geometry` and
+    :func:`device_shadow` on a frame: lateral and axial noise, quantisation, range, depth edges.
+    With those two, the numpy path of ``RGBDSensor._device`` compiled (same formulas, same
+    random numbers, drawn by the caller).
+
+    Only the first ``w_out`` columns are reported; the columns to their right are the surfaces
+    that can shadow them from the projector (it sits to the camera's right), read for that alone.
+
+    Args:
+        disp, sig, jump, flag, finite: (H, W) from :func:`device_geometry`, whose inputs are
+            z: (H, W) depth along the optical axis, m (inf: nothing); rays: (H, W, 3) pixel
+            rays; normal: (H, W, 3) surface normals; disp_extra: (H, W) disparity of refracted
+            pixels, px (0: none); invalid: (H, W) pixels invalid before the device
+            (transparent stream); grazing: rad. shadow: (H, W) from :func:`device_shadow`.
+        fb: focal length x baseline, px m. subpixel: disparity step, px.
+        z_min, z_max: valid range, m. edge_jump: depth jump of an edge, m.
+        noise: whether to add noise. block: (H / nb, W / nb) standard normals of the correlated
+            noise, nb its block size; white: (H, W) standard normals (white disparity noise);
+            bits_uv: (H, W) uint64 random bits (the lateral jitter: low 32 in u, high 32 in v);
+            both ``w_out`` columns wide.
+        w_out: Columns reported (<= W).
+
+    Returns:
+        (H, w_out) reported depth, m (0 = invalid).
+    """
     h, w = disp.shape
     out = np.empty((h, w_out))
     edge_d = np.empty((h, w_out))
