@@ -140,6 +140,12 @@ def load_sb3(path: str | Path) -> SB3Agent:
         with open(stats_path, "rb") as fh:
             vecnorm = pickle.load(fh)
         vecnorm.training = False
+    if type(model.policy).__name__ == "AsymmetricPolicy":
+        from agents.asymmetric import export_actor
+
+        # Trained with a critic that saw the simulation's state: replay the actor alone, on
+        # the policy's own observation.
+        model, vecnorm = export_actor(model, vecnorm)
     agent = SB3Agent(model, vecnorm)
     n_obs = len(OBS_SPEC)
     shape = getattr(model.observation_space, "shape", None)
@@ -153,11 +159,15 @@ def load_sb3(path: str | Path) -> SB3Agent:
     return agent
 
 
-def _residual(agent: SB3Agent, model_path: Path):
-    """A residual policy (observations of 10) with the baseline named beside it."""
-    import json
+def _residual_kwargs(model_path: Path) -> dict:
+    """The :class:`agents.residual.ResidualAction` kwargs a residual policy was trained with:
+    from ``residual.json`` beside its zip (or its folder's parent), or an rl-zoo3 log folder's
+    saved config.
 
-    from agents.residual import ResidualAgent
+    Raises:
+        ValueError: if neither names them.
+    """
+    import json
 
     folder = model_path.parent
     cands = [
@@ -168,8 +178,8 @@ def _residual(agent: SB3Agent, model_path: Path):
     found = next((c for c in cands if c.is_file()), None)
     zoo = folder / "Pour-v0" / "config.yml"  # an rl-zoo3 log folder's saved hyperparameters
     if found is not None:
-        kw = json.loads(found.read_text())
-    elif zoo.is_file():
+        return json.loads(found.read_text())
+    if zoo.is_file():
         import yaml
 
         from agents.residual import wrapper_spec
@@ -178,12 +188,18 @@ def _residual(agent: SB3Agent, model_path: Path):
         spec = wrapper_spec(dict(yaml.load(zoo.read_text(), Loader=yaml.UnsafeLoader)))
         if spec is None:
             raise ValueError(f"{model_path}: 10 observations but {zoo} names no env_wrapper")
-        kw = spec[1]
-    else:
-        raise ValueError(
-            f"{model_path} is a residual policy (10 observations) but no residual.json "
-            f"(its baseline and scale) lies beside it"
-        )
+        return spec[1]
+    raise ValueError(
+        f"{model_path} is a residual policy (10 observations) but no residual.json "
+        f"(its baseline and scale) lies beside it"
+    )
+
+
+def _residual(agent: SB3Agent, model_path: Path):
+    """A residual policy (observations of 10) with the baseline named beside it."""
+    from agents.residual import ResidualAgent
+
+    kw = _residual_kwargs(model_path)
     return ResidualAgent(
         agent,
         kw.get("base", "p-controller-rate"),

@@ -105,6 +105,9 @@ class ResidualAction(gym.Wrapper):
         time_weight: Weight of the env's ``reward_time`` term in the reward the policy is
             trained on (1: the env's reward; the other terms always count fully).
         target_offset_mm: Largest offset of the baseline's target, mm (0: no offset action).
+        privileged: Append the simulation's state (:func:`agents.privileged.privileged_features`)
+            after the 10 entries, for an asymmetric critic (:mod:`agents.asymmetric`) whose
+            policy never takes them as input.
     """
 
     def __init__(
@@ -114,6 +117,7 @@ class ResidualAction(gym.Wrapper):
         scale: float = 0.3,
         time_weight: float = 1.0,
         target_offset_mm: float = 0.0,
+        privileged: bool = False,
     ):
         from agents.p_controller import controller
 
@@ -132,11 +136,18 @@ class ResidualAction(gym.Wrapper):
         inner = env.observation_space
         if not isinstance(inner, spaces.Box) or inner.shape is None or len(inner.shape) != 1:
             raise ValueError("ResidualAction needs the vector observation (observe_depth=False)")
+        self.privileged = bool(privileged)
+        n_priv = 0
+        if self.privileged:
+            from agents.privileged import n_privileged
+
+            n_priv = n_privileged()
         self.observation_space = spaces.Box(
-            np.append(inner.low, -1.0).astype(np.float32),
-            np.append(inner.high, 1.0).astype(np.float32),
+            np.concatenate([inner.low, [-1.0], np.full(n_priv, -np.inf)]).astype(np.float32),
+            np.concatenate([inner.high, [1.0], np.full(n_priv, np.inf)]).astype(np.float32),
             dtype=np.float32,
         )
+        self._height = None
         n_act = len(action_names(self.scale, self.target_offset_mm))
         self.action_space = spaces.Box(-1.0, 1.0, (n_act,), np.float32)
         self._obs = None
@@ -145,7 +156,7 @@ class ResidualAction(gym.Wrapper):
         self._last = np.zeros(n_act, np.float32)
         self._preview = None
 
-    def _observe(self, obs) -> np.ndarray:
+    def _observe(self, obs, info: dict) -> np.ndarray:
         # The baseline's action for this observation at the last offset, its latch untouched:
         # what it would do next unless the policy moves the offset (without an offset, exactly
         # the action it will take).
@@ -156,13 +167,21 @@ class ResidualAction(gym.Wrapper):
             episode_start=np.array([self._start]),
             deterministic=True,
         )
-        return _augment(obs, np.asarray(self._preview[0], np.float32).reshape(1))
+        out = _augment(obs, np.asarray(self._preview[0], np.float32).reshape(1))
+        if self.privileged:
+            from agents.privileged import privileged_features
+
+            period = self.env.unwrapped.world.control_dt
+            out = np.concatenate([out, privileged_features(info, self._height, period)])
+            self._height = float(info["true_height_mm"])
+        return out
 
     def reset(self, **kwargs):
         obs, info = self.env.reset(**kwargs)
         self._state, self._start = None, True
         self._last = np.zeros(self.action_space.shape, np.float32)
-        return self._observe(obs), info
+        self._height = None
+        return self._observe(obs, info), info
 
     def step(self, action):
         action = np.asarray(action, np.float32).reshape(self.action_space.shape)
@@ -183,7 +202,7 @@ class ResidualAction(gym.Wrapper):
             float(_offset_mm(action, 1, self.target_offset_mm)[0]) if self.target_offset_mm else 0.0
         )
         info = {**info, "base_action": float(base[0]), "target_offset_mm": offset}
-        return self._observe(obs), reward, term, trunc, info
+        return self._observe(obs, info), reward, term, trunc, info
 
 
 class ResidualAgent:

@@ -16,6 +16,7 @@ all cups, both bottles and all liquids, empty and pre-filled cups.
 
 from __future__ import annotations
 
+import copy
 import csv
 import json
 import os
@@ -157,6 +158,26 @@ def ppo_kwargs(cfg: dict) -> dict:
     return kw
 
 
+def policy_of(cfg: dict):
+    """The config's ``policy``: an SB3 alias (``MlpPolicy``) or, as rl-zoo3 reads it, a
+    dotted class path (``agents.asymmetric.AsymmetricPolicy``: the critic alone sees the
+    privileged entries of a residual env with ``privileged: true``).
+
+    Raises:
+        ValueError: on a dotted path that does not name a class.
+    """
+    name = cfg["policy"]
+    if "." not in name:
+        return name
+    import importlib
+
+    module, _, attr = name.rpartition(".")
+    try:
+        return getattr(importlib.import_module(module), attr)
+    except (ImportError, AttributeError):
+        raise ValueError(f"policy {name!r}: no such class") from None
+
+
 def make_env(
     liquid_model: str,
     n_envs: int,
@@ -194,14 +215,20 @@ def _load_policy(model, start) -> None:
     """
     old_n = start.action_space.shape[0]
     new_n = model.action_space.shape[0]
-    if old_n == new_n:
+    if old_n == new_n and start.observation_space.shape == model.observation_space.shape:
         model.set_parameters(start.get_parameters(), exact_match=True, device="cpu")
         return
     mine = model.policy.state_dict()
     theirs = start.policy.state_dict()
     grown = {"action_net.weight": 0, "action_net.bias": 0, "log_std": -1}
+    inputs = ("mlp_extractor.policy_net.0.weight", "mlp_extractor.value_net.0.weight")
     for key, value in theirs.items():
         target = mine.get(key)
+        if key in inputs and target is not None and target.shape[1] > value.shape[1]:
+            # An asymmetric critic's extra inputs: zero weights, so both start as ``start``.
+            mine[key] = target.new_zeros(target.shape)
+            mine[key][:, : value.shape[1]] = value
+            continue
         if target is None or (target.shape != value.shape and key not in grown):
             raise ValueError(f"--init: parameter {key} of shape {tuple(value.shape)} does not fit")
         if target.shape == value.shape:
@@ -214,6 +241,27 @@ def _load_policy(model, start) -> None:
         else:
             raise ValueError(f"--init: {old_n} actions cannot start a policy of {new_n}")
     model.policy.load_state_dict(mine)
+
+
+def _whole(init, agent):
+    """``agent`` (loaded by :func:`agents.loader.load_sb3` from ``init``) with its critic: a
+    policy trained with an asymmetric critic loads as its actor alone, and a run from it
+    starts from the whole model (the critic's privileged inputs included)."""
+    from stable_baselines3 import PPO
+
+    from agents.loader import SB3Agent, _find_model
+
+    model_path, stats_path = _find_model(Path(init))
+    model = PPO.load(model_path, device="cpu")
+    if type(model.policy).__name__ != "AsymmetricPolicy":
+        return agent
+    import pickle
+
+    vecnorm = None
+    if stats_path is not None:
+        with open(stats_path, "rb") as fh:
+            vecnorm = pickle.load(fh)
+    return SB3Agent(model, vecnorm)
 
 
 def _residual_wrapper(env, **kwargs):
@@ -468,6 +516,7 @@ def train(
     pretrain_episodes: int | None = None,
     init: str | Path | None = None,
     critic_warmup: int = 0,
+    keep_obs_stats: bool = False,
 ):
     """Train (or resume) a policy; returns the model. See the module docstring for the outputs.
 
@@ -494,6 +543,10 @@ def train(
             (the policy's weights and noise frozen): PPO's first updates otherwise follow the
             advantages of an untrained critic, and move a policy that already pours (a residual
             one, or a pretrained one) away from it.
+        keep_obs_stats: With ``init``: the start policy's observation statistics stay fixed
+            (the ``VecNormalize`` is not updated): a policy's inputs otherwise move under it
+            while it trains (with its weights frozen, the shipped policy's held-out error moved
+            from 0.58 to 0.66 mm in the first 30k steps of a run from it).
 
     Raises:
         ValueError: on an unknown algorithm, a bad config, or bad numbers.
@@ -543,11 +596,14 @@ def train(
         if isinstance(start, ResidualAgent):
             start_actions = action_names(start.scale, start.target_offset_mm)
             start = start.policy
+        start = _whole(init, start)
     teacher = None
     if pretrain and not resume:
         from agents.loader import load_agent
 
         teacher = load_agent(pretrain)  # bad specs fail before anything is written
+    if keep_obs_stats and init is None and not resume:
+        raise ValueError("--keep-obs-stats keeps the statistics of an --init policy: pass --init")
     if int(critic_warmup) < 0:
         raise ValueError(f"--critic-warmup must be >= 0, got {critic_warmup}")
     n_demo = int(pretrain_episodes) if pretrain_episodes is not None else None
@@ -582,6 +638,12 @@ def train(
         ck = out / "checkpoints" / f"model_{state['timesteps']}"
         if normalize:
             venv = VecNormalize.load(str(ck) + ".vecnormalize.pkl", venv)
+            saved = (
+                yaml.safe_load((out / "config.yml").read_text())
+                if (out / "config.yml").is_file()
+                else {}
+            )
+            venv.training = not (saved or {}).get("args", {}).get("keep_obs_stats", False)
         model = PPO.load(str(ck) + ".zip", env=venv, device="cpu")
         t_offset = float(state["wall_s"])
     else:
@@ -589,7 +651,7 @@ def train(
         if normalize:
             venv = VecNormalize(venv, **(normalize if isinstance(normalize, dict) else {}))
         model = PPO(
-            cfg["policy"],
+            policy_of(cfg),
             venv,
             seed=seed,
             device="cpu",
@@ -609,11 +671,17 @@ def train(
                 "liquid_model": liquid_model,
                 "eval_freq": eval_freq,
                 "critic_warmup": int(critic_warmup),
+                "keep_obs_stats": bool(keep_obs_stats),
             },
             "eval_tasks": [list(t) for t in eval_tasks],
         }
         if start is not None:
-            if start.model.observation_space.shape != model.observation_space.shape:
+            n_start = start.model.observation_space.shape[0]
+            if getattr(model.policy, "actor_inputs", None) == n_start:
+                # An asymmetric critic on a plain policy's observation: the new entries
+                # start with zero weights (the critic learns to use them).
+                pass
+            elif start.model.observation_space.shape != model.observation_space.shape:
                 raise ValueError(
                     f"--init {init}: observations of shape {start.model.observation_space.shape}, "
                     f"the config's env gives {model.observation_space.shape} (a residual policy "
@@ -621,7 +689,14 @@ def train(
                 )
             _load_policy(model, start.model)
             if normalize and start.vecnormalize is not None:
-                venv.obs_rms = start.vecnormalize.obs_rms
+                rms = start.vecnormalize.obs_rms
+                n_new = model.observation_space.shape[0] - len(rms.mean)
+                if n_new > 0:  # the privileged entries: already O(1), start at mean 0, var 1
+                    rms = copy.deepcopy(rms)
+                    rms.mean = np.concatenate([rms.mean, np.zeros(n_new)])
+                    rms.var = np.concatenate([rms.var, np.ones(n_new)])
+                venv.obs_rms = rms
+                venv.training = not keep_obs_stats
             used["init"] = str(init)
             res = evaluate_policy_on_tasks(
                 model, model.get_vec_normalize_env(), liquid_model, env_kwargs, eval_tasks, residual

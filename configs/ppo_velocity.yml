@@ -1,6 +1,7 @@
-# Stage 1 of the shipped policy (configs/ppo.yml is stage 2): PPO hyperparameters for Pour-v0
-# in rl-baselines3-zoo's format (keyed by env id), read by `pour-gym train --config` and,
-# unmodified, by rl_zoo3.train --conf-file. Trained on the fast flow liquid.
+# Stage 1 of the shipped policy (configs/ppo_offset.yml is stage 2, configs/ppo.yml stages 3
+# and 4): PPO hyperparameters for Pour-v0 in rl-baselines3-zoo's format (keyed by env id),
+# read by `pour-gym train --config` and, unmodified, by rl_zoo3.train --conf-file. Trained on
+# the fast flow liquid.
 #
 # A residual policy (agents/residual.py) with one action: the wrist command is
 # clip(base + scale x policy, -1, 1) with the paper's controller as the base, so the untrained

@@ -332,6 +332,37 @@ BREAKS = [
         "        if False:",
         "tests/test_train.py -k grows",
     ),
+    (
+        "the actor never sees the privileged entries",
+        "agents/asymmetric.py",
+        "        mask[:actor_inputs] = 1.0",
+        "        mask[:] = 1.0",
+        "tests/test_asymmetric.py::test_asymmetric_training_ships_an_actor_that_never_sees_the_state",
+    ),
+    (
+        "the privileged remaining height is the true one",
+        "agents/privileged.py",
+        '        "true_remaining_mm": float(info["target_height_mm"]) - h,',
+        '        "true_remaining_mm": float(info["target_height_mm"])'
+        ' - float(info["estimated_height_mm"]),',
+        "tests/test_asymmetric.py::test_privileged_entries_are_the_simulation_state",
+    ),
+    (
+        "--keep-obs-stats keeps the start's statistics",
+        "agents/train.py",
+        "                venv.training = not keep_obs_stats",
+        "                venv.training = True",
+        "tests/test_asymmetric.py::"
+        "test_a_run_from_an_asymmetric_policy_keeps_its_critic_and_its_statistics",
+    ),
+    (
+        "a run from an asymmetric policy keeps its critic",
+        "agents/train.py",
+        '    if type(model.policy).__name__ != "AsymmetricPolicy":',
+        "    if True:",
+        "tests/test_asymmetric.py::"
+        "test_a_run_from_an_asymmetric_policy_keeps_its_critic_and_its_statistics",
+    ),
 ]
 
 

@@ -14,7 +14,7 @@ from agents.residual import ResidualAction, ResidualAgent, wrapper_spec
 from agents.train import EVAL_TASKS, evaluate_policy_on_tasks, train
 from pour_gym.task import TASK_KEYS
 
-CONFIG = Path(__file__).resolve().parent.parent / "configs" / "ppo.yml"
+CONFIG = Path(__file__).resolve().parent.parent / "configs" / "ppo_offset.yml"
 
 TASK = EVAL_TASKS[16]  # water, text cup, 25 mm: where the baseline is least precise
 OPTIONS = dict(zip(TASK_KEYS, TASK[:6], strict=True))

@@ -14,11 +14,13 @@ from agents.train import EVAL_TASKS, load_config, ppo_kwargs, train
 
 REPO = Path(__file__).resolve().parent.parent
 CONFIG = REPO / "configs" / "ppo.yml"
+#: Stage 2's config (the plain critic): what the tests of the residual machinery train.
+OFFSET = REPO / "configs" / "ppo_offset.yml"
 # One evaluation task keeps the tiny runs quick.
 ONE_TASK = EVAL_TASKS[:1]
 
 
-def _small_config(tmp_path, plain: bool = False, source: Path = CONFIG) -> Path:
+def _small_config(tmp_path, plain: bool = False, source: Path = OFFSET) -> Path:
     """The repo's config (or ``source``) with tiny rollouts; ``plain`` drops its residual
     ``env_wrapper`` and gSDE (a plain policy with one action noise, as the pretraining sets
     it)."""
@@ -38,6 +40,12 @@ def test_config_is_zoo_format_and_parses():
     kw = ppo_kwargs(cfg)
     assert "n_envs" not in kw and "normalize" not in kw
     assert kw["policy_kwargs"]["net_arch"] == [128, 128]
+    from agents.asymmetric import AsymmetricPolicy
+    from agents.train import policy_of
+
+    assert policy_of(cfg) is AsymmetricPolicy and policy_of(load_config(OFFSET)) == "MlpPolicy"
+    with pytest.raises(ValueError, match="no such class"):
+        policy_of({"policy": "agents.asymmetric.NoSuchPolicy"})
 
 
 def test_eval_tasks_are_valid_and_off_the_grid():
@@ -136,7 +144,7 @@ def test_train_init_starts_from_a_policy(tmp_path):
 
 def test_train_init_grows_a_policy_by_a_target_offset(tmp_path):
     """``--init`` from a 1-action residual policy (stage 1, ``configs/ppo_velocity.yml``) into
-    a config with a target offset (2 actions, ``configs/ppo.yml``): with the actor frozen
+    a config with a target offset (2 actions, ``configs/ppo_offset.yml``): with the actor frozen
     (critic warm-up) the first action is the start's (to float32 rounding of a 2-row product)
     and the new one starts near zero; a policy of other observations, or of other actions, is
     refused."""
@@ -383,7 +391,9 @@ def _zoo_train(conf: Path, tmp_path: Path) -> Path:
 def test_rl_zoo3_trains_with_the_repo_config_as_a_plain_policy(tmp_path):
     cfg = yaml.safe_load(CONFIG.read_text())
     cfg["Pour-v0"].update({"n_envs": 1, "n_steps": 128, "batch_size": 64, "n_epochs": 1})
-    cfg["Pour-v0"].pop("env_wrapper")
+    cfg["Pour-v0"].pop("env_wrapper")  # no wrapper, no privileged entries: a plain policy
+    cfg["Pour-v0"]["policy"] = "MlpPolicy"
+    cfg["Pour-v0"]["policy_kwargs"] = "dict(net_arch=[128, 128], log_std_init=-3.0)"
     conf = tmp_path / "ppo.yml"
     conf.write_text(yaml.safe_dump(cfg))
     run = _zoo_train(conf, tmp_path)

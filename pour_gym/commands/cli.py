@@ -81,6 +81,7 @@ def _train(args: argparse.Namespace) -> int:
         pretrain_episodes=args.pretrain_episodes,
         init=args.init,
         critic_warmup=args.critic_warmup,
+        keep_obs_stats=args.keep_obs_stats,
         **extra,
     )
     print(f"wrote {args.out}/model.zip")
@@ -292,6 +293,12 @@ def build_parser() -> argparse.ArgumentParser:
         default=0,
         metavar="N",
         help="train only the value function for the first N timesteps (default 0)",
+    )
+    tr.add_argument(
+        "--keep-obs-stats",
+        action="store_true",
+        help="with --init: keep the start policy's observation statistics fixed (not updated "
+        "by the run)",
     )
     tr.set_defaults(func=_train)
     rc = sub.add_parser("record", help="one pour as a video: side view, depth crop, heights")

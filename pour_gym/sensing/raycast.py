@@ -381,40 +381,53 @@ def device_report(
     h, w = disp.shape
     out = np.empty((h, w_out))
     edge_d = np.empty((h, w_out))
-    for i in range(h):
-        for j in range(w_out):
+    # Unsigned indices: numba checks a signed index for wraparound on every access.
+    one, unb = np.uint64(1), np.uint64(nb)
+    hm1, wm1, wo1 = np.uint64(h - 1), np.uint64(w - 1), np.uint64(w_out - 1)
+    for i0 in range(h):
+        i = np.uint64(i0)
+        for j0 in range(w_out):
+            j = np.uint64(j0)
             ii, jj = i, j
             if noise:
                 # Lateral noise: the pixel reports a neighbour's (noisy) measurement.
-                # 32 random bits per axis: below p one pixel back, above 1 - p one forward.
+                # 32 random bits per axis: below p one pixel back, above 1 - p one forward
+                # (within the frame; a forward column may be a shadowing one).
                 p = jump[i, j]
                 bits = bits_uv[i, j]
-                uu = (bits & 0xFFFFFFFF) * _TWO_M32
-                uv = (bits >> 32) * _TWO_M32
-                du = -1 if uu < p else (1 if uu >= 1.0 - p else 0)
-                dv = -1 if uv < p else (1 if uv >= 1.0 - p else 0)
-                ii = min(h - 1, max(0, i + dv))
-                jj = min(w - 1, max(0, j + du))  # may read a shadowing column
+                uu = (bits & np.uint64(0xFFFFFFFF)) * _TWO_M32
+                uv = (bits >> np.uint64(32)) * _TWO_M32
+                if uu < p:
+                    jj = j - one if j > 0 else j
+                elif uu >= 1.0 - p:
+                    jj = j + one if j < wm1 else j
+                if uv < p:
+                    ii = i - one if i > 0 else i
+                elif uv >= 1.0 - p:
+                    ii = i + one if i < hm1 else i
             d = disp[ii, jj]
             if noise:
                 # The draws cover the reported columns only: a sample moved into a shadowing
                 # column (jj >= w_out) takes the last reported column's (indexing beyond it
                 # read past the arrays' rows, and past their end on the last row).
-                jn = min(jj, w_out - 1)
-                d += sig[ii, jj] * (0.8 * block[ii // nb, jn // nb] + 0.6 * white[ii, jn])
+                jn = jj if jj < wo1 else wo1
+                d += sig[ii, jj] * (0.8 * block[ii // unb, jn // unb] + 0.6 * white[ii, jn])
             dq = np.round(d / subpixel) * subpixel
             depth = fb / max(dq, 1e-6)
             bad = flag[ii, jj] or depth < z_min or depth > z_max or shadow[ii, jj]
             out[i, j] = 0.0 if bad else depth
             edge_d[i, j] = depth if finite[ii, jj] else 1e3
     # Depth edges: neighbours whose depths (1e3 where nothing) jump by more than edge_jump.
-    res = out.copy()
-    for i in range(h):
-        for j in range(w_out):
-            if j + 1 < w_out and abs(edge_d[i, j] - edge_d[i, j + 1]) > edge_jump:
-                res[i, j] = 0.0
-                res[i, j + 1] = 0.0
-            if i + 1 < h and abs(edge_d[i, j] - edge_d[i + 1, j]) > edge_jump:
-                res[i, j] = 0.0
-                res[i + 1, j] = 0.0
-    return res
+    # In place: the test reads edge_d alone.
+    for i0 in range(h):
+        i = np.uint64(i0)
+        for j0 in range(w_out):
+            j = np.uint64(j0)
+            e = edge_d[i, j]
+            if j0 + 1 < w_out and abs(e - edge_d[i, j + one]) > edge_jump:
+                out[i, j] = 0.0
+                out[i, j + one] = 0.0
+            if i0 + 1 < h and abs(e - edge_d[i + one, j]) > edge_jump:
+                out[i, j] = 0.0
+                out[i + one, j] = 0.0
+    return out

@@ -82,9 +82,9 @@ args:
   agent: ppo
   experiment: all
   pours: 1
-  workers: 1
-  out: runs/particles_all1_ppoB
+  workers: 2
+  out: runs/particles_all1_ppo
   liquid_model: particles
   resume: false
   backend: local
-wall_s: 1069.0
+wall_s: 300.6
