@@ -9,7 +9,7 @@
 # entries, and AsymmetricPolicy zeroes those entries before its actor's layers, so only the
 # critic sees them; PPO's advantages lose the part of the return the noisy observation cannot
 # explain. The policy that ships is the actor alone on the 10 entries
-# (`python -m agents.asymmetric RUN/best_model.zip agents/ppo/Pour-v0`).
+# (`python -m agents.export RUN/best_model.zip agents/ppo/Pour-v0`).
 #
 # A residual policy (agents/residual.py) on the paper's controller with two actions: a
 # correction of the wrist command, clip(base + scale x action[0], -1, 1), and an offset of the

@@ -95,7 +95,7 @@ def test_asymmetric_training_ships_an_actor_that_never_sees_the_state(tmp_path):
     a_p, _ = plain.predict(x[:, :10], deterministic=True)
     np.testing.assert_array_equal(a_p, a_x)
     # Written as a plain policy (what ships): PPO.load, no class of ours, the same actions.
-    from agents.asymmetric import main as export_main
+    from agents.export import main as export_main
 
     assert export_main([str(out / "model.zip"), str(tmp_path / "ship" / "Pour-v0")]) == 0
     shipped = PPO.load(tmp_path / "ship" / "Pour-v0.zip", device="cpu")
