@@ -86,15 +86,15 @@ def _offset_obs(obs: np.ndarray, residual, target_offset_mm: float) -> np.ndarra
 class ResidualAction(gym.Wrapper):
     """Pour-v0 whose action corrects a baseline controller's.
 
-    Observation: the env's ``Box(9)`` followed by the baseline's action for it (fraction of
-    the maximum wrist speed; with a target offset, the action at the offset of the previous
-    step), ``Box(10)``. Action: ``Box(-1, 1, (k,))``: the correction (when ``scale`` > 0), then
-    the offset (when ``target_offset_mm`` > 0); the env receives ``clip(base + scale *
-    correction, -1, 1)``, where ``base`` is the baseline's action for the observation with its
-    target moved down by ``target_offset_mm * offset`` (with ``scale`` 0 the policy only moves
-    the baseline's target, and the wrist command is the baseline's own). The
-    env's ``info`` is passed on unchanged, with ``base_action`` and ``target_offset_mm``
-    added.
+    Observation: the env's ``Box(9)`` followed by the baseline's action for it (fraction of the
+    maximum wrist speed; with a target offset, the action at the offset of the previous step),
+    ``Box(10)`` (with ``privileged``, the simulation's state after them).
+    Action: ``Box(-1, 1, (k,))``: the correction (when ``scale`` > 0), then the offset (when
+    ``target_offset_mm`` > 0); the env receives ``clip(base + scale * correction, -1, 1)``,
+    where ``base`` is the baseline's action for the observation with its target moved down by
+    ``target_offset_mm * offset`` (with ``scale`` 0 the policy only moves the baseline's target,
+    and the wrist command is the baseline's own). The env's ``info`` is passed on unchanged,
+    with ``base_action`` and ``target_offset_mm`` added.
 
     Args:
         env: A Pour-v0 env (vector observation).

@@ -676,12 +676,11 @@ def train(
             "eval_tasks": [list(t) for t in eval_tasks],
         }
         if start is not None:
+            # A plain policy's observation may be an asymmetric critic's first entries: the
+            # new ones start with zero weights (the critic learns to use them).
             n_start = start.model.observation_space.shape[0]
-            if getattr(model.policy, "actor_inputs", None) == n_start:
-                # An asymmetric critic on a plain policy's observation: the new entries
-                # start with zero weights (the critic learns to use them).
-                pass
-            elif start.model.observation_space.shape != model.observation_space.shape:
+            grows = getattr(model.policy, "actor_inputs", None) == n_start
+            if not grows and start.model.observation_space.shape != model.observation_space.shape:
                 raise ValueError(
                     f"--init {init}: observations of shape {start.model.observation_space.shape}, "
                     f"the config's env gives {model.observation_space.shape} (a residual policy "
