@@ -19,22 +19,14 @@ def save_actor(src, dst) -> None:
         ValueError: if ``src`` was not trained with the asymmetric critic.
     """
     import json
-    import pickle
     from pathlib import Path
 
-    from stable_baselines3 import PPO
-
     from agents.asymmetric import export_actor, is_asymmetric
-    from agents.loader import _find_model, _residual_kwargs
+    from agents.loader import _residual_kwargs, load_model
 
-    model_path, stats_path = _find_model(Path(src))
-    model = PPO.load(model_path, device="cpu")
+    model, vecnorm, model_path = load_model(src)
     if not is_asymmetric(model):
         raise ValueError(f"{model_path} was not trained with the asymmetric critic")
-    vecnorm = None
-    if stats_path is not None:
-        with open(stats_path, "rb") as fh:
-            vecnorm = pickle.load(fh)
     plain, cut = export_actor(model, vecnorm)
     dst = Path(dst)
     dst.parent.mkdir(parents=True, exist_ok=True)

@@ -121,8 +121,9 @@ def _find_model(path: Path) -> tuple[Path, Path | None]:
     return model, next((s for s in stats if s.is_file()), None)
 
 
-def load_sb3(path: str | Path) -> SB3Agent:
-    """Load a stable-baselines3 PPO zip (or a run folder holding one) with its statistics.
+def load_model(path: str | Path):
+    """The stable-baselines3 PPO model of a zip (or a run folder holding one), its
+    ``VecNormalize`` statistics (not updating; None if there are none) and the zip's path.
 
     Raises:
         FileNotFoundError: if there is no such file or no zip in the folder.
@@ -140,15 +141,29 @@ def load_sb3(path: str | Path) -> SB3Agent:
         with open(stats_path, "rb") as fh:
             vecnorm = pickle.load(fh)
         vecnorm.training = False
-    if type(model.policy).__name__ == "AsymmetricPolicy":
+    return model, vecnorm, model_path
+
+
+def load_sb3(path: str | Path, whole: bool = False) -> SB3Agent:
+    """Load a stable-baselines3 PPO zip (or a run folder holding one) with its statistics.
+
+    A policy trained with the asymmetric critic (:mod:`agents.asymmetric`) loads as its actor
+    alone, on the policy's own observation; with ``whole`` as the trained model (its critic
+    and the privileged inputs kept: a start for training, not an agent to act with).
+
+    Raises:
+        FileNotFoundError: if there is no such file or no zip in the folder.
+        ValueError: if the file is not a stable-baselines3 model.
+    """
+    model, vecnorm, model_path = load_model(path)
+    n_in = getattr(model.policy, "actor_inputs", None)
+    if n_in is not None and not whole:
         from agents.asymmetric import export_actor
 
-        # Trained with a critic that saw the simulation's state: replay the actor alone, on
-        # the policy's own observation.
         model, vecnorm = export_actor(model, vecnorm)
     agent = SB3Agent(model, vecnorm)
     n_obs = len(OBS_SPEC)
-    shape = getattr(model.observation_space, "shape", None)
+    shape = (n_in,) if n_in is not None else getattr(model.observation_space, "shape", None)
     if shape == (n_obs + 1,):
         return _residual(agent, model_path)
     if shape is not None and shape != (n_obs,):

@@ -243,27 +243,6 @@ def _load_policy(model, start) -> None:
     model.policy.load_state_dict(mine)
 
 
-def _whole(init, agent):
-    """``agent`` (loaded by :func:`agents.loader.load_sb3` from ``init``) with its critic: a
-    policy trained with an asymmetric critic loads as its actor alone, and a run from it
-    starts from the whole model (the critic's privileged inputs included)."""
-    from stable_baselines3 import PPO
-
-    from agents.loader import SB3Agent, _find_model
-
-    model_path, stats_path = _find_model(Path(init))
-    model = PPO.load(model_path, device="cpu")
-    if type(model.policy).__name__ != "AsymmetricPolicy":
-        return agent
-    import pickle
-
-    vecnorm = None
-    if stats_path is not None:
-        with open(stats_path, "rb") as fh:
-            vecnorm = pickle.load(fh)
-    return SB3Agent(model, vecnorm)
-
-
 def _residual_wrapper(env, **kwargs):
     from agents.residual import ResidualAction
 
@@ -579,12 +558,14 @@ def train(
         raise FileExistsError(
             f"{out} holds another run: pass --resume to continue it, or choose another --out"
         )
+    # A resumed run keeps what it was started with (config.yml): its own held-out tasks, so
+    # that its curve and its best checkpoint stay on one set whatever this call passes, and
+    # whether its observation statistics are kept.
+    saved = {}
     if resume and (out / "config.yml").is_file():
-        # The run's own held-out tasks, so that its curve and its best checkpoint stay on one
-        # set whatever this call passes.
-        saved = yaml.safe_load((out / "config.yml").read_text()).get("eval_tasks")
-        if saved:
-            eval_tasks = tuple(tuple(t) for t in saved)
+        saved = yaml.safe_load((out / "config.yml").read_text()) or {}
+        if saved.get("eval_tasks"):
+            eval_tasks = tuple(tuple(t) for t in saved["eval_tasks"])
     if init is not None and (pretrain or resume):
         raise ValueError("--init starts a new run from a policy: not with --pretrain or --resume")
     start = start_actions = None
@@ -592,11 +573,12 @@ def train(
         from agents.loader import load_sb3
         from agents.residual import ResidualAgent, action_names
 
-        start = load_sb3(init)  # a bad path fails before anything is written
+        # A bad path fails before anything is written; a policy trained with the asymmetric
+        # critic starts the run whole (its critic and privileged inputs included).
+        start = load_sb3(init, whole=True)
         if isinstance(start, ResidualAgent):
             start_actions = action_names(start.scale, start.target_offset_mm)
             start = start.policy
-        start = _whole(init, start)
     teacher = None
     if pretrain and not resume:
         from agents.loader import load_agent
@@ -638,12 +620,7 @@ def train(
         ck = out / "checkpoints" / f"model_{state['timesteps']}"
         if normalize:
             venv = VecNormalize.load(str(ck) + ".vecnormalize.pkl", venv)
-            saved = (
-                yaml.safe_load((out / "config.yml").read_text())
-                if (out / "config.yml").is_file()
-                else {}
-            )
-            venv.training = not (saved or {}).get("args", {}).get("keep_obs_stats", False)
+            venv.training = not saved.get("args", {}).get("keep_obs_stats", False)
         model = PPO.load(str(ck) + ".zip", env=venv, device="cpu")
         t_offset = float(state["wall_s"])
     else:

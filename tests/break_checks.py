@@ -357,9 +357,9 @@ BREAKS = [
     ),
     (
         "a run from an asymmetric policy keeps its critic",
-        "agents/train.py",
-        '    if type(model.policy).__name__ != "AsymmetricPolicy":',
-        "    if True:",
+        "agents/loader.py",
+        "    if n_in is not None and not whole:",
+        "    if n_in is not None:",
         "tests/test_asymmetric.py::"
         "test_a_run_from_an_asymmetric_policy_keeps_its_critic_and_its_statistics",
     ),
