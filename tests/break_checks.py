@@ -22,6 +22,27 @@ ROOT = Path(__file__).resolve().parents[1]
 #: (name, file, the code, the broken code, the test that must fail).
 BREAKS = [
     (
+        "a replayed step is the one whose poses it was solved with",
+        "pour_gym/liquid/particles.py",
+        "                key = replay.digest(self._history, poses, float(dt))",
+        "                key = replay.digest(self._history, float(dt))",
+        "tests/test_replay.py::test_a_replayed_prefix_then_solved_steps_equal_a_pour_solved_throughout",
+    ),
+    (
+        "a replay restores the velocities too",
+        "pour_gym/liquid/particles.py",
+        "        return (self._x, self._v, self._active, self._region)",
+        "        return (self._x, self._active, self._region)",
+        "tests/test_replay.py::test_a_replayed_prefix_then_solved_steps_equal_a_pour_solved_throughout",
+    ),
+    (
+        "the grid runs a fill's pours in one process",
+        "pour_gym/commands/evaluate/runner.py",
+        "        key = (s.liquid, s.bottle, s.cup, s.initial_volume_ml, s.initial_cup_height_mm)",
+        "        key = (s.liquid, s.bottle, s.initial_volume_ml, s.initial_cup_height_mm)",
+        "tests/test_replay.py::test_the_grid_runs_pours_of_one_fill_together",
+    ),
+    (
         "resume refuses another run's rows",
         "pour_gym/commands/evaluate/runner.py",
         "            if old != info:",

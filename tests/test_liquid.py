@@ -5,6 +5,7 @@ import pytest
 from helpers import scripted_pour
 
 from pour_gym import LIQUIDS, Liquid, get_bottle, get_cup, get_liquid
+from pour_gym.liquid import replay
 from pour_gym.liquid.particles import ParticleLiquid, PBFConfig
 from pour_gym.world.transforms import Pose
 from pour_gym.world.world import PourWorld
@@ -104,13 +105,14 @@ def test_settled_surface_matches_volume_height_function(cup_name, height_mm):
 
 def test_same_inputs_same_liquid():
     out = []
-    for _ in range(2):
-        world = PourWorld("water", "small_opening", "blue")
-        world.reset(250.0)
-        for k in range(25):
-            world.step(1.0 if k < 20 else -1.0)
-        out.append(world.liquid.positions())
-        world.close()
+    with replay.CACHE.off():  # each run solved, not the second replayed from the first
+        for _ in range(2):
+            world = PourWorld("water", "small_opening", "blue")
+            world.reset(250.0)
+            for k in range(25):
+                world.step(1.0 if k < 20 else -1.0)
+            out.append(world.liquid.positions())
+            world.close()
     assert np.array_equal(out[0], out[1])
 
 

@@ -7,6 +7,7 @@ import time
 import numpy as np
 
 from pour_gym.commands.pours import tilt_hold_back
+from pour_gym.liquid import replay
 from pour_gym.liquid.particles import clear_settle_cache
 from pour_gym.world.world import PourWorld, WorldConfig
 
@@ -35,7 +36,8 @@ def bench_physics(
     world.reset(volume_ml)
     reset_warm = time.perf_counter() - t0
     t0 = time.perf_counter()
-    recs = tilt_hold_back(world, np.radians(angle_deg), hold_s)
+    with replay.CACHE.off():  # the solver's speed: every step solved
+        recs = tilt_hold_back(world, np.radians(angle_deg), hold_s)
     wall = time.perf_counter() - t0
     n_steps = len(recs)
     sim = recs[-1].t
@@ -213,7 +215,8 @@ def bench_env(
     env.reset(seed=seed + 10_000)  # compile and load the kernels and caches outside the timing
     for _ in range(30):
         env.step(np.array([1.0], np.float32))
-    steps, step_time, resets, sense = _episodes(env, episodes, seed, policy)
+    with replay.CACHE.off():  # every step solved (bench_replay times the replay)
+        steps, step_time, resets, sense = _episodes(env, episodes, seed, policy)
     dt = env.unwrapped.world.control_dt
     env.close()
     return {
@@ -228,6 +231,54 @@ def bench_env(
         "sensing_ms": sense / steps * 1e3,
         "rest_ms": (step_time - sense) / steps * 1e3,
     }
+
+
+def bench_replay(targets_mm: tuple[float, float] = (40.0, 50.0), volume_ml: float = 400.0) -> dict:
+    """Two particle pours of the paper's controller from the same fill (water, small bottle,
+    blue cup, ``volume_ml``) to two targets, the replay cache emptied first: the second pour
+    replays the first's steps while their commands agree (:mod:`pour_gym.liquid.replay`).
+
+    Returns:
+        ``pours``: per pour (target mm, control steps, steps replayed, wall s).
+    """
+    import gymnasium as gym
+
+    import pour_gym  # noqa: F401
+    from agents.p_controller import PController
+
+    env = gym.make(
+        "Pour-v0", liquid="water", bottle="small_opening", cup="blue", initial_volume_ml=volume_ml
+    )
+    env.reset(seed=0)
+    env.step(np.array([1.0], np.float32))  # compile and load the kernels outside the timing
+    replay.CACHE.clear()
+    agent = PController()
+    pours = []
+    for k, target in enumerate(targets_mm):
+        hits = replay.CACHE.hits
+        t0 = time.perf_counter()
+        obs, _ = env.reset(seed=k, options={"target_height_mm": target})
+        state, done, steps = None, False, 0
+        while not done:
+            action, state = agent.predict(obs, state)
+            obs, _, term, trunc, _ = env.step(action)
+            steps += 1
+            done = term or trunc
+        pours.append((target, steps, replay.CACHE.hits - hits, time.perf_counter() - t0))
+    env.close()
+    return {"volume_ml": volume_ml, "pours": pours}
+
+
+def print_replay(r: dict) -> None:
+    print(
+        f"replay: Pour-v0 particles, paper's controller, {r['volume_ml']:.0f} ml water, "
+        "small_opening -> blue, the same fill twice"
+    )
+    for target, steps, hits, wall in r["pours"]:
+        print(
+            f"  target {target:.0f} mm: {steps} steps, {hits} replayed, {wall:.1f} s "
+            f"({steps / wall:.1f} steps/s)"
+        )
 
 
 def _warm_env(liquid_model: str, seed: int):

@@ -10,7 +10,8 @@ import sys
 def _bench(args: argparse.Namespace) -> int:
     from pour_gym.commands import bench
 
-    parts = ["physics", "sensing", "env", "reset", "vec"] if args.part == "all" else [args.part]
+    parts = ["physics", "sensing", "env", "reset", "replay", "vec"]
+    parts = parts if args.part == "all" else [args.part]
     # The whole bench measures both liquid models; one part, the model asked for.
     models = ["flow", "particles"] if args.part == "all" else [args.liquid_model]
     res: dict = {}
@@ -33,6 +34,8 @@ def _bench(args: argparse.Namespace) -> int:
         for m in models:
             r = res[f"reset_{m}"] = bench.bench_reset(20 if m == "flow" else 6, liquid_model=m)
             bench.print_reset(r)
+    if "replay" in parts:
+        bench.print_replay(bench.bench_replay())
     if "vec" in parts:
         r = res["vec"] = bench.bench_vec(liquid_model="flow")
         bench.print_vec(r)
@@ -171,7 +174,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     b = sub.add_parser("bench", help="measure the speed of the simulation")
     b.add_argument(
-        "--part", choices=["all", "physics", "sensing", "env", "reset", "vec"], default="all"
+        "--part",
+        choices=["all", "physics", "sensing", "env", "reset", "replay", "vec"],
+        default="all",
     )
     b.add_argument("--episodes", type=int, default=5, help="env episodes to time")
     b.add_argument("--volume", type=float, default=400.0, help="initial volume, ml")

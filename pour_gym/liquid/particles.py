@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pour_gym.liquid import pbf_kernels as K
+from pour_gym.liquid import replay
 from pour_gym.liquid.base import LiquidModel, RegionVolumes
 from pour_gym.world.catalog import Liquid
 from pour_gym.world.geometry import Container
@@ -275,9 +276,24 @@ class ParticleLiquid(LiquidModel):
             while len(_SETTLED) > _SETTLED_MAX:
                 _SETTLED.popitem(last=False)
         self.initial_total_ml = self.n * self.particle_volume_ml
+        # The root of the replay's keys: the settled state and everything the kernels read
+        # besides the poses (see pour_gym.liquid.replay).
+        self._history = replay.digest(
+            self._x,
+            self._v,
+            self._active,
+            self._region,
+            self._geo,
+            self._gravity,
+            self._domain,
+            spacing,
+            cfg,
+            self.liquid,
+        )
 
     def _set_state(self, x, v, active, region) -> None:
         self.n = len(x)
+        self._history: bytes | None = None  # a state set from outside has no known history
         self._x = np.ascontiguousarray(x, float)
         self._v = np.ascontiguousarray(v, float)
         self._active = active
@@ -318,32 +334,51 @@ class ParticleLiquid(LiquidModel):
     def _advance(self, bottle_poses: Sequence[Pose], dt: float) -> None:
         if self.n:
             poses = self._poses([self._bottle_pose, *bottle_poses])
-            cfg = self.config
-            K.advance(
-                self._x,
-                self._v,
-                self._active,
-                self._region,
-                poses,
-                float(dt),
-                self._gravity,
-                self.h,
-                self._spacing,
-                self._rho0,
-                self._eps,
-                cfg.iterations,
-                self._visc,
-                cfg.max_speed,
-                self._domain,
-                cfg.cohesion,
-                cfg.artificial_pressure / self._g0,
-                cfg.omega,
-                cfg.wall_weight,
-                self._wall_visc,
-                cfg.wall_skip_margin,
-                self._geo,
-                *self._scratch,
-            )
+            key = None
+            if self._history is not None and replay.CACHE.enabled:
+                key = replay.digest(self._history, poses, float(dt))
+                stored = replay.CACHE.get(key)
+                if stored is not None:
+                    for live, kept in zip(self._state_arrays(), stored, strict=True):
+                        np.copyto(live, kept)
+                    self._history = key
+                    return
+            self._solve(poses, dt)
+            if key is not None:
+                replay.CACHE.put(key, self._state_arrays())
+            self._history = key
+
+    def _state_arrays(self) -> tuple[np.ndarray, ...]:
+        # All the kernels carry from one call to the next (the rest is scratch).
+        return (self._x, self._v, self._active, self._region)
+
+    def _solve(self, poses: np.ndarray, dt: float) -> None:
+        cfg = self.config
+        K.advance(
+            self._x,
+            self._v,
+            self._active,
+            self._region,
+            poses,
+            float(dt),
+            self._gravity,
+            self.h,
+            self._spacing,
+            self._rho0,
+            self._eps,
+            cfg.iterations,
+            self._visc,
+            cfg.max_speed,
+            self._domain,
+            cfg.cohesion,
+            cfg.artificial_pressure / self._g0,
+            cfg.omega,
+            cfg.wall_weight,
+            self._wall_visc,
+            cfg.wall_skip_margin,
+            self._geo,
+            *self._scratch,
+        )
 
     # ------------------------------------------------------------------ queries
     def positions(self) -> np.ndarray:

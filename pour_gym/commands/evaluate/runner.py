@@ -11,6 +11,7 @@ import csv
 import hashlib
 import json
 import multiprocessing as mp
+import queue
 from dataclasses import asdict
 from pathlib import Path
 
@@ -205,18 +206,72 @@ def _ray_results(jobs: list, workers: int, address: str | None):
             ray.shutdown()
 
 
+def fill_groups(jobs: list) -> list[list]:
+    """The jobs grouped by their pour's fill (liquid, bottle, cup, volume, pre-fill), largest
+    group first, each in the given order.
+
+    The pours of a group start from the same settled particle state, and a controller that
+    searches at a fixed speed commands them alike until the liquid arrives, so run in one
+    process they replay the first pour's steps (:mod:`pour_gym.liquid.replay`) instead of
+    solving them again.
+    """
+    groups: dict[tuple, list] = {}
+    for job in jobs:
+        s = job[0]
+        key = (s.liquid, s.bottle, s.cup, s.initial_volume_ml, s.initial_cup_height_mm)
+        groups.setdefault(key, []).append(job)
+    # Largest first, so that the pool's last groups are small and the cores end together.
+    return sorted(groups.values(), key=len, reverse=True)
+
+
+_ROWS = None  # a pool worker's queue of finished rows
+
+
+def _init_group_worker(rows) -> None:
+    global _ROWS
+    _ROWS = rows
+
+
+def _group_worker(group: list) -> int:
+    for job in group:
+        _ROWS.put(_worker(job))
+    return len(group)
+
+
+def _pool_results(jobs: list, workers: int):
+    """Rows of the jobs as they finish, each fill group in one process of a local pool."""
+    ctx = mp.get_context("spawn")
+    rows = ctx.Queue()
+    with ctx.Pool(workers, initializer=_init_group_worker, initargs=(rows,)) as pool:
+        # One group per task, unordered: pours differ several-fold in length.
+        result = pool.map_async(_group_worker, fill_groups(jobs), chunksize=1)
+        for _ in range(len(jobs)):
+            while True:
+                try:
+                    yield rows.get(timeout=1.0)
+                    break
+                except queue.Empty:
+                    if not result.ready():
+                        continue
+                    result.get()  # a worker's exception, raised here
+                    try:  # all done: the last rows may still be in the queue's pipe
+                        yield rows.get(timeout=10.0)
+                        break
+                    except queue.Empty:
+                        raise RuntimeError("the pool's workers ended without all rows") from None
+
+
 def _results(jobs: list, workers: int, backend: str = "local", address: str | None = None):
     """Rows of the jobs as they finish (local process pool, or Ray)."""
     if backend == "ray":
         yield from _ray_results(jobs, workers, address)
         return
     if workers <= 1:
-        for j in jobs:
-            yield _worker(j)
+        for group in fill_groups(jobs):
+            for j in group:
+                yield _worker(j)
     elif jobs:
-        with mp.get_context("spawn").Pool(workers) as pool:
-            # Unordered: pours differ several-fold in length, keep both cores busy.
-            yield from pool.imap_unordered(_worker, jobs)
+        yield from _pool_results(jobs, workers)
 
 
 def run_grid(

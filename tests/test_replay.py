@@ -1,0 +1,101 @@
+"""The particle liquid's replay of steps already solved: exact, and only where the history is."""
+
+import numpy as np
+import pytest
+
+from pour_gym.commands.evaluate import expand, load_grid
+from pour_gym.commands.evaluate.runner import fill_groups
+from pour_gym.liquid import replay
+from pour_gym.world.world import PourWorld
+
+# Shared 18 steps of tilting (past the onset of 300 ml: liquid in flight and in the cup), then
+# two different continuations.
+SHARED = [1.0] * 18
+A = SHARED + [0.0] * 8
+B = SHARED + [-1.0] * 8
+
+
+def _run(world, commands, volume=300.0):
+    world.reset(volume)
+    for c in commands:
+        world.step(c)
+    liq = world.liquid
+    return liq.positions(), liq._v.copy(), liq.regions(), liq._active.copy(), liq.volumes()
+
+
+@pytest.fixture(scope="module")
+def world():
+    w = PourWorld("water", "small_opening", "blue")
+    yield w
+    w.close()
+
+
+def test_a_replayed_prefix_then_solved_steps_equal_a_pour_solved_throughout(world):
+    with replay.CACHE.off():
+        fresh = _run(world, B)
+    assert fresh[4].cup_ml > 0 and fresh[4].flight_ml + fresh[4].cup_ml > 5.0  # it poured
+    replay.CACHE.clear()
+    _run(world, A)
+    assert (replay.CACHE.hits, replay.CACHE.misses) == (0, len(A))
+    got = _run(world, B)
+    # B replayed A's shared steps (and those its wrist's braking ramp shares with A's: the
+    # same poses) and solved its own, from the replayed state.
+    shared = replay.CACHE.hits
+    assert len(SHARED) <= shared < len(B) and replay.CACHE.misses == len(A) + len(B) - shared
+    for a, b in zip(fresh[:4], got[:4], strict=True):
+        assert np.array_equal(a, b)
+    assert fresh[4] == got[4]
+    # A whole repeat replays every step and ends in the same state.
+    again = _run(world, B)
+    assert replay.CACHE.hits == shared + len(B)
+    assert all(np.array_equal(a, b) for a, b in zip(got[:4], again[:4], strict=True))
+
+
+def test_another_fill_or_liquid_is_not_replayed(world):
+    replay.CACHE.clear()
+    _run(world, SHARED[:5])
+    _run(world, SHARED[:5], volume=310.0)
+    other = PourWorld("milk", "small_opening", "blue")
+    _run(other, SHARED[:5])
+    other.close()
+    assert replay.CACHE.hits == 0 and replay.CACHE.misses == 15
+
+
+def test_the_cache_keeps_to_its_bound():
+    cache = replay.ReplayCache(max_mb=1.0)
+    state = (np.zeros(40_000),)  # 0.31 MiB
+    for k in range(5):
+        cache.put(replay.digest(k), state)
+    assert len(cache) == 3 and cache.nbytes <= 2**20
+    assert cache.get(replay.digest(0)) is None and cache.get(replay.digest(4)) is not None
+    off = replay.ReplayCache(max_mb=0)
+    off.put(replay.digest(0), state)
+    assert len(off) == 0 and not off.enabled
+
+
+def test_bad_bound_in_the_environment(monkeypatch):
+    monkeypatch.setenv("POUR_GYM_REPLAY_MB", "lots")
+    with pytest.raises(ValueError, match="POUR_GYM_REPLAY_MB must be a number of MiB"):
+        replay._bound_from_env()
+    monkeypatch.setenv("POUR_GYM_REPLAY_MB", "-1")
+    with pytest.raises(ValueError, match=">= 0"):
+        replay._bound_from_env()
+    monkeypatch.setenv("POUR_GYM_REPLAY_MB", "64")
+    assert replay._bound_from_env() == 64.0
+
+
+def test_the_grid_runs_pours_of_one_fill_together():
+    specs = expand(load_grid())
+    jobs = [(s, "p-controller", "particles") for s in specs]
+    groups = fill_groups(jobs)
+    assert sorted(j[0].seed for g in groups for j in g) == sorted(s.seed for s in specs)
+    sizes = [len(g) for g in groups]
+    assert sizes == sorted(sizes, reverse=True)
+
+    def fill(s):
+        return (s.liquid, s.bottle, s.cup, s.initial_volume_ml, s.initial_cup_height_mm)
+
+    assert len(groups) == len({fill(s) for s in specs})
+    for g in groups:
+        assert len({fill(j[0]) for j in g}) == 1
+        assert [j[0] for j in g] == [s for s in specs if fill(s) == fill(g[0][0])]
