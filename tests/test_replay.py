@@ -99,3 +99,16 @@ def test_the_grid_runs_pours_of_one_fill_together():
     for g in groups:
         assert len({fill(j[0]) for j in g}) == 1
         assert [j[0] for j in g] == [s for s in specs if fill(s) == fill(g[0][0])]
+
+
+def test_bad_bound_on_the_command_line_is_one_line_and_exit_2():
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "POUR_GYM_REPLAY_MB": "lots"}
+    cmd = [sys.executable, "-m", "pour_gym.commands.cli", "bench", "--part", "replay"]
+    r = subprocess.run(cmd, capture_output=True, text=True, env=env)
+    assert r.returncode == 2
+    lines = [x for x in r.stderr.splitlines() if x.strip() and "pybullet build" not in x]
+    assert len(lines) == 1 and "POUR_GYM_REPLAY_MB must be a number of MiB" in lines[0]
