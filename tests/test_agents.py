@@ -159,11 +159,12 @@ def test_shipped_policy_loads_and_pours_to_target():
     from agents.loader import SHIPPED_PPO
 
     model = PPO.load(SHIPPED_PPO, device="cpu")  # a plain SB3 zip
-    # A residual policy: the env's 9 observations and the paper's controller's action in;
-    # the correction and the target offset out.
-    assert model.observation_space.shape == (10,) and model.action_space.shape == (2,)
+    # A residual policy: the env's 9 observations and its base's action in; the offset of the
+    # base's target out (scale 0: the wrist command is the base's).
+    assert model.observation_space.shape == (10,) and model.action_space.shape == (1,)
     agent = load_agent("ppo")
-    assert agent.base_spec == "p-controller" and agent.target_offset_mm == 3.0
+    assert agent.base_spec == "p-controller-rate:search_speed=0.08"
+    assert agent.scale == 0.0 and agent.target_offset_mm == 3.0
     assert agent.predict(np.zeros(9, np.float32))[0].shape == (1,)  # the env's action
     for spec in SHIPPED_TASKS:
         row = run_pour(spec, "ppo", "flow")
@@ -181,7 +182,7 @@ def test_numpy_actor_is_the_models_deterministic_action():
     batch = agent.predict(obs)[0]
     norm = agent.vecnormalize.normalize_obs(obs)
     ref = agent.model.predict(norm, deterministic=True)[0]
-    assert fast.shape == ref.shape == batch.shape == (200, 2)
+    assert fast.shape == ref.shape == batch.shape == (200, 1)
     np.testing.assert_allclose(fast, ref, atol=1e-5)
     np.testing.assert_allclose(batch, ref, atol=1e-5)
     assert np.ptp(ref) > 0.1  # the actions vary: a real comparison

@@ -121,8 +121,15 @@ def test_train_init_starts_from_a_policy(tmp_path):
     from agents.loader import SHIPPED_PPO, load_agent
     from agents.train import evaluate_policy_on_tasks
 
-    cfg = _small_config(tmp_path)
-    shipped = load_agent("ppo")  # a residual policy on the paper's controller, as the config
+    # The shipped policy's own config (its base, scale and offset), with a plain critic.
+    plain = yaml.safe_load(_small_config(tmp_path, source=CONFIG).read_text())
+    entry = plain["Pour-v0"]
+    entry["policy"] = "MlpPolicy"
+    entry["policy_kwargs"] = "dict(net_arch=[128, 128], log_std_init=-3.0)"
+    entry["env_wrapper"][0]["agents.residual.ResidualAction"].pop("privileged")
+    cfg = tmp_path / "shipped_plain.yml"
+    cfg.write_text(yaml.safe_dump(plain))
+    shipped = load_agent("ppo")
     residual = json.loads(Path(SHIPPED_PPO).with_suffix(".residual.json").read_text())
     pol = shipped.policy
     ref = evaluate_policy_on_tasks(
@@ -420,7 +427,8 @@ def test_rl_zoo3_trains_a_residual_policy_and_our_loader_replays_it(tmp_path):
     conf.write_text(yaml.safe_dump(cfg))
     run = _zoo_train(conf, tmp_path)
     agent = load_agent(f"ppo:{run}")
-    assert isinstance(agent, ResidualAgent) and agent.scale == 0.3
-    assert agent.base_spec == "p-controller"
+    wrapper = cfg["Pour-v0"]["env_wrapper"][0]["agents.residual.ResidualAction"]
+    assert isinstance(agent, ResidualAgent) and agent.scale == wrapper["scale"]
+    assert agent.base_spec == wrapper["base"] == "p-controller-rate:search_speed=0.08"
     action, _ = agent.predict(np.zeros(9, np.float32))
     assert action.shape == (1,)

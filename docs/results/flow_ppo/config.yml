@@ -87,4 +87,4 @@ args:
   liquid_model: flow
   resume: false
   backend: local
-wall_s: 55.2
+wall_s: 157.2
