@@ -87,4 +87,4 @@ args:
   liquid_model: particles
   resume: false
   backend: local
-wall_s: 300.6
+wall_s: 1192.7
