@@ -281,14 +281,34 @@ def print_replay(r: dict) -> None:
         )
 
 
+# Steps taken before the vector bench's clock starts: each process's first step loads the
+# step's compiled kernels from numba's cache (~40 ms, a fixed cost that would weigh more on the
+# shorter run of two processes than on one); the bench times the steady state.
+WARM_STEPS = 300
+
+
+def _every_world() -> list[dict]:
+    """Reset options naming each liquid, bottle and cup once (the env builds a world per
+    combination, ~1 s each the first time; a long run has built them all)."""
+    from pour_gym.world.catalog import BOTTLES, CUPS, LIQUIDS
+
+    return [
+        {"liquid": liquid, "bottle": bottle, "cup": cup}
+        for liquid in LIQUIDS
+        for bottle in BOTTLES
+        for cup in CUPS
+    ]
+
+
 def _warm_env(liquid_model: str, seed: int):
     import gymnasium as gym
 
     import pour_gym  # noqa: F401
 
     env = gym.make("Pour-v0", liquid_model=liquid_model)
-    for k in range(40):  # every task's world built: the steady state of a long run
-        env.reset(seed=seed + k)
+    for k, options in enumerate(_every_world()):  # the steady state of a long run
+        env.reset(seed=seed + k, options=options)
+    env.reset(seed=seed)  # back to random tasks
     return env
 
 
@@ -296,6 +316,10 @@ def _solo_steps_per_s(steps: int, liquid_model: str, seed: int) -> float:
     """One env in this process, random actions, resets included, steps/s."""
     env = _warm_env(liquid_model, seed)
     rng = np.random.default_rng(seed)
+    for _ in range(WARM_STEPS):
+        _, _, term, trunc, _ = env.step(rng.uniform(-1, 1, (1,)).astype(np.float32))
+        if term or trunc:
+            env.reset()
     t0 = time.perf_counter()
     for _ in range(steps):
         _, _, term, trunc, _ = env.step(rng.uniform(-1, 1, (1,)).astype(np.float32))
@@ -308,8 +332,9 @@ def _solo_steps_per_s(steps: int, liquid_model: str, seed: int) -> float:
 
 def bench_vec(steps: int = 3000, liquid_model: str = "flow", seed: int = 0) -> dict:
     """A 2-process async vector env against a 1-process one, random actions, resets
-    included, every world built first; beside it, what two independent processes stepping an
-    env each give against one (the machine's own ceiling for two processes)."""
+    included, every world (liquid x bottle x cup) built first and 300 steps taken; beside it,
+    what two independent processes stepping an env each give against one (the machine's own
+    ceiling for two processes)."""
     from concurrent.futures import ProcessPoolExecutor
 
     import gymnasium as gym
@@ -321,9 +346,12 @@ def bench_vec(steps: int = 3000, liquid_model: str = "flow", seed: int = 0) -> d
         venv = gym.make_vec(
             "Pour-v0", num_envs=n, vectorization_mode="async", liquid_model=liquid_model
         )
-        for k in range(40):
-            venv.reset(seed=seed + n * k)
+        for k, options in enumerate(_every_world()):  # every world built in every process
+            venv.reset(seed=seed + n * k, options=options)
+        venv.reset(seed=seed)  # back to random tasks
         rng = np.random.default_rng(seed)
+        for _ in range(WARM_STEPS):
+            venv.step(rng.uniform(-1, 1, (n, 1)).astype(np.float32))
         t0 = time.perf_counter()
         for _ in range(steps // n):
             venv.step(rng.uniform(-1, 1, (n, 1)).astype(np.float32))
