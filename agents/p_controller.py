@@ -138,6 +138,9 @@ class RateController(_Baseline):
         kh: Desired rise rate per mm of remaining height, 1/s.
         kv: Wrist speed per mm/s of rate error, fraction of max speed per (mm/s).
         max_rate_mm_s: Cap on the desired rise rate, mm/s.
+        min_rate_mm_s: Floor on the desired rise rate until the stop, mm/s (0, the default:
+            none, the flow dies down before the stop; above 0 the bottle still pours at
+            about that rise rate when the stop comes, in every cup alike).
         search_speed: Wrist speed before any liquid is detected, fraction of max speed.
         hold_timeout_s: Longest hold without a fresh measurement before searching again, s.
     """
@@ -145,11 +148,13 @@ class RateController(_Baseline):
     kh: float = _tuned("rate").get("kh", 0.3)
     kv: float = _tuned("rate").get("kv", 0.02)
     max_rate_mm_s: float = _tuned("rate").get("max_rate_mm_s", 15.0)
+    min_rate_mm_s: float = 0.0
     search_speed: float = _tuned("rate").get("search_speed", 0.15)
     hold_timeout_s: float = _tuned("rate").get("hold_timeout_s", 2.0)
 
     def _law(self, est, rate, remaining):
-        return self.kv * (min(self.kh * remaining, self.max_rate_mm_s) - rate)
+        desired = max(min(self.kh * remaining, self.max_rate_mm_s), self.min_rate_mm_s)
+        return self.kv * (desired - rate)
 
     def _reached(self, rate, remaining):
         return remaining <= 0.0

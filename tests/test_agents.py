@@ -140,6 +140,18 @@ def test_only_the_lead_controller_anticipates():
     assert lead.predict(near)[0][0] == -1.0  # ours stops early by 1 mm + 0.3 s x rate
 
 
+def test_rate_floor_keeps_the_cascade_pouring_up_to_the_stop():
+    # 0.5 mm to go, rising 3 mm/s: the plain cascade wants 0.15 mm/s and tilts back; with a
+    # 4 mm/s floor it still tilts on, until the target (then it stops like the plain one).
+    near = _obs(est=39.5, rate=3.0)
+    plain, floored = RateController(), RateController(min_rate_mm_s=4.0)
+    assert plain.predict(near)[0][0] < 0.0 < floored.predict(near)[0][0]
+    assert floored.predict(near)[0][0] == pytest.approx(floored.kv * (4.0 - 3.0), rel=1e-6)
+    far = _obs(est=10.0, rate=3.0)  # far from the target the floor is not what binds
+    assert floored.predict(far)[0][0] == plain.predict(far)[0][0]
+    assert floored.predict(_obs(est=40.5, rate=3.0))[0][0] == -1.0
+
+
 SHIPPED_TASKS = [
     PourSpec("t", "milk/blue", "milk", "small_opening", "blue", 400.0, 40.0, 0.0, 21),
     PourSpec("t", "water/blue", "water", "small_opening", "blue", 350.0, 30.0, 0.0, 22),
