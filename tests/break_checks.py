@@ -384,6 +384,13 @@ BREAKS = [
         "tests/test_asymmetric.py::"
         "test_a_run_from_an_asymmetric_policy_keeps_its_critic_and_its_statistics",
     ),
+    (
+        "the rate cascade's floor on its desired rise rate",
+        "agents/p_controller.py",
+        "        desired = max(min(self.kh * remaining, self.max_rate_mm_s), self.min_rate_mm_s)",
+        "        desired = min(self.kh * remaining, self.max_rate_mm_s)",
+        "tests/test_agents.py::test_rate_floor_keeps_the_cascade_pouring_up_to_the_stop",
+    ),
 ]
 
 
