@@ -301,6 +301,7 @@ def _every_world() -> list[dict]:
 
 
 def _warm_env(liquid_model: str, seed: int):
+    """A Pour-v0 with every world built and ``WARM_STEPS`` random steps taken."""
     import gymnasium as gym
 
     import pour_gym  # noqa: F401
@@ -309,17 +310,18 @@ def _warm_env(liquid_model: str, seed: int):
     for k, options in enumerate(_every_world()):  # the steady state of a long run
         env.reset(seed=seed + k, options=options)
     env.reset(seed=seed)  # back to random tasks
+    rng = np.random.default_rng(seed)
+    for _ in range(WARM_STEPS):
+        _, _, term, trunc, _ = env.step(rng.uniform(-1, 1, (1,)).astype(np.float32))
+        if term or trunc:
+            env.reset()
     return env
 
 
 def _solo_steps_per_s(steps: int, liquid_model: str, seed: int) -> float:
     """One env in this process, random actions, resets included, steps/s."""
     env = _warm_env(liquid_model, seed)
-    rng = np.random.default_rng(seed)
-    for _ in range(WARM_STEPS):
-        _, _, term, trunc, _ = env.step(rng.uniform(-1, 1, (1,)).astype(np.float32))
-        if term or trunc:
-            env.reset()
+    rng = np.random.default_rng(seed + 1)
     t0 = time.perf_counter()
     for _ in range(steps):
         _, _, term, trunc, _ = env.step(rng.uniform(-1, 1, (1,)).astype(np.float32))
