@@ -139,7 +139,10 @@ def test_asymmetric_run_starts_from_a_plain_policy(tmp_path):
     out = tmp_path / "ft"
     model = train(path, out, timesteps=256, workers=1, eval_tasks=ONE_TASK, init=SHIPPED_PPO)
     first = (out / "progress.csv").read_text().splitlines()[1].split(",")
-    assert float(first[2]) == pytest.approx(ref["eval_mean_abs_error_mm"], abs=1e-9)
+    # Equal up to rounding, not to the bit: the masked actor's first layer sums 10 + n terms
+    # (the zeroed ones add nothing), the plain one 10, and on some CPUs (AVX2: 8 lanes) the
+    # blocked sums round differently (1e-7 mm measured); a changed actor moves it by far more.
+    assert float(first[2]) == pytest.approx(ref["eval_mean_abs_error_mm"], abs=1e-5)
     w = model.policy.state_dict()["mlp_extractor.value_net.0.weight"]
     assert w.shape[1] == 10 + n_privileged()
 
