@@ -121,8 +121,9 @@ def test_asymmetric_training_ships_an_actor_that_never_sees_the_state(tmp_path):
 
 
 def test_asymmetric_run_starts_from_a_plain_policy(tmp_path):
-    """``--init`` from the shipped (plain) policy: the new critic inputs start at zero weight,
-    so the run's first row is the shipped policy's score."""
+    """``--init`` from the shipped (plain) policy: the actor keeps the shipped weights and sees
+    only the first 10 entries (the rest masked to 0), so the run's first row is the shipped
+    policy's score; the critic takes the privileged entries too."""
     from agents.loader import SHIPPED_PPO, load_agent
 
     cfg = yaml.safe_load(_asym_config(tmp_path).read_text())
