@@ -24,9 +24,30 @@ BREAKS = [
     (
         "a replayed step is the one whose poses it was solved with",
         "pour_gym/liquid/particles.py",
-        "                key = replay.digest(self._history, poses, float(dt))",
-        "                key = replay.digest(self._history, float(dt))",
+        "            key = replay.digest(self._history, poses, float(dt))",
+        "            key = replay.digest(self._history, float(dt))",
         "tests/test_replay.py::test_a_replayed_prefix_then_solved_steps_equal_a_pour_solved_throughout",
+    ),
+    (
+        "a step keyed without the cup is the one whose poses it was solved with",
+        "pour_gym/liquid/particles.py",
+        "                free = replay.digest(self._free, poses, float(dt))",
+        "                free = replay.digest(self._free, float(dt))",
+        "tests/test_replay.py -k part_before",
+    ),
+    (
+        "a step that queried the cup near it is keyed with the cup",
+        "pour_gym/liquid/particles.py",
+        "        if free is not None and self._probe[3] == 0.0:",
+        "        if free is not None:",
+        "tests/test_replay.py -k other_empty_cups",
+    ),
+    (
+        "the kernels count the cup's queries inside the probe",
+        "pour_gym/liquid/pbf_kernels.py",
+        "        probe[3] += 1.0",
+        "        probe[3] += 0.0",
+        "tests/test_replay.py -k other_empty_cups",
     ),
     (
         "a replay restores the velocities too",
@@ -36,10 +57,10 @@ BREAKS = [
         "tests/test_replay.py::test_a_replayed_prefix_then_solved_steps_equal_a_pour_solved_throughout",
     ),
     (
-        "the grid runs a fill's pours in one process",
+        "the grid runs a fill's pours in one process, across empty cups",
         "pour_gym/commands/evaluate/runner.py",
-        "        key = (s.liquid, s.bottle, s.cup, s.initial_volume_ml, s.initial_cup_height_mm)",
-        "        key = (s.liquid, s.bottle, s.initial_volume_ml, s.initial_cup_height_mm)",
+        "    cup = s.cup if s.initial_cup_height_mm > 0 else None",
+        "    cup = s.cup",
         "tests/test_replay.py::test_the_grid_runs_pours_of_one_fill_together",
     ),
     (

@@ -1,5 +1,7 @@
 """The particle liquid's replay of steps already solved: exact, and only where the history is."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -15,8 +17,8 @@ A = SHARED + [0.0] * 8
 B = SHARED + [-1.0] * 8
 
 
-def _run(world, commands, volume=300.0):
-    world.reset(volume)
+def _run(world, commands, volume=300.0, pre_mm=0.0):
+    world.reset(volume, pre_mm)
     for c in commands:
         world.step(c)
     liq = world.liquid
@@ -49,6 +51,56 @@ def test_a_replayed_prefix_then_solved_steps_equal_a_pour_solved_throughout(worl
     again = _run(world, B)
     assert replay.CACHE.hits == shared + len(B)
     assert all(np.array_equal(a, b) for a, b in zip(got[:4], again[:4], strict=True))
+
+
+def test_pours_into_other_empty_cups_share_the_steps_before_the_liquid_comes_near():
+    """The pours of a fill into the blue and then the text cup share the steps in which no
+    particle came near a cup, and only those; the text cup's pour then equals it solved
+    throughout, and a pre-filled cup (liquid in it from the start) shares none."""
+    blue = PourWorld("water", "small_opening", "blue")
+    text = PourWorld("water", "small_opening", "text")
+    with replay.CACHE.off():
+        fresh = _run(text, A)
+        # The first step in which a particle is within reach of a cup (ends inside the probe).
+        text.reset(300.0)
+        near = None
+        for k, c in enumerate(A):
+            text.step(c)
+            x = text.liquid.positions()
+            r, lo, hi = text.liquid._probe[:3]
+            inside = (np.hypot(x[:, 0], x[:, 1]) <= r) & (x[:, 2] >= lo) & (x[:, 2] <= hi)
+            if near is None and inside.any():
+                near = k
+    assert fresh[4].cup_ml > 5.0 and near is not None and 5 < near < len(A)
+    replay.CACHE.clear()
+    _run(blue, A)
+    got = _run(text, A)
+    # Shared: the steps before the first in which the liquid came near (at most that one:
+    # a query inside the probe may come before the step's end).
+    assert near - 1 <= replay.CACHE.hits <= near
+    for a, b in zip(fresh[:4], got[:4], strict=True):
+        assert np.array_equal(a, b)
+    assert fresh[4] == got[4]
+    replay.CACHE.clear()
+    _run(blue, SHARED[:5], pre_mm=15.0)
+    _run(text, SHARED[:5], pre_mm=15.0)
+    assert replay.CACHE.hits == 0
+    blue.close()
+    text.close()
+
+
+def test_pours_that_part_before_the_liquid_comes_near_share_only_their_common_steps(world):
+    """Keyed without the cup (no particle near it yet), a step is still keyed by its poses."""
+    C = SHARED[:8] + [0.0] * 4
+    D = SHARED[:8] + [1.0] * 4
+    with replay.CACHE.off():
+        fresh = _run(world, D)
+    replay.CACHE.clear()
+    _run(world, C)
+    got = _run(world, D)
+    assert 8 <= replay.CACHE.hits < len(D)
+    for a, b in zip(fresh[:4], got[:4], strict=True):
+        assert np.array_equal(a, b)
 
 
 def test_another_fill_or_liquid_is_not_replayed(world):
@@ -92,10 +144,15 @@ def test_the_grid_runs_pours_of_one_fill_together():
     sizes = [len(g) for g in groups]
     assert sizes == sorted(sizes, reverse=True)
 
-    def fill(s):
-        return (s.liquid, s.bottle, s.cup, s.initial_volume_ml, s.initial_cup_height_mm)
+    def fill(s):  # the cup counts only when liquid is in it from the start
+        pre = s.initial_cup_height_mm
+        return (s.liquid, s.bottle, s.initial_volume_ml, pre, s.cup if pre > 0 else None)
 
-    assert len(groups) == len({fill(s) for s in specs})
+    assert len(groups) == len({fill(s) for s in specs}) == 59
+    assert any(len({j[0].cup for j in g}) == 3 for g in groups)
+    # A pre-filled cup holds liquid near its walls from the start: no group across cups.
+    pre = [replace(specs[0], initial_cup_height_mm=15.0, cup=c) for c in ("blue", "text")]
+    assert len(fill_groups([(s, "p-controller", "particles") for s in pre])) == 2
     for g in groups:
         assert len({fill(j[0]) for j in g}) == 1
         assert [j[0] for j in g] == [s for s in specs if fill(s) == fill(g[0][0])]

@@ -15,7 +15,7 @@ import numpy as np
 from pour_gym.liquid import pbf_kernels as K
 from pour_gym.liquid import replay
 from pour_gym.liquid.base import LiquidModel, RegionVolumes
-from pour_gym.world.catalog import Liquid
+from pour_gym.world.catalog import CUPS, Liquid
 from pour_gym.world.geometry import Container
 from pour_gym.world.transforms import Pose
 
@@ -167,6 +167,22 @@ def lattice_in(container: Container, n: int, spacing: float) -> np.ndarray:
     return np.concatenate(pts)
 
 
+def cup_envelope(cup: Container, reach: float) -> np.ndarray:
+    """The kernels' cup probe (:mod:`pour_gym.liquid.pbf_kernels`): a cylinder in the cup's frame
+    holding the body of every catalog cup and of ``cup``, grown by ``reach`` (m).
+
+    One cylinder for all the catalog's cups (their frames have the same origin, the floor's
+    centre), so that a step whose every query of the cup lies outside it is the same step in
+    any of them (:mod:`pour_gym.liquid.replay`).
+    """
+    cups = (*CUPS.values(), cup)
+    radius = max(c.max_outer_radius for c in cups) + reach
+    top = max(c.rim_z for c in cups) + reach
+    return np.array([radius, -reach, top, 0.0])
+
+
+_NO_PROBE = np.array([0.0, 1.0, 0.0, 0.0])  # an empty cylinder: counts nothing
+
 _SETTLED: OrderedDict = OrderedDict()
 _SETTLED_MAX = 32
 
@@ -209,6 +225,8 @@ class ParticleLiquid(LiquidModel):
     def _numerics(self, spacing: float) -> None:
         cfg = self.config
         self._spacing = spacing
+        # The cup's probe: the reach of its wall tests (the far test's, the larger) past its body.
+        self._probe = cup_envelope(self.cup, (2.5 + cfg.wall_skip_margin) * 0.5 * spacing)
         self.h = cfg.kernel_scale * spacing
         self._rho0 = float(K.lattice_density(spacing, self.h))
         # Constraint-gradient norm of an interior lattice particle: the scale of lambda.
@@ -276,14 +294,19 @@ class ParticleLiquid(LiquidModel):
             while len(_SETTLED) > _SETTLED_MAX:
                 _SETTLED.popitem(last=False)
         self.initial_total_ml = self.n * self.particle_volume_ml
-        # The root of the replay's keys: the settled state and everything the kernels read
-        # besides the poses (see pour_gym.liquid.replay).
-        self._history = replay.digest(
+        # The roots of the replay's keys (see pour_gym.liquid.replay): the settled state and
+        # everything the kernels read besides the poses, the cup's geometry aside while no step
+        # has queried it inside the probe's cylinder (the cup's history joins at the first
+        # step that did).
+        self._history = None
+        self._free = replay.digest(
+            "cup aside",
             self._x,
             self._v,
             self._active,
             self._region,
-            self._geo,
+            _pack_containers(self.bottle, self.bottle)[0],
+            self._probe[:3],
             self._gravity,
             self._domain,
             spacing,
@@ -293,7 +316,10 @@ class ParticleLiquid(LiquidModel):
 
     def _set_state(self, x, v, active, region) -> None:
         self.n = len(x)
-        self._history: bytes | None = None  # a state set from outside has no known history
+        # A state set from outside has no known history: the replay's keys, with the cup's
+        # geometry and without (see _advance).
+        self._history: bytes | None = None
+        self._free: bytes | None = None
         self._x = np.ascontiguousarray(x, float)
         self._v = np.ascontiguousarray(v, float)
         self._active = active
@@ -317,6 +343,7 @@ class ParticleLiquid(LiquidModel):
                 self._geo,
                 0.5 * self._spacing,
                 self._domain,
+                _NO_PROBE,
             )
 
     def _poses(self, bottle_poses: Sequence[Pose]) -> np.ndarray:
@@ -332,21 +359,38 @@ class ParticleLiquid(LiquidModel):
 
     # ------------------------------------------------------------------ stepping
     def _advance(self, bottle_poses: Sequence[Pose], dt: float) -> None:
-        if self.n:
-            poses = self._poses([self._bottle_pose, *bottle_poses])
-            key = None
-            if self._history is not None and replay.CACHE.enabled:
-                key = replay.digest(self._history, poses, float(dt))
-                stored = replay.CACHE.get(key)
-                if stored is not None:
-                    for live, kept in zip(self._state_arrays(), stored, strict=True):
-                        np.copyto(live, kept)
-                    self._history = key
-                    return
-            self._solve(poses, dt)
+        # A step is keyed by its history and its poses. While no step has queried the cup's
+        # geometry inside the probe's cylinder the history leaves the cup out (``_free``), so
+        # the pours of a fill into different empty cups share the steps before the liquid
+        # comes near the cup; a stored step under such a key was solved with its every query
+        # of the cup outside the cylinder, hence the same in any cup it holds.
+        if not self.n:
+            return
+        poses = self._poses([self._bottle_pose, *bottle_poses])
+        free = key = None
+        if replay.CACHE.enabled and (self._free is not None or self._history is not None):
+            if self._free is not None:
+                free = replay.digest(self._free, poses, float(dt))
+                self._history = replay.digest(self._free, self._geo)
+            key = replay.digest(self._history, poses, float(dt))
+            found, stored = replay.CACHE.find(free, key)
+            if stored is not None:
+                for live, kept in zip(self._state_arrays(), stored, strict=True):
+                    np.copyto(live, kept)
+                if found == free:
+                    self._free, self._history = free, None
+                else:
+                    self._free, self._history = None, found
+                return
+        self._probe[3] = 0.0
+        self._solve(poses, dt)
+        if free is not None and self._probe[3] == 0.0:
+            replay.CACHE.put(free, self._state_arrays())
+            self._free, self._history = free, None
+        else:
             if key is not None:
                 replay.CACHE.put(key, self._state_arrays())
-            self._history = key
+            self._free, self._history = None, key
 
     def _state_arrays(self) -> tuple[np.ndarray, ...]:
         # All the kernels carry from one call to the next (the rest is scratch).
@@ -377,6 +421,7 @@ class ParticleLiquid(LiquidModel):
             self._wall_visc,
             cfg.wall_skip_margin,
             self._geo,
+            self._probe,
             *self._scratch,
         )
 

@@ -47,6 +47,11 @@ container c in its own frame (m; built by :func:`pack_geometry`):
   segments ``(rho0, z0, rho1, z1)`` (4 x smax), their outward normals ``(n_rho, n_z)``
   (2 x smax) and kinds (0 inner, 1 rim, 2 outer; smax).
 
+The cup's probe ``probe = (radius, z_low, z_high, count)`` (m, in the cup's frame) counts in
+``probe[3]`` every query of the cup's geometry made at a point inside that cylinder (see
+:func:`_probe_cup`): a call that leaves it at 0 computed the same, bit for bit, for every cup
+inside the cylinder at the same pose (see :mod:`pour_gym.liquid.replay`).
+
 Poses ``poses[k, c, :]`` for k = 0..K: the rotation (container to world, row-major 3x3) in
 entries 0-8 and the origin (m) in 9-11; k = 0 is the pose at the start of the control step, k
 the pose at the end of substep k. ``pose`` below is one such ``(2, 12)`` slice.
@@ -109,6 +114,21 @@ def _to_local(x, y, z, pose, c):
     ly = pose[c, 1] * dx + pose[c, 4] * dy + pose[c, 7] * dz
     lz = pose[c, 2] * dx + pose[c, 5] * dy + pose[c, 8] * dz
     return lx, ly, lz
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def _probe_cup(lx, ly, lz, probe):
+    """Count a query of the cup's geometry at (lx, ly, lz) (cup frame, m) inside the probe's
+    cylinder.
+
+    Every query of the cup (its side, wall test, far test, cavity) starts with the early exit
+    "beyond the outer radius plus the reach, or below / above the body by the reach", so a
+    query outside a cylinder that holds the cup's body grown by the largest reach has the same
+    outcome for any cup the cylinder holds; a call whose every query is outside computes the
+    same for all of them.
+    """
+    if lz >= probe[1] and lz <= probe[2] and lx * lx + ly * ly <= probe[0] * probe[0]:
+        probe[3] += 1.0
 
 
 @njit(cache=True, _nrt=False, inline="always")
@@ -208,7 +228,7 @@ def _side(px, py, pz, c, pose, g):
 
 
 @njit(cache=True, _nrt=False, inline="always")
-def _collide(p, i, c, mode, pose, rp, g, out):
+def _collide(p, i, c, mode, pose, rp, g, out, probe):
     """Project particle i out of container c's wall; the particle keeps its side.
 
     Writes into ``out``: (distance to the wall after projection, normal x, y, z) when the wall is
@@ -216,6 +236,8 @@ def _collide(p, i, c, mode, pose, rp, g, out):
     """
     out[0] = 1e30
     lx, ly, lz = _to_local(p[i, 0], p[i, 1], p[i, 2], pose, c)
+    if c == 1:
+        _probe_cup(lx, ly, lz, probe)
     rho = math.sqrt(lx * lx + ly * ly)
     rim = g[c, _G_RIM]
     reach = 2.5 * rp
@@ -319,7 +341,7 @@ def _wall_density(d, h):
 
 
 @njit(cache=True, _nrt=False)
-def _collide_all(p, i, side, pose, rp, g, wall, tmp, skip):
+def _collide_all(p, i, side, pose, rp, g, wall, tmp, skip, probe):
     """Project particle i out of both containers' walls and the table top and record its nearest
     wall (distance, normal, which); the containers whose bit is set in ``skip`` are known to
     be out of reach (their test would change nothing)."""
@@ -331,7 +353,7 @@ def _collide_all(p, i, side, pose, rp, g, wall, tmp, skip):
         # A projection onto one face can land too close to the next one at a corner (floor and
         # side wall); repeating it settles the particle in the corner.
         for _ in range(3):
-            if not _collide(p, i, c, side[i, c], pose, rp, g, tmp):
+            if not _collide(p, i, c, side[i, c], pose, rp, g, tmp, probe):
                 break
         if tmp[0] < wall[i, _W_D]:
             wall[i, _W_D] = tmp[0]
@@ -602,7 +624,7 @@ def _build_pairs(
 
 
 @njit(cache=True, _nrt=False)
-def _classify(x, active, region, pose, g, rp, domain):
+def _classify(x, active, region, pose, g, rp, domain, probe):
     for i in range(x.shape[0]):
         if not active[i]:
             region[i] = REGION_SPILLED
@@ -613,6 +635,8 @@ def _classify(x, active, region, pose, g, rp, domain):
         r = REGION_FLIGHT
         for c in range(2):
             lx, ly, lz = _to_local(px, py, pz, pose, c)
+            if c == 1:
+                _probe_cup(lx, ly, lz, probe)
             if _in_cavity(math.sqrt(lx * lx + ly * ly), lz, c, g):
                 r = REGION_BOTTLE if c == 0 else REGION_CUP
                 break
@@ -649,6 +673,7 @@ def advance(
     wall_visc,
     skip_margin,
     geo,
+    probe,
     p,
     nb,
     nbc,
@@ -669,6 +694,7 @@ def advance(
         skip_margin: margin of the wall-test skip, particle radii (0: no skip).
         vmax: speed limit, m/s. domain: half-size of the scene box, m.
         geo: the containers, see the module docstring.
+        probe: the cup's probe, see the module docstring; ``probe[3]`` is added to.
         The remaining arrays are scratch space sized by the caller.
     """
     n = x.shape[0]
@@ -735,15 +761,19 @@ def advance(
                 v[i, 2] *= s
             for c in range(2):
                 side[i, c] = _side(x[i, 0], x[i, 1], x[i, 2], c, pose0, geo)
+            lx, ly, lz = _to_local(x[i, 0], x[i, 1], x[i, 2], pose0, 1)
+            _probe_cup(lx, ly, lz, probe)
             for d in range(3):
                 p[i, d] = x[i, d] + v[i, d] * dt
         for a in range(n_act):
             i = act_idx[a]
-            _collide_all(p, i, side, pose1, rp, geo, wall, tmp, 0)
+            _collide_all(p, i, side, pose1, rp, geo, wall, tmp, 0, probe)
             # A container whose wall is out of a particle's reach by a margin is skipped in the
             # iterations' wall tests while the particle moves less than the margin (the test's
             # outcome is then known): bit c of far[i] for container c.
             far[i] = 0
+            lx, ly, lz = _to_local(p[i, 0], p[i, 1], p[i, 2], pose1, 1)
+            _probe_cup(lx, ly, lz, probe)
             for c in range(2):
                 if _far(p, i, c, side[i, c], pose1, far_reach, geo):
                     far[i] |= 1 << c
@@ -905,7 +935,7 @@ def advance(
                 if skip == 3:
                     _collide_table(ps, i, rp, wall_s)
                 else:
-                    _collide_all(ps, i, sides, pose1, rp, geo, wall_s, tmp, skip)
+                    _collide_all(ps, i, sides, pose1, rp, geo, wall_s, tmp, skip, probe)
         # Velocity from positions.
         inv_dt = 1.0 / dt
         for i in range(n_act):
@@ -980,7 +1010,7 @@ def advance(
                 if not math.isfinite(ps[s, d]):
                     raise FloatingPointError("non-finite particle position")
                 x[i, d] = ps[s, d]
-        _classify(x, active, region, pose1, geo, rp, domain)
+        _classify(x, active, region, pose1, geo, rp, domain, probe)
         for i in range(n):
             if not active[i]:
                 v[i, 0] = 0.0

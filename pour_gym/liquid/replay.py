@@ -70,6 +70,18 @@ class ReplayCache:
         self.hits += 1
         return state
 
+    def find(self, *keys: bytes | None) -> tuple[bytes | None, tuple[np.ndarray, ...] | None]:
+        """The first of ``keys`` stored (None entries skipped) and its state, or (None, None);
+        counted as one hit or one miss."""
+        for key in keys:
+            state = self._states.get(key) if key is not None else None
+            if state is not None:
+                self._states.move_to_end(key)
+                self.hits += 1
+                return key, state
+        self.misses += 1
+        return None, None
+
     def put(self, key: bytes, arrays: tuple[np.ndarray, ...]) -> None:
         """Store copies of ``arrays`` as the state for ``key``."""
         if not self.enabled or key in self._states:

@@ -206,9 +206,17 @@ def _ray_results(jobs: list, workers: int, address: str | None):
             ray.shutdown()
 
 
+def fill_key(spec: PourSpec) -> tuple:
+    """What a pour's particle steps before the liquid's arrival depend on: its fill (liquid,
+    bottle, volume, pre-fill) and its cup, unless the cup is empty (then no particle comes
+    near the cup until the onset, and the steps are the same in every catalog cup)."""
+    s = spec
+    cup = s.cup if s.initial_cup_height_mm > 0 else None
+    return (s.liquid, s.bottle, cup, s.initial_volume_ml, s.initial_cup_height_mm)
+
+
 def fill_groups(jobs: list) -> list[list]:
-    """The jobs grouped by their pour's fill (liquid, bottle, cup, volume, pre-fill), largest
-    group first, each in the given order.
+    """The jobs grouped by :func:`fill_key`, largest group first, each in the given order.
 
     The pours of a group start from the same settled particle state, and a controller that
     searches at a fixed speed commands them alike until the liquid arrives, so run in one
@@ -217,9 +225,7 @@ def fill_groups(jobs: list) -> list[list]:
     """
     groups: dict[tuple, list] = {}
     for job in jobs:
-        s = job[0]
-        key = (s.liquid, s.bottle, s.cup, s.initial_volume_ml, s.initial_cup_height_mm)
-        groups.setdefault(key, []).append(job)
+        groups.setdefault(fill_key(job[0]), []).append(job)
     # Largest first, so that the pool's last groups are small and the cores end together.
     return sorted(groups.values(), key=len, reverse=True)
 
