@@ -233,13 +233,18 @@ def bench_env(
     }
 
 
-def bench_replay(targets_mm: tuple[float, float] = (40.0, 50.0), volume_ml: float = 400.0) -> dict:
-    """Two particle pours of the paper's controller from the same fill (water, small bottle,
-    blue cup, ``volume_ml``) to two targets, the replay cache emptied first: the second pour
-    replays the first's steps while their commands agree (:mod:`pour_gym.liquid.replay`).
+def bench_replay(
+    targets_mm: tuple[float, ...] = (40.0, 50.0, 40.0),
+    cups: tuple[str, ...] = ("blue", "blue", "text"),
+    volume_ml: float = 400.0,
+) -> dict:
+    """Particle pours of the paper's controller from the same fill (water, small bottle,
+    ``volume_ml``) to ``targets_mm`` in ``cups``, the replay cache emptied first: each pour
+    replays the earlier ones' steps while their commands agree, in another empty cup the
+    steps before the liquid comes near it (:mod:`pour_gym.liquid.replay`).
 
     Returns:
-        ``pours``: per pour (target mm, control steps, steps replayed, wall s).
+        ``pours``: per pour (cup, target mm, control steps, steps replayed, wall s).
     """
     import gymnasium as gym
 
@@ -249,22 +254,23 @@ def bench_replay(targets_mm: tuple[float, float] = (40.0, 50.0), volume_ml: floa
     env = gym.make(
         "Pour-v0", liquid="water", bottle="small_opening", cup="blue", initial_volume_ml=volume_ml
     )
-    env.reset(seed=0)
-    env.step(np.array([1.0], np.float32))  # compile and load the kernels outside the timing
+    for cup in dict.fromkeys(cups):  # build each world and load the kernels outside the timing
+        env.reset(seed=0, options={"cup": cup})
+        env.step(np.array([1.0], np.float32))
     replay.CACHE.clear()
     agent = PController()
     pours = []
-    for k, target in enumerate(targets_mm):
+    for k, (target, cup) in enumerate(zip(targets_mm, cups, strict=True)):
         hits = replay.CACHE.hits
         t0 = time.perf_counter()
-        obs, _ = env.reset(seed=k, options={"target_height_mm": target})
+        obs, _ = env.reset(seed=k, options={"target_height_mm": target, "cup": cup})
         state, done, steps = None, False, 0
         while not done:
             action, state = agent.predict(obs, state)
             obs, _, term, trunc, _ = env.step(action)
             steps += 1
             done = term or trunc
-        pours.append((target, steps, replay.CACHE.hits - hits, time.perf_counter() - t0))
+        pours.append((cup, target, steps, replay.CACHE.hits - hits, time.perf_counter() - t0))
     env.close()
     return {"volume_ml": volume_ml, "pours": pours}
 
@@ -272,12 +278,12 @@ def bench_replay(targets_mm: tuple[float, float] = (40.0, 50.0), volume_ml: floa
 def print_replay(r: dict) -> None:
     print(
         f"replay: Pour-v0 particles, paper's controller, {r['volume_ml']:.0f} ml water, "
-        "small_opening -> blue, the same fill twice"
+        "small_opening, the same fill in turn"
     )
-    for target, steps, hits, wall in r["pours"]:
+    for cup, target, steps, hits, wall in r["pours"]:
         print(
-            f"  target {target:.0f} mm: {steps} steps, {hits} replayed, {wall:.1f} s "
-            f"({steps / wall:.1f} steps/s)"
+            f"  {cup:>9} cup, target {target:.0f} mm: {steps} steps, {hits} replayed, "
+            f"{wall:.1f} s ({steps / wall:.1f} steps/s)"
         )
 
 
