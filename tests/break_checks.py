@@ -314,8 +314,8 @@ BREAKS = [
     (
         "the residual agent adds its correction to the base's action",
         "agents/residual.py",
-        "        act = np.clip(base + self.scale * np.clip(res, -1.0, 1.0), -1.0, 1.0)",
-        "        act = np.clip(self.scale * np.clip(res, -1.0, 1.0), -1.0, 1.0)",
+        "        act = np.clip(base + self.scale * corr, -1.0, 1.0)",
+        "        act = np.clip(self.scale * corr, -1.0, 1.0)",
         "tests/test_residual.py -k scale_and_clips",
     ),
     (
