@@ -171,3 +171,22 @@ def test_wheel_installs_and_evaluates_outside_the_repo(tmp_path):
     assert r.returncode == 0, r.stderr[-2000:]
     rows = (work / "out" / "pours.csv").read_text().splitlines()
     assert len(rows) == 6  # header + 5 pours
+
+
+def test_every_break_check_names_a_line_of_the_code_and_its_table_row():
+    """Each break of ``tests/break_checks.py`` changes a line that is in its file exactly once
+    (a break whose line has changed would break nothing), and ``docs/break_checks.md`` has its
+    row."""
+    sys.path.insert(0, str(REPO / "tests"))
+    try:
+        breaks = importlib.import_module("break_checks").BREAKS
+    finally:
+        sys.path.remove(str(REPO / "tests"))
+    stale = [
+        (name, rel) for name, rel, code, _, _ in breaks if (REPO / rel).read_text().count(code) != 1
+    ]
+    assert not stale
+    table = (REPO / "docs" / "break_checks.md").read_text()
+    rows = {line.split(" | ")[0][2:] for line in table.splitlines() if line.startswith("| ")}
+    assert {b[0] for b in breaks} <= rows
+    assert len(rows - {"behaviour broken", "---"}) == len(breaks)
