@@ -124,8 +124,9 @@ def _probe_cup(lx, ly, lz, probe):
     Every query of the cup (its side, wall test, far test, cavity) starts with the early exit
     "beyond the outer radius plus the reach, or below / above the body by the reach", so a
     query outside a cylinder that holds the cup's body grown by the largest reach has the same
-    outcome for any cup the cylinder holds; a call whose every query is outside computes the
-    same for all of them.
+    effect for any cup the cylinder holds (not in the cavity, wall out of reach, far; the side,
+    1 or 2, may differ, but only the wall and far tests read it, and both exit early for
+    either); a call whose every query is outside computes the same for all of them.
     """
     if lz >= probe[1] and lz <= probe[2] and lx * lx + ly * ly <= probe[0] * probe[0]:
         probe[3] += 1.0
