@@ -412,6 +412,13 @@ BREAKS = [
         "        desired = min(self.kh * remaining, self.max_rate_mm_s)",
         "tests/test_agents.py::test_rate_floor_keeps_the_cascade_pouring_up_to_the_stop",
     ),
+    (
+        "the flow liquid's viscosity slows olive oil under a rising tilt",
+        "pour_gym/liquid/flow.py",
+        "        self._phi = 1.0 / (1.0 + cfg.viscous_drag * max(nu / NU_WATER - 1.0, 0.0))",
+        "        self._phi = 1.0",
+        "tests/test_flow.py -k rising_tilt",
+    ),
 ]
 
 

@@ -54,3 +54,27 @@ def after_flow(recs):
     stop = next(i for i in range(back, len(recs) - 1) if bottle[i + 1] >= bottle[i] - 1e-9)
     cup = np.array([r.volumes.cup_ml for r in recs])
     return stop, recs[stop].volumes.flight_ml, cup
+
+
+@functools.cache
+def ramp_interval(liquid: str, liquid_model: str = "particles") -> float:
+    """Control steps from the first ml to 40 ml in the cup under a constant 0.2 rad/s tilt from
+    upright, 500 ml in the small bottle over the blue cup; crossings interpolated between the
+    control steps (the fidelity issue's measure of viscosity where the flow is thin)."""
+    from pour_gym.world.world import WorldConfig
+
+    world = PourWorld(liquid, "small_opening", "blue", WorldConfig(liquid_model=liquid_model))
+    world.reset(500.0)
+    cup = [0.0]
+    while cup[-1] < 40.0 and len(cup) < 400:
+        world.step(0.2)
+        cup.append(world.volumes().cup_ml)
+    world.close()
+    v = np.array(cup)
+    assert v[-1] >= 40.0, f"{liquid}: only {v[-1]:.1f} ml in the cup"
+
+    def crossing(ml):
+        k = int(np.argmax(v >= ml))
+        return k - 1 + (ml - v[k - 1]) / (v[k] - v[k - 1])
+
+    return float(crossing(40.0) - crossing(1.0))

@@ -4,7 +4,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env as gym_check_env
-from helpers import after_flow, onset_angle, scripted_pour
+from helpers import after_flow, onset_angle, ramp_interval, scripted_pour
 
 import pour_gym  # noqa: F401
 from pour_gym.commands.pours import tilt_hold_back
@@ -83,6 +83,12 @@ def test_pouring_behaviour():
     assert water[-1].volumes.flight_ml == 0.0
     assert cup[-10:].max() == cup[-10:].min()
     assert max(r.volumes.spilled_ml for r in water) == 0.0
+
+
+def test_olive_oil_is_slower_from_its_first_ml_under_a_rising_tilt():
+    """The fidelity issue's thin-flow measure: under 0.2 rad/s from upright (500 ml, small
+    bottle) olive oil takes >= 1.15x water's time from the first ml to 40 ml in the cup."""
+    assert ramp_interval("olive_oil", "flow") >= 1.15 * ramp_interval("water", "flow")
 
 
 @pytest.mark.parametrize(

@@ -1,7 +1,8 @@
 """It pours like a liquid: onset, head, neck, opening, viscosity, after-flow."""
 
 import numpy as np
-from helpers import after_flow, onset_angle, scripted_pour
+import pytest
+from helpers import after_flow, onset_angle, ramp_interval, scripted_pour
 
 
 def _outflow(recs, volume):
@@ -55,6 +56,19 @@ def test_olive_oil_pours_slower_than_water():
     assert _time_to_deliver("olive_oil", "small_opening", 100.0) >= 1.3 * _time_to_deliver(
         "water", "small_opening", 100.0
     )
+
+
+THIN_FLOW = (
+    "known: under a rising tilt the particles' olive oil starts late and then surges, 1.03x "
+    "water's time from the first ml to 40 ml (README, Fidelity: viscosity where the flow is thin)"
+)
+
+
+@pytest.mark.xfail(strict=True, reason=THIN_FLOW)
+def test_olive_oil_is_slower_from_its_first_ml_under_a_rising_tilt():
+    """The fidelity issue's target on the particles (the flow liquid meets it, test_flow.py):
+    >= 1.15x water's time from the first ml to 40 ml under 0.2 rad/s from upright."""
+    assert ramp_interval("olive_oil") >= 1.15 * ramp_interval("water")
 
 
 def test_liquid_keeps_arriving_after_tilt_back_then_stops():
