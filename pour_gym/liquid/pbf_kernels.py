@@ -217,9 +217,11 @@ def _closest(rho, z, c, g, mode):
 
 
 @njit(cache=True, _nrt=False)
-def _side(px, py, pz, c, pose, g):
+def _side(px, py, pz, c, pose, g, probe):
     """Which side of container c a point is on: 0 cavity, 1 beside (below rim, outside), 2 other."""
     lx, ly, lz = _to_local(px, py, pz, pose, c)
+    if c == 1:
+        _probe_cup(lx, ly, lz, probe)
     rho = math.sqrt(lx * lx + ly * ly)
     if _in_cavity(rho, lz, c, g):
         return 0
@@ -302,11 +304,13 @@ def _collide(p, i, c, mode, pose, rp, g, out, probe):
 
 
 @njit(cache=True, _nrt=False)
-def _far(p, i, c, mode, pose, reach, g):
+def _far(p, i, c, mode, pose, reach, g, probe):
     """True when container c's wall is surely beyond ``reach`` of particle i: the early exits of
     :func:`_collide`, with ``reach`` given (so a particle found farther than its reach plus a
     margin stays out of reach while it moves less than the margin)."""
     lx, ly, lz = _to_local(p[i, 0], p[i, 1], p[i, 2], pose, c)
+    if c == 1:
+        _probe_cup(lx, ly, lz, probe)
     rho = math.sqrt(lx * lx + ly * ly)
     rim = g[c, _G_RIM]
     if mode == 0 and lz > rim:
@@ -761,9 +765,7 @@ def advance(
                 v[i, 1] *= s
                 v[i, 2] *= s
             for c in range(2):
-                side[i, c] = _side(x[i, 0], x[i, 1], x[i, 2], c, pose0, geo)
-            lx, ly, lz = _to_local(x[i, 0], x[i, 1], x[i, 2], pose0, 1)
-            _probe_cup(lx, ly, lz, probe)
+                side[i, c] = _side(x[i, 0], x[i, 1], x[i, 2], c, pose0, geo, probe)
             for d in range(3):
                 p[i, d] = x[i, d] + v[i, d] * dt
         for a in range(n_act):
@@ -773,10 +775,8 @@ def advance(
             # iterations' wall tests while the particle moves less than the margin (the test's
             # outcome is then known): bit c of far[i] for container c.
             far[i] = 0
-            lx, ly, lz = _to_local(p[i, 0], p[i, 1], p[i, 2], pose1, 1)
-            _probe_cup(lx, ly, lz, probe)
             for c in range(2):
-                if _far(p, i, c, side[i, c], pose1, far_reach, geo):
+                if _far(p, i, c, side[i, c], pose1, far_reach, geo, probe):
                     far[i] |= 1 << c
             if far[i]:
                 p0[i, 0] = p[i, 0]
