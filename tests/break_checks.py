@@ -59,8 +59,8 @@ BREAKS = [
     (
         "the grid runs a fill's pours in one process, across empty cups",
         "pour_gym/commands/evaluate/runner.py",
-        "    cup = s.cup if s.initial_cup_height_mm > 0 else None",
-        "    cup = s.cup",
+        "    cup = spec.cup if spec.initial_cup_height_mm > 0 else None",
+        "    cup = spec.cup",
         "tests/test_replay.py::test_the_grid_runs_pours_of_one_fill_together",
     ),
     (

@@ -189,4 +189,4 @@ def test_every_break_check_names_a_line_of_the_code_and_its_table_row():
     table = (REPO / "docs" / "break_checks.md").read_text()
     rows = {line.split(" | ")[0][2:] for line in table.splitlines() if line.startswith("| ")}
     assert {b[0] for b in breaks} <= rows
-    assert len(rows - {"behaviour broken", "---"}) == len(breaks)
+    assert len(rows - {"behaviour broken"}) == len(breaks)

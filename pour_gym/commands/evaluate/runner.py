@@ -210,9 +210,8 @@ def fill_key(spec: PourSpec) -> tuple:
     """What a pour's particle steps before the liquid's arrival depend on: its fill (liquid,
     bottle, volume, pre-fill) and its cup, unless the cup is empty (then no particle comes
     near the cup until the onset, and the steps are the same in every catalog cup)."""
-    s = spec
-    cup = s.cup if s.initial_cup_height_mm > 0 else None
-    return (s.liquid, s.bottle, cup, s.initial_volume_ml, s.initial_cup_height_mm)
+    cup = spec.cup if spec.initial_cup_height_mm > 0 else None
+    return (spec.liquid, spec.bottle, cup, spec.initial_volume_ml, spec.initial_cup_height_mm)
 
 
 def fill_groups(jobs: list) -> list[list]:
