@@ -62,13 +62,7 @@ class ReplayCache:
 
     def get(self, key: bytes) -> tuple[np.ndarray, ...] | None:
         """The stored state for ``key`` (arrays the caller must copy from), or None."""
-        state = self._states.get(key)
-        if state is None:
-            self.misses += 1
-            return None
-        self._states.move_to_end(key)
-        self.hits += 1
-        return state
+        return self.find(key)[1]
 
     def find(self, *keys: bytes | None) -> tuple[bytes | None, tuple[np.ndarray, ...] | None]:
         """The first of ``keys`` stored (None entries skipped) and its state, or (None, None);
