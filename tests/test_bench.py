@@ -26,3 +26,21 @@ def test_targets_say_met_or_not(capsys):
     assert any("reset, flow" in x and "NOT met" in x for x in out)
     assert any("vector env" in x and "met)" in x and "NOT" not in x for x in out)
     assert not any("P-controller" in x for x in out)  # only the parts that ran
+
+
+def test_vec_report_names_each_ratio(capsys):
+    bench.print_vec(
+        {
+            "liquid_model": "flow",
+            "one": 800.0,
+            "two": 1000.0,
+            "scaling": 1.25,
+            "solo": 1250.0,
+            "independent_pair": 2400.0,
+            "independent_scaling": 1.92,
+        }
+    )
+    out = capsys.readouterr().out
+    assert "1000.0  (1.25x)" in out
+    assert "vs a plain env  0.80x" in out
+    assert "2400.0  (1.92x one alone, 1250.0" in out

@@ -389,6 +389,7 @@ def print_vec(r: dict) -> None:
     )
     print(f"  1 process steps/s           {r['one']:.1f}")
     print(f"  2 processes steps/s         {r['two']:.1f}  ({r['scaling']:.2f}x)")
+    print(f"  2 processes vs a plain env  {r['two'] / r['solo']:.2f}x  (one env, no vector env)")
     print(
         f"  2 independent envs steps/s  {r['independent_pair']:.1f}  "
         f"({r['independent_scaling']:.2f}x one alone, {r['solo']:.1f}: the machine's ceiling)"
