@@ -254,17 +254,24 @@ BREAKS = [
         "tests/test_liquid.py -k solver_pairs",
     ),
     (
+        "a pair's terms drop out of the solver beyond the kernel's reach",
+        "pour_gym/liquid/pbf_kernels.py",
+        "        ok = (r2 < h2) & (r2 >= 1e-24)",
+        "        ok = r2 >= 1e-24",
+        "tests/test_liquid.py",
+    ),
+    (
         "the iterations' wall-test skip changes nothing",
         "pour_gym/liquid/pbf_kernels.py",
-        "                    if ex * ex + ey * ey + ez * ez < far_margin2:",
-        "                    if True:",
+        "            if ex * ex + ey * ey + ez * ez < margin2:",
+        "            if True:",
         "tests/test_liquid.py -k wall_test_skip",
     ),
     (
         "the wall-test skip of one container still tests the other",
         "pour_gym/liquid/pbf_kernels.py",
-        "                        skip = fars[i]",
-        "                        skip = 3",
+        "                skip = fars[i]",
+        "                skip = 3",
         "tests/test_liquid.py -k wall_test_skip",
     ),
     (

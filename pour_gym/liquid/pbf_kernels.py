@@ -32,6 +32,14 @@ This is the one place in pour_gym where speed tricks are allowed. They are:
   a signed integer with a negative-index wraparound (a few instructions per access; 1.2x on
   the whole step, measured), and a candidate pair is written always and kept when close
   rather than branched on (a branch taken by ~1 candidate in 8 is mispredicted often);
+* a substep's wall tests run in one call per pass over the particles (:func:`_sides`,
+  :func:`_collide_predicted`, :func:`_collide_solver`), the wall test inlined into each:
+  called once per particle from :func:`advance`, which numba would not inline it into, every
+  call passed its seven arrays as ~60 values (1.1x on the whole step, measured);
+* an iteration's kernel terms (the square root and the two divisions of each pair) are
+  computed a block of pairs at a time by a loop with no branch (:func:`_pair_terms`), which the
+  compiler turns into four pairs per instruction; the sums then run pair by pair as before
+  (1.05x, measured). Both leave every result the same to the bit;
 * walls take part in the density constraint and in viscosity through the closed-form integral
   of the poly6 kernel over a half-space, so no boundary particles are needed.
 
@@ -216,7 +224,7 @@ def _closest(rho, z, c, g, mode):
     return math.sqrt(best), qr, qz, nr, nz
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline="always")
 def _side(px, py, pz, c, pose, g, probe):
     """Which side of container c a point is on: 0 cavity, 1 beside (below rim, outside), 2 other."""
     lx, ly, lz = _to_local(px, py, pz, pose, c)
@@ -303,7 +311,7 @@ def _collide(p, i, c, mode, pose, rp, g, out, probe):
     return moved
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline="always")
 def _far(p, i, c, mode, pose, reach, g, probe):
     """True when container c's wall is surely beyond ``reach`` of particle i: the early exits of
     :func:`_collide`, with ``reach`` given (so a particle found farther than its reach plus a
@@ -345,7 +353,7 @@ def _wall_density(d, h):
     return val, dval
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline="always")
 def _collide_all(p, i, side, pose, rp, g, wall, tmp, skip, probe):
     """Project particle i out of both containers' walls and the table top and record its nearest
     wall (distance, normal, which); the containers whose bit is set in ``skip`` are known to
@@ -378,7 +386,7 @@ def _collide_all(p, i, side, pose, rp, g, wall, tmp, skip, probe):
         wall[i, _W_ID] = _TABLE
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline="always")
 def _collide_table(p, i, rp, wall):
     """What :func:`_collide_all` does for a particle out of reach of both containers."""
     wall[i, _W_D] = 1e30
@@ -391,6 +399,52 @@ def _collide_table(p, i, rp, wall):
         wall[i, 2] = 0.0
         wall[i, 3] = 1.0
         wall[i, _W_ID] = _TABLE
+
+
+@njit(cache=True, _nrt=False)
+def _sides(x, act_idx, n_act, side, pose, g, probe):
+    """:func:`_side` of every active particle for both containers, into ``side``."""
+    for a in range(n_act):
+        i = act_idx[a]
+        for c in range(2):
+            side[i, c] = _side(x[i, 0], x[i, 1], x[i, 2], c, pose, g, probe)
+
+
+@njit(cache=True, _nrt=False)
+def _collide_predicted(p, act_idx, n_act, side, pose, rp, g, wall, tmp, far, p0, reach, probe):
+    """The prediction's wall tests: every active particle projected out of the walls
+    (:func:`_collide_all`), and ``far[i]`` given bit c when container c is beyond ``reach``
+    (then ``p0[i]`` keeps the position it was found at, see :func:`advance`)."""
+    for a in range(n_act):
+        i = act_idx[a]
+        _collide_all(p, i, side, pose, rp, g, wall, tmp, 0, probe)
+        far[i] = 0
+        for c in range(2):
+            if _far(p, i, c, side[i, c], pose, reach, g, probe):
+                far[i] |= 1 << c
+        if far[i]:
+            p0[i, 0] = p[i, 0]
+            p0[i, 1] = p[i, 1]
+            p0[i, 2] = p[i, 2]
+
+
+@njit(cache=True, _nrt=False)
+def _collide_solver(ps, n_act, sides, pose, rp, g, wall, tmp, fars, p0s, margin2, probe):
+    """An iteration's wall tests (the solver's order): a container found beyond reach in the
+    prediction is skipped while the particle stays within the margin (``margin2``, m^2) of
+    where it was found."""
+    for i in range(n_act):
+        skip = 0
+        if fars[i]:
+            ex = ps[i, 0] - p0s[i, 0]
+            ey = ps[i, 1] - p0s[i, 1]
+            ez = ps[i, 2] - p0s[i, 2]
+            if ex * ex + ey * ey + ez * ez < margin2:
+                skip = fars[i]
+        if skip == 3:
+            _collide_table(ps, i, rp, wall)
+        else:
+            _collide_all(ps, i, sides, pose, rp, g, wall, tmp, skip, probe)
 
 
 @njit(cache=True, _nrt=False)
@@ -483,6 +537,41 @@ def _give(acc, j, x, y, z):
     acc[j, 0] -= x
     acc[j, 1] -= y
     acc[j, 2] -= z
+
+
+#: Pairs per block of the solver's kernel terms (the block's scratch fits the L1/L2 caches).
+_PAIR_BLOCK = 512
+
+
+@njit(cache=True, _nrt=False, error_model="numpy")
+def _pair_terms(blk, n, h, h2, poly6, spiky, rho0, inv_wq, scorr_k):
+    """The kernel terms of ``n`` pairs from their separations, in one loop over the block.
+
+    ``blk[0:4, k]`` holds pair k's separation p_i - p_j (m) and its squared length; written are
+    ``blk[4, k]`` its poly6 density term, ``blk[5, k]`` its squared constraint gradient,
+    ``blk[6:9, k]`` the gradient and ``blk[9, k]`` the artificial pressure (zero where the pair is
+    out of reach or coincident). Every pair's terms are computed, the unused ones then dropped:
+    with no branch and no error check (``error_model="numpy"``: a coincident pair's division by
+    zero is computed and dropped) the compiler evaluates four pairs per instruction, and each
+    result is the same to the bit as the same expression alone (IEEE operations, no fused or
+    reordered arithmetic).
+    """
+    for k in range(n):
+        dx = blk[0, k]
+        dy = blk[1, k]
+        dz = blk[2, k]
+        r2 = blk[3, k]
+        d3 = (h2 - r2) ** 3
+        r = math.sqrt(r2)
+        w = spiky * (h - r) ** 2 / r / rho0
+        wr = d3 * inv_wq
+        ok = (r2 < h2) & (r2 >= 1e-24)
+        blk[4, k] = poly6 * d3
+        blk[5, k] = w * w * r2
+        blk[6, k] = w * dx if ok else 0.0
+        blk[7, k] = w * dy if ok else 0.0
+        blk[8, k] = w * dz if ok else 0.0
+        blk[9, k] = -scorr_k * wr * wr * wr * wr if ok else 0.0
 
 
 @njit(cache=True, _nrt=False)
@@ -737,6 +826,7 @@ def advance(
     pj = np.empty(max_pairs + 1, np.uint32)
     # A pair's kept terms side by side: its s_corr and its kernel gradient.
     pterm = np.empty((max_pairs, 4))
+    blk = np.empty((10, _PAIR_BLOCK + nb.shape[1]))
     rho_acc = np.empty(n)
     g_acc = np.empty((n, 3))
     g2_acc = np.empty(n)
@@ -764,24 +854,15 @@ def advance(
                 v[i, 0] *= s
                 v[i, 1] *= s
                 v[i, 2] *= s
-            for c in range(2):
-                side[i, c] = _side(x[i, 0], x[i, 1], x[i, 2], c, pose0, geo, probe)
             for d in range(3):
                 p[i, d] = x[i, d] + v[i, d] * dt
-        for a in range(n_act):
-            i = act_idx[a]
-            _collide_all(p, i, side, pose1, rp, geo, wall, tmp, 0, probe)
-            # A container whose wall is out of a particle's reach by a margin is skipped in the
-            # iterations' wall tests while the particle moves less than the margin (the test's
-            # outcome is then known): bit c of far[i] for container c.
-            far[i] = 0
-            for c in range(2):
-                if _far(p, i, c, side[i, c], pose1, far_reach, geo, probe):
-                    far[i] |= 1 << c
-            if far[i]:
-                p0[i, 0] = p[i, 0]
-                p0[i, 1] = p[i, 1]
-                p0[i, 2] = p[i, 2]
+        _sides(x, act_idx, n_act, side, pose0, geo, probe)
+        # A container whose wall is out of a particle's reach by a margin is skipped in the
+        # iterations' wall tests while the particle moves less than the margin (the test's
+        # outcome is then known): bit c of far[i] for container c.
+        _collide_predicted(
+            p, act_idx, n_act, side, pose1, rp, geo, wall, tmp, far, p0, far_reach, probe
+        )
         _build_pairs(  # the pairs: pj[poff[s]:poff[s + 1]] for position s
             p,
             act_idx,
@@ -828,55 +909,65 @@ def advance(
             # A particle's pairs are contiguous and its partners come later in the order, so
             # all of their terms reach it before its own pairs start: its own sums are kept in
             # registers (the same additions in the same order as one pair at a time).
-            for i in range(n_act):
-                rho_i = rho_acc[i]
-                gxi = g_acc[i, 0]
-                gyi = g_acc[i, 1]
-                gzi = g_acc[i, 2]
-                g2i = g2_acc[i]
-                pix = ps[i, 0]
-                piy = ps[i, 1]
-                piz = ps[i, 2]
-                for q in range(poff[i], poff[i + 1]):
-                    j = pj[q]
-                    dx = pix - ps[j, 0]
-                    dy = piy - ps[j, 1]
-                    dz = piz - ps[j, 2]
-                    r2 = dx * dx + dy * dy + dz * dz
-                    wx = 0.0
-                    wy = 0.0
-                    wz = 0.0
-                    sc = 0.0
-                    if r2 < h2:
-                        wpoly = poly6 * (h2 - r2) ** 3
-                        rho_i += wpoly
-                        rho_acc[j] += wpoly
-                        if r2 >= 1e-24:
-                            r = math.sqrt(r2)
-                            w = spiky * (h - r) ** 2 / r / rho0
-                            wx = w * dx
-                            wy = w * dy
-                            wz = w * dz
-                            gxi += wx
-                            gyi += wy
-                            gzi += wz
-                            _give(g_acc, j, wx, wy, wz)
-                            g2 = w * w * r2
-                            g2i += g2
-                            g2_acc[j] += g2
-                            # Artificial pressure (Macklin & Mueller's s_corr) keeps neighbours
-                            # from clumping where the constraint pulls.
-                            wr = (h2 - r2) ** 3 * inv_wq
-                            sc = -scorr_k * wr * wr * wr * wr
-                    pterm[q, 0] = sc
-                    pterm[q, 1] = wx
-                    pterm[q, 2] = wy
-                    pterm[q, 3] = wz
-                rho_acc[i] = rho_i
-                g_acc[i, 0] = gxi
-                g_acc[i, 1] = gyi
-                g_acc[i, 2] = gzi
-                g2_acc[i] = g2i
+            # The pairs' kernel terms, a block of particles at a time: first each pair's
+            # separation gathered, then the terms of the block computed in one loop that the
+            # compiler vectorises (see _pair_terms), then summed pair by pair as before.
+            i0 = 0
+            while i0 < n_act:
+                i1 = i0 + 1
+                while i1 < n_act and poff[i1 + 1] - poff[i0] <= _PAIR_BLOCK:
+                    i1 += 1
+                q0 = poff[i0]
+                for i in range(i0, i1):
+                    pix = ps[i, 0]
+                    piy = ps[i, 1]
+                    piz = ps[i, 2]
+                    for q in range(poff[i], poff[i + 1]):
+                        j = pj[q]
+                        k = q - q0
+                        dx = pix - ps[j, 0]
+                        dy = piy - ps[j, 1]
+                        dz = piz - ps[j, 2]
+                        blk[0, k] = dx
+                        blk[1, k] = dy
+                        blk[2, k] = dz
+                        blk[3, k] = dx * dx + dy * dy + dz * dz
+                _pair_terms(blk, poff[i1] - q0, h, h2, poly6, spiky, rho0, inv_wq, scorr_k)
+                for i in range(i0, i1):
+                    rho_i = rho_acc[i]
+                    gxi = g_acc[i, 0]
+                    gyi = g_acc[i, 1]
+                    gzi = g_acc[i, 2]
+                    g2i = g2_acc[i]
+                    for q in range(poff[i], poff[i + 1]):
+                        j = pj[q]
+                        k = q - q0
+                        r2 = blk[3, k]
+                        if r2 < h2:
+                            wpoly = blk[4, k]
+                            rho_i += wpoly
+                            rho_acc[j] += wpoly
+                            if r2 >= 1e-24:
+                                wx = blk[6, k]
+                                wy = blk[7, k]
+                                wz = blk[8, k]
+                                gxi += wx
+                                gyi += wy
+                                gzi += wz
+                                _give(g_acc, j, wx, wy, wz)
+                                g2 = blk[5, k]
+                                g2i += g2
+                                g2_acc[j] += g2
+                        pterm[q, 0] = blk[9, k]
+                        pterm[q, 1] = blk[6, k]
+                        pterm[q, 2] = blk[7, k]
+                        pterm[q, 3] = blk[8, k]
+                    rho_acc[i] = rho_i
+                    g_acc[i, 0] = gxi
+                    g_acc[i, 1] = gyi
+                    g_acc[i, 2] = gzi
+                    g2_acc[i] = g2i
+                i0 = i1
             for i in range(n_act):
                 rho = rho_acc[i]
                 gx = g_acc[i, 0]
@@ -926,17 +1017,9 @@ def advance(
                 ps[i, 0] += omega * dp[i, 0]
                 ps[i, 1] += omega * dp[i, 1]
                 ps[i, 2] += omega * dp[i, 2]
-                skip = 0
-                if fars[i]:
-                    ex = ps[i, 0] - p0s[i, 0]
-                    ey = ps[i, 1] - p0s[i, 1]
-                    ez = ps[i, 2] - p0s[i, 2]
-                    if ex * ex + ey * ey + ez * ez < far_margin2:
-                        skip = fars[i]
-                if skip == 3:
-                    _collide_table(ps, i, rp, wall_s)
-                else:
-                    _collide_all(ps, i, sides, pose1, rp, geo, wall_s, tmp, skip, probe)
+            _collide_solver(
+                ps, n_act, sides, pose1, rp, geo, wall_s, tmp, fars, p0s, far_margin2, probe
+            )
         # Velocity from positions.
         inv_dt = 1.0 / dt
         for i in range(n_act):
