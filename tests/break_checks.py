@@ -258,7 +258,7 @@ BREAKS = [
         "pour_gym/liquid/pbf_kernels.py",
         "        ok = (r2 < h2) & (r2 >= 1e-24)",
         "        ok = r2 >= 1e-24",
-        "tests/test_liquid.py",
+        "tests/test_liquid.py -k pair_terms",
     ),
     (
         "the iterations' wall-test skip changes nothing",

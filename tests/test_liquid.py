@@ -250,6 +250,46 @@ def test_solver_pairs_are_every_close_pair_once_on_both_cell_lists():
     world.close()
 
 
+def test_pair_terms_of_a_block_are_each_pairs_own_and_none_out_of_reach():
+    """The solver's kernel terms computed a block at a time (vectorised, every pair evaluated and
+    the unused dropped) equal each pair's terms computed alone, to the bit; a pair out of the
+    kernel's reach or coincident gives none."""
+    import math
+
+    from pour_gym.liquid import pbf_kernels as K
+
+    rng = np.random.default_rng(0)
+    h, rho0, scorr_k = 0.005, 1.3e7, 1e-3
+    h2 = h * h
+    poly6 = 315.0 / (64.0 * math.pi * h**9)
+    spiky = -45.0 / (math.pi * h**6)
+    inv_wq = 1.0 / (h2 - (0.2 * h) ** 2) ** 3
+    n = 301  # not a multiple of the vector width: the loop's tail too
+    d = rng.uniform(-1.2 * h, 1.2 * h, (n, 3))
+    d[::7] = 0.0  # coincident pairs
+    blk = np.zeros((10, n + 7))
+    blk[0:3, :n] = d.T
+    blk[3, :n] = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2]
+    K._pair_terms(blk, n, h, h2, poly6, spiky, rho0, inv_wq, scorr_k)
+    near = far = 0
+    for k in range(n):
+        r2 = blk[3, k]
+        if r2 < h2 and r2 >= 1e-24:
+            near += 1
+            u = h2 - r2
+            u3 = u * u * u
+            r = math.sqrt(r2)
+            w = spiky * ((h - r) * (h - r)) / r / rho0
+            wr = u3 * inv_wq
+            want = (poly6 * u3, w * w * r2, w * d[k, 0], w * d[k, 1], w * d[k, 2])
+            want += (-scorr_k * wr * wr * wr * wr,)
+            assert tuple(blk[4:10, k]) == want, k
+        else:
+            far += 1
+            assert np.all(blk[6:10, k] == 0.0), k
+    assert near > 50 and far > 50
+
+
 def test_wall_test_skip_changes_nothing():
     """Particles out of the walls' reach skip the iterations' wall tests: the pour is the same
     to the bit as with every test run (wall_skip_margin=0)."""
