@@ -426,6 +426,13 @@ BREAKS = [
         "        self._phi = 1.0",
         "tests/test_flow.py -k rising_tilt",
     ),
+    (
+        "the bottle's pixel box holds every pixel whose ray can meet it",
+        "pour_gym/sensing/raycast.py",
+        "        bz = bound[2] if c & 4 else bound[1]",
+        "        bz = bound[2]",
+        "tests/test_sensing.py -k pixel_box",
+    ),
 ]
 
 

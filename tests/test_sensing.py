@@ -471,3 +471,48 @@ def test_device_model_kept_per_window_is_the_one_redone(monkeypatch):
         assert term and abs(info["true_height_mm"] - 40.0) < 5.0  # a whole pour
         env.close()
     assert sum(kept) > 300
+
+
+def test_bottle_cast_in_its_pixel_box_is_the_whole_windows_cast():
+    """The per-step cast tries the bottle only on the pixels of its bounding box's projection
+    (``raycast.box_pixels``): over bottle poses all around the cup, in the crop, at its edges,
+    out of it and behind the camera, that gives the same depths and body ids as casting every
+    pixel."""
+    from pour_gym.sensing import raycast
+    from pour_gym.sensing.camera import _TINY_SAMPLE
+    from pour_gym.world.transforms import Pose
+    from pour_gym.world.world import WorldConfig
+
+    world = PourWorld("water", "small_opening", "blue", WorldConfig(liquid_model="flow"))
+    world.reset(400.0, 0.0)
+    s = RGBDSensor(world.scene, world.liquid_props)
+    cfg, win = s.config, s.crop
+    rays = s._rays_of(win, *_TINY_SAMPLE)
+    rng = np.random.default_rng(0)
+    cup = world.scene.cup_pose.position
+    hit = partial = empty = 0
+    for k in range(300):
+        q, r = np.linalg.qr(rng.normal(size=(3, 3)))
+        rot = q * np.sign(np.diag(r))
+        rot[:, 2] *= np.linalg.det(rot)  # a rotation, not a reflection
+        # Around the cup, and every tenth pose around the camera (partly behind it).
+        centre = cup if k % 10 else s.C
+        pose = Pose(centre + rng.uniform(-0.25, 0.25, 3), rot)
+        args = (s.C, rays, s._segs[1:], s._nseg[1:], pose.rotation[None], pose.position[None])
+        args += (s._bound[1:], 2)
+        z0, body0 = np.full((win.height, win.width), np.inf), np.full(rays.shape[:2], -1)
+        z_all, body_all, z_box, body_box = z0.copy(), body0.copy(), z0.copy(), body0.copy()
+        raycast.cast_bodies(*args, z_all, body_all, (0, win.height), (0, win.width))
+        rows, cols = raycast.box_pixels(
+            s.C, s.R, cfg.focal_px, cfg.cx, cfg.cy, *_TINY_SAMPLE, pose.rotation,
+            pose.position, s._bound[1], (win.u0, win.v0, win.width, win.height),
+        )  # fmt: skip
+        raycast.cast_bodies(*args, z_box, body_box, rows, cols)
+        assert np.array_equal(z_all, z_box) and np.array_equal(body_all, body_box)
+        seen = bool((body_all == 2).any())
+        size = (rows[1] - rows[0]) * (cols[1] - cols[0])
+        hit += seen
+        partial += seen and size < win.height * win.width
+        empty += size == 0
+    world.close()
+    assert hit > 40 and partial > 40 and empty > 100

@@ -439,7 +439,9 @@ class RGBDSensor(NumpyReference):
         else:
             disp, nz = liquid_kernels.refraction_trace(
                 self.C,
-                rays[on],
+                rays,
+                on,
+                n_on,
                 zs,
                 self.liquid.refractive_index,
                 cp.position,
@@ -490,11 +492,28 @@ class RGBDSensor(NumpyReference):
                 1,
                 z0,
                 body0,
+                (0, win.height),
+                (0, win.width),
             )
             normal0, rgb0 = self._shaded(z0, body0, rays)
             static = self._static[win] = (z0, body0, normal0, rgb0)
         z0, body0, normal0, rgb0 = static
         bp = self.scene.bottle_pose()
+        cfg = self.config
+        rows, cols = raycast.box_pixels(
+            self.C,
+            self.R,
+            cfg.focal_px,
+            cfg.cx,
+            cfg.cy,
+            *_TINY_SAMPLE,
+            bp.rotation,
+            bp.position,
+            self._bound[1],
+            (win.u0, win.v0, win.width, win.height),
+        )
+        if rows[0] == rows[1] or cols[0] == cols[1]:  # the bottle is not in the window
+            return rgb0.copy(), z0.copy(), normal0.copy()
         z, body = z0.copy(), body0.copy()
         raycast.cast_bodies(
             self.C,
@@ -507,8 +526,10 @@ class RGBDSensor(NumpyReference):
             2,
             z,
             body,
+            rows,
+            cols,
         )
-        if np.array_equal(body, body0):  # the bottle is not in the window
+        if np.array_equal(body, body0):  # nor the bottle itself
             return rgb0.copy(), z, normal0.copy()
         normal, rgb = self._shaded(z, body, rays)
         return rgb, z, normal

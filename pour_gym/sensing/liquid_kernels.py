@@ -4,8 +4,9 @@ surface, and the refraction trace of a transparent liquid.
 They are the per-pixel loops of the numpy reference in :class:`~pour_gym.sensing.camera.RGBDSensor`
 (used with ``CameraConfig(renderer="tinyrenderer")``), same formulas in the same order, so the
 two paths give the same frames (``tests/test_sensing.py`` holds them together). Speed tricks
-live only here: numba, one pass per pixel, the bisection and Newton loops per ray instead of
-over arrays.
+live only here: numba, one pass per pixel, the wall search per ray instead of over arrays,
+and the refraction trace's Newton solve in a loop of its own with no branch, which the compiler
+runs four rays at a time (the same operations per ray, so the same results).
 """
 
 from __future__ import annotations
@@ -161,13 +162,14 @@ def wall_hit(ax, ay, az, tx, ty, tz, s_end, prof_z, prof_r):
 
 @njit(cache=True)
 def refraction_trace(
-    C, rays, zs, n_l, cup_pos, floor, bottom_radius, prof_z, prof_r, projector, R, focal
+    C, rays, on, m, zs, n_l, cup_pos, floor, bottom_radius, prof_z, prof_r, projector, R, focal
 ):
     """Disparity (px) the device measures for camera rays entering a transparent liquid, and the
     normal of the surface each refracted ray reaches (see ``RGBDSensor._trace_transparent``).
 
     Args:
-        C: (3,) camera centre, world, m. rays: (M, 3) camera rays that meet the surface.
+        C: (3,) camera centre, world, m. rays: (H, W, 3) pixel rays. on: (H, W) bool, the
+            pixels whose rays meet the surface (traced in raster order); m: how many.
         zs: World height of the liquid surface, m. n_l: Refractive index of the liquid.
         cup_pos: (3,) cup origin, world, m (the cup stands upright). floor: World height of the
             cup's inner floor, m. bottom_radius: Inner radius at the floor, m.
@@ -178,14 +180,25 @@ def refraction_trace(
     Returns:
         disp: (M,) disparities, px. nrm: (M, 3) unit normals of the floor or wall hit.
     """
-    m = rays.shape[0]
+    # The rays that meet the surface gathered first, in raster order: the trace's loop over
+    # one compact array ran ~1.3x faster than the same loop inside the pixel loop.
+    sel = np.empty((m, 3))
+    k = 0
+    for i in range(on.shape[0]):
+        for j in range(on.shape[1]):
+            if on[i, j]:
+                sel[k, 0], sel[k, 1], sel[k, 2] = rays[i, j, 0], rays[i, j, 1], rays[i, j, 2]
+                k += 1
     disp = np.empty(m)
     nrm = np.empty((m, 3))
     eta = 1.0 / n_l
     H1 = projector[2] - zs
+    # Per ray: where it ends (floor or wall) and its camera-frame slope; the Fermat solve of
+    # every ray then runs in a second loop with no branch, which the compiler vectorises.
+    hit = np.empty((4, m))  # the end point (3) and the ray's x / z in the camera frame
     for k in range(m):
-        ln = math.sqrt(rays[k, 0] ** 2 + rays[k, 1] ** 2 + rays[k, 2] ** 2)
-        dx, dy, dz = rays[k, 0] / ln, rays[k, 1] / ln, rays[k, 2] / ln
+        ln = math.sqrt(sel[k, 0] ** 2 + sel[k, 1] ** 2 + sel[k, 2] ** 2)
+        dx, dy, dz = sel[k, 0] / ln, sel[k, 1] / ln, sel[k, 2] / ln
         t = (zs - C[2]) / dz
         sx, sy, sz = C[0] + t * dx, C[1] + t * dy, C[2] + t * dz
         # Snell at the horizontal surface, normal +z.
@@ -207,14 +220,42 @@ def refraction_trace(
             lr = math.sqrt(rx * rx + ry * ry)
             nx, ny, nz = -rx / lr, -ry / lr, 0.0
         nrm[k, 0], nrm[k, 1], nrm[k, 2] = nx, ny, nz
-        # Projector ray to P through the surface (Fermat): in the vertical plane through the
-        # projector and P, find the crossing x with x / |(x, H1)| = n (D - x) / |(D - x, H2)|;
-        # g(x) = sin(a) - n sin(b) rises monotonically: Newton from the straight-line crossing.
+        hit[0, k], hit[1, k], hit[2, k] = px, py, pz
+        hit[3, k] = (dx * R[0, 0] + dy * R[1, 0] + dz * R[2, 0]) / (
+            dx * R[0, 2] + dy * R[1, 2] + dz * R[2, 2]
+        )
+    _fermat(hit, zs, n_l, H1, projector, R, focal, disp)
+    return disp, nrm
+
+
+@njit(cache=True, error_model="numpy")
+def _fermat(hit, zs, n_l, H1, projector, R, focal, disp):
+    """The disparity of each traced ray (out: ``disp``, px): the projector's ray to the ray's
+    end point through the surface, found by Fermat's principle, seen in the camera.
+
+    A loop with no branch (``min``/``max`` are selects), and the numpy error model, so the
+    compiler runs four rays per AVX2 instruction; its divisors are never zero (``r1``,
+    ``r2`` > 0, ``dg`` > 0, the camera-frame depth of a projector ray > 0), so the results are
+    those of the same formulas computed one ray at a time.
+
+    Args:
+        hit: (4, M) from :func:`refraction_trace`: the end point (world, m) and the camera ray's
+            x / z in the camera frame.
+        zs, n_l, projector, R, focal: As :func:`refraction_trace`. H1: projector height above
+            the surface, m.
+    """
+    h1sq = H1 * H1
+    zq = zs - projector[2]
+    for k in range(hit.shape[1]):
+        px, py, pz = hit[0, k], hit[1, k], hit[2, k]
+        # In the vertical plane through the projector and P, find the crossing x with
+        # x / |(x, H1)| = n (D - x) / |(D - x, H2)|; g(x) = sin(a) - n sin(b) rises
+        # monotonically: Newton from the straight-line crossing.
         H2s = max(max(zs - pz, 0.0), 1e-9)
         hx, hy = px - projector[0], py - projector[1]
         D = math.sqrt(hx * hx + hy * hy)
         x = D * H1 / (H1 + H2s)
-        h1sq, h2sq = H1 * H1, H2s * H2s
+        h2sq = H2s * H2s
         for _ in range(6):
             # sqrt and products, not hypot and pow: the arguments are far from overflow.
             r1 = math.sqrt(x * x + h1sq)
@@ -223,15 +264,11 @@ def refraction_trace(
             dg = h1sq / (r1 * r1 * r1) + n_l * h2sq / (r2 * r2 * r2)
             x = min(max(x - g / dg, 0.0), D)
         f = x / max(D, 1e-12)
-        qx, qy, qz = f * hx, f * hy, zs - projector[2]  # projector -> surface crossing
-        xc = (dx * R[0, 0] + dy * R[1, 0] + dz * R[2, 0]) / (
-            dx * R[0, 2] + dy * R[1, 2] + dz * R[2, 2]
-        )
+        qx, qy, qz = f * hx, f * hy, zq  # projector -> surface crossing
         xp = (qx * R[0, 0] + qy * R[1, 0] + qz * R[2, 0]) / (
             qx * R[0, 2] + qy * R[1, 2] + qz * R[2, 2]
         )
-        disp[k] = focal * (xc - xp)
-    return disp, nrm
+        disp[k] = focal * (hit[3, k] - xp)
 
 
 @njit(cache=True)

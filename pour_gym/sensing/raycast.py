@@ -9,8 +9,11 @@ parameter vanishes (a cone, or a plane for a horizontal segment), so a crop is c
 of the time TinyRenderer needs to raster the meshes; ``tests/test_sensing.py`` holds the two to
 the same depths and invalid masks.
 
-Speed tricks live only here: numba, one pass per pixel, bounding-cylinder culling per body, and
-the device model's per-pixel work fused into one loop. The random numbers come from the caller
+Speed tricks live only here: numba, one pass per pixel, bounding-cylinder culling per body (a
+moving body cast only on the pixels of its bounding box's projection, :func:`box_pixels`; the
+body's transform and its segments' constants computed once per body, not per pixel), and the
+device model's per-pixel work fused into one loop (the lateral jitter without branches: it is
+random, so a branch on it is mispredicted half the time). The random numbers come from the caller
 (the env's ``np_random``), so the noise draws are the same as the numpy path's.
 """
 
@@ -26,34 +29,50 @@ _TWO_M32 = 2.0**-32
 
 
 @njit(cache=True)
-def _hit_revolved(ox, oy, oz, dx, dy, dz, segs, nseg, t_best):
-    """Nearest ray parameter > 0 (below ``t_best``) on a revolved (rho, z) polygon, body frame.
+def _segment_table(segs, nseg):
+    """Per segment of a revolved (rho, z) polygon, what :func:`_hit_revolved` needs of it that
+    does not depend on the ray: horizontal (1.0) or not, then for a horizontal one its height
+    and radius range, for a cone rho = a + k z its k, a and height range."""
+    tab = np.empty((nseg, 5))
+    for s in range(nseg):
+        r0, z0, r1, z1 = segs[s, 0], segs[s, 1], segs[s, 2], segs[s, 3]
+        if abs(z1 - z0) < 1e-12:
+            tab[s, 0], tab[s, 1], tab[s, 2], tab[s, 3] = 1.0, z0, min(r0, r1), max(r0, r1)
+        else:
+            k = (r1 - r0) / (z1 - z0)
+            tab[s, 0], tab[s, 1], tab[s, 2] = 0.0, k, r0 - k * z0
+            tab[s, 3], tab[s, 4] = min(z0, z1), max(z0, z1)
+    return tab
+
+
+@njit(cache=True)
+def _hit_revolved(ox, oy, oz, dx, dy, dz, tab, t_best):
+    """Nearest ray parameter > 0 (below ``t_best``) on a revolved (rho, z) polygon, body frame,
+    given as its :func:`_segment_table`.
 
     Returns (t, index of the segment hit or -1).
     """
     best, which = t_best, -1
-    for s in range(nseg):
-        r0, z0, r1, z1 = segs[s, 0], segs[s, 1], segs[s, 2], segs[s, 3]
-        if abs(z1 - z0) < 1e-12:
+    for s in range(tab.shape[0]):
+        if tab[s, 0] == 1.0:
             # A horizontal annulus (floor, rim, bottom) at height z0.
             if abs(dz) < 1e-12:
                 continue
-            t = (z0 - oz) / dz
+            t = (tab[s, 1] - oz) / dz
             if t <= 1e-6 or t >= best:
                 continue
             px, py = ox + t * dx, oy + t * dy
             rho = math.sqrt(px * px + py * py)
-            if min(r0, r1) - 1e-9 <= rho <= max(r0, r1) + 1e-9:
+            if tab[s, 2] - 1e-9 <= rho <= tab[s, 3] + 1e-9:
                 best, which = t, s
             continue
         # A cone rho = a + k z between z0 and z1: (ox + t dx)^2 + (oy + t dy)^2 = (a + k z)^2.
-        k = (r1 - r0) / (z1 - z0)
-        a = r0 - k * z0
+        k, a = tab[s, 1], tab[s, 2]
         m = a + k * oz
         qa = dx * dx + dy * dy - k * k * dz * dz
         qb = 2.0 * (ox * dx + oy * dy - k * dz * m)
         qc = ox * ox + oy * oy - m * m
-        zlo, zhi = min(z0, z1), max(z0, z1)
+        zlo, zhi = tab[s, 3], tab[s, 4]
         if abs(qa) < 1e-14:
             if abs(qb) < 1e-14:
                 continue
@@ -101,7 +120,7 @@ def cast_table(C, rays, table_lo, table_hi, out_z, out_body):
 
 
 @njit(cache=True)
-def cast_bodies(C, rays, segs, nseg, rot, pos, bound, first_id, z, body):
+def cast_bodies(C, rays, segs, nseg, rot, pos, bound, first_id, z, body, rows, cols):
     """Cast every pixel's ray at revolved bodies over what is already in ``z``: a body's hit
     replaces a pixel only when it is nearer (so casting the table, then the cup, then the
     bottle gives the same frame as casting all at once).
@@ -114,42 +133,89 @@ def cast_bodies(C, rays, segs, nseg, rot, pos, bound, first_id, z, body):
         first_id: Body id of the first body (the others follow).
         z: (H, W) depth along the optical axis, m, updated in place.
         body: (H, W) body id per pixel, updated in place.
+        rows, cols: (start, stop) of the pixels cast (the others are left as they are): the
+            whole frame, or :func:`box_pixels` of the bodies.
     """
-    h, w = z.shape
-    nb = segs.shape[0]
-    for i in range(h):
-        for j in range(w):
-            dxw, dyw, dzw = rays[i, j, 0], rays[i, j, 1], rays[i, j, 2]
-            best = z[i, j]
-            hit = body[i, j]
-            for b in range(nb):
-                R = rot[b]
-                # Ray in the body frame: o = R^T (C - pos), d = R^T ray.
-                ex, ey, ez = C[0] - pos[b, 0], C[1] - pos[b, 1], C[2] - pos[b, 2]
-                ox = R[0, 0] * ex + R[1, 0] * ey + R[2, 0] * ez
-                oy = R[0, 1] * ex + R[1, 1] * ey + R[2, 1] * ez
-                oz = R[0, 2] * ex + R[1, 2] * ey + R[2, 2] * ez
-                dx = R[0, 0] * dxw + R[1, 0] * dyw + R[2, 0] * dzw
-                dy = R[0, 1] * dxw + R[1, 1] * dyw + R[2, 1] * dzw
-                dz = R[0, 2] * dxw + R[1, 2] * dyw + R[2, 2] * dzw
+    # Body by body (each pixel still meets the bodies in order, so the same frame), the ray
+    # origin in the body frame and the rotation read once per body.
+    for b in range(segs.shape[0]):
+        R = rot[b]
+        r00, r01, r02 = R[0, 0], R[0, 1], R[0, 2]
+        r10, r11, r12 = R[1, 0], R[1, 1], R[1, 2]
+        r20, r21, r22 = R[2, 0], R[2, 1], R[2, 2]
+        # Ray in the body frame: o = R^T (C - pos), d = R^T ray.
+        ex, ey, ez = C[0] - pos[b, 0], C[1] - pos[b, 1], C[2] - pos[b, 2]
+        ox = r00 * ex + r10 * ey + r20 * ez
+        oy = r01 * ex + r11 * ey + r21 * ez
+        oz = r02 * ex + r12 * ey + r22 * ez
+        rad2, zlo, zhi = bound[b, 0] * bound[b, 0], bound[b, 1], bound[b, 2]
+        oo = ox * ox + oy * oy - rad2
+        tab, idb = _segment_table(segs[b], nseg[b]), first_id + b
+        for i in range(rows[0], rows[1]):
+            for j in range(cols[0], cols[1]):
+                dxw, dyw, dzw = rays[i, j, 0], rays[i, j, 1], rays[i, j, 2]
+                dx = r00 * dxw + r10 * dyw + r20 * dzw
+                dy = r01 * dxw + r11 * dyw + r21 * dzw
+                dz = r02 * dxw + r12 * dyw + r22 * dzw
                 # Cull on the bounding cylinder: skip bodies whose cylinder the ray misses, or
                 # crosses wholly above or below the body.
                 qa = dx * dx + dy * dy
                 if qa > 1e-14:
                     qb = ox * dx + oy * dy
-                    disc = qb * qb - qa * (ox * ox + oy * oy - bound[b, 0] * bound[b, 0])
+                    disc = qb * qb - qa * oo
                     if disc < 0.0:
                         continue
                     sq = math.sqrt(disc)
                     za, zb = oz + dz * (-qb - sq) / qa, oz + dz * (-qb + sq) / qa
-                    if max(za, zb) < bound[b, 1] or min(za, zb) > bound[b, 2]:
+                    if max(za, zb) < zlo or min(za, zb) > zhi:
                         continue
-                t, s = _hit_revolved(ox, oy, oz, dx, dy, dz, segs[b], nseg[b], best)
+                t, s = _hit_revolved(ox, oy, oz, dx, dy, dz, tab, z[i, j])
                 if s < 0:
                     continue
-                best, hit = t, first_id + b
-            z[i, j] = best
-            body[i, j] = hit
+                z[i, j] = t
+                body[i, j] = idb
+
+
+@njit(cache=True)
+def box_pixels(C, R, focal, cx, cy, du, dv, rot, pos, bound, win):
+    """The pixels whose rays can meet a revolved body: those whose sample point lies in the
+    bounding box of the projections of its bounding cylinder's box, one pixel more to each side
+    (a ray that meets the body meets that box, and the box projects into the hull of its
+    corners when all of them lie in front of the camera; otherwise the whole window).
+
+    Args:
+        C: (3,) camera centre, world, m. R: (3, 3) camera-to-world rotation. focal: px.
+        cx, cy: principal point, px. du, dv: the rays' sample offset from the pixel centres, px.
+        rot, pos: the body's pose (body-to-world rotation (3, 3), origin (3,)).
+        bound: (3,) its bounding cylinder: radius, z min, z max (body frame), m.
+        win: (u0, v0, width, height) of the frame, full-frame px.
+
+    Returns:
+        (rows, cols): each (start, stop), clipped to the frame; empty when it misses the frame.
+    """
+    u0, v0, w, h = win[0], win[1], win[2], win[3]
+    umin, umax, vmin, vmax = np.inf, -np.inf, np.inf, -np.inf
+    for c in range(8):
+        bx = bound[0] if c & 1 else -bound[0]
+        by = bound[0] if c & 2 else -bound[0]
+        bz = bound[2] if c & 4 else bound[1]
+        ex = rot[0, 0] * bx + rot[0, 1] * by + rot[0, 2] * bz + pos[0] - C[0]
+        ey = rot[1, 0] * bx + rot[1, 1] * by + rot[1, 2] * bz + pos[1] - C[1]
+        ez = rot[2, 0] * bx + rot[2, 1] * by + rot[2, 2] * bz + pos[2] - C[2]
+        xc = R[0, 0] * ex + R[1, 0] * ey + R[2, 0] * ez
+        yc = R[0, 1] * ex + R[1, 1] * ey + R[2, 1] * ez
+        zc = R[0, 2] * ex + R[1, 2] * ey + R[2, 2] * ez
+        if zc < 1e-3:
+            return (0, h), (0, w)
+        u, v = xc * focal / zc + cx, yc * focal / zc + cy
+        umin, umax = min(umin, u), max(umax, u)
+        vmin, vmax = min(vmin, v), max(vmax, v)
+    # Pixel j samples u0 + j + du: j from umin - u0 - du to umax - u0 - du.
+    j0 = max(int(math.floor(umin - u0 - du)) - 1, 0)
+    j1 = min(int(math.ceil(umax - u0 - du)) + 2, w)
+    i0 = max(int(math.floor(vmin - v0 - dv)) - 1, 0)
+    i1 = min(int(math.ceil(vmax - v0 - dv)) + 2, h)
+    return (i0, max(i1, i0)), (j0, max(j1, j0))
 
 
 @njit(cache=True)
@@ -392,19 +458,14 @@ def device_report(
             if noise:
                 # Lateral noise: the pixel reports a neighbour's (noisy) measurement.
                 # 32 random bits per axis: below p one pixel back, above 1 - p one forward
-                # (within the frame; a forward column may be a shadowing one).
+                # (within the frame; a forward column may be a shadowing one). p < 1/2, so at
+                # most one of the two moves applies; added as 0/1, not branched on.
                 p = jump[i, j]
                 bits = bits_uv[i, j]
                 uu = (bits & np.uint64(0xFFFFFFFF)) * _TWO_M32
                 uv = (bits >> np.uint64(32)) * _TWO_M32
-                if uu < p:
-                    jj = j - one if j > 0 else j
-                elif uu >= 1.0 - p:
-                    jj = j + one if j < wm1 else j
-                if uv < p:
-                    ii = i - one if i > 0 else i
-                elif uv >= 1.0 - p:
-                    ii = i + one if i < hm1 else i
+                jj = j + np.uint64((uu >= 1.0 - p) & (j < wm1)) - np.uint64((uu < p) & (j > 0))
+                ii = i + np.uint64((uv >= 1.0 - p) & (i < hm1)) - np.uint64((uv < p) & (i > 0))
             d = disp[ii, jj]
             if noise:
                 # The draws cover the reported columns only: a sample moved into a shadowing
