@@ -53,6 +53,7 @@ def surface_pixels(C, rays, z, zs, cup_rot, cup_pos, r_in, out_on, opaque, color
     """
     h, w = z.shape
     n = 0
+    r_lo, r_hi = r_in * r_in * (1.0 - 1e-9), r_in * r_in * (1.0 + 1e-9)
     for i in range(h):
         for j in range(w):
             t = (zs - C[2]) / rays[i, j, 2]
@@ -61,7 +62,16 @@ def surface_pixels(C, rays, z, zs, cup_rot, cup_pos, r_in, out_on, opaque, color
             ez = C[2] + t * rays[i, j, 2] - cup_pos[2]
             lx = ex * cup_rot[0, 0] + ey * cup_rot[1, 0] + ez * cup_rot[2, 0]
             ly = ex * cup_rot[0, 1] + ey * cup_rot[1, 1] + ez * cup_rot[2, 1]
-            on = t > 0.0 and t < z[i, j] - 1e-4 and math.hypot(lx, ly) < r_in
+            # hypot (a library call) only where the squared radius is within 1e-9 of the
+            # cup's: elsewhere it decides the same, hypot being within an ulp of sqrt(q).
+            q = lx * lx + ly * ly
+            if q < r_lo:
+                inside = True
+            elif q > r_hi:
+                inside = False
+            else:
+                inside = math.hypot(lx, ly) < r_in
+            on = t > 0.0 and t < z[i, j] - 1e-4 and inside
             out_on[i, j] = on
             n += on
             if on and opaque:

@@ -33,8 +33,10 @@ def liquid_region(depth, u0, v0, cx, cy, focal, normal, offset, center, e1, e2, 
     """
     h, w = depth.shape
     k = 0
-    sh = 0.0
-    sp = np.zeros(3)
+    sh = sx = sy = sz = 0.0
+    # hypot (a library call) only where the squared distance is within 1e-9 of r_max's:
+    # elsewhere it decides the same, hypot being within an ulp of the square root.
+    r_lo, r_hi = r_max * r_max * (1.0 - 1e-9), r_max * r_max * (1.0 + 1e-9)
     for i in range(h):
         for j in range(w):
             z = np.float64(depth[i, j])
@@ -46,18 +48,17 @@ def liquid_region(depth, u0, v0, cx, cy, focal, normal, offset, center, e1, e2, 
             if not (hh < h_max and hh > -0.01):
                 continue
             rx, ry, rz = x - center[0], y - center[1], z - center[2]
-            if (
-                math.hypot(
-                    rx * e1[0] + ry * e1[1] + rz * e1[2], rx * e2[0] + ry * e2[1] + rz * e2[2]
-                )
-                >= r_max
-            ):
+            a = rx * e1[0] + ry * e1[1] + rz * e1[2]
+            b = rx * e2[0] + ry * e2[1] + rz * e2[2]
+            q = a * a + b * b
+            if q > r_hi or (q >= r_lo and math.hypot(a, b) >= r_max):
                 continue
             k += 1
             sh += hh
-            sp[0] += x
-            sp[1] += y
-            sp[2] += z
+            sx += x
+            sy += y
+            sz += z
+    sp = np.array([sx, sy, sz])
     if k:
         sh /= k
         sp /= k
