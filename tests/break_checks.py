@@ -433,6 +433,20 @@ BREAKS = [
         "        bz = bound[2]",
         "tests/test_sensing.py -k pixel_box",
     ),
+    (
+        "the volumes kept per state are forgotten when the state changes",
+        "pour_gym/liquid/base.py",
+        "        self._volumes_now = None",
+        "        pass",
+        "tests/test_liquid.py -k kept_per_step",
+    ),
+    (
+        "the cup's height kept is that of the volume asked",
+        "pour_gym/liquid/base.py",
+        "        if cup_ml != self._height_of[0]:",
+        "        if self._height_of[0] < 0.0:",
+        "tests/test_liquid.py -k kept_per_step",
+    ),
 ]
 
 

@@ -300,3 +300,28 @@ def test_wall_test_skip_changes_nothing():
         world.close()
     assert np.array_equal(runs[0][0], runs[1][0])
     assert runs[0][1] == runs[1][1] and runs[0][1].cup_ml > 0
+
+
+@pytest.mark.parametrize("model", ["flow", "particles"])
+def test_volumes_and_height_kept_per_step_follow_every_step_and_reset(model):
+    """``volumes()`` and the cup's height are computed once per state and kept: read at every
+    step of a pour and after a new reset, they are those of the state then."""
+    from pour_gym.world.world import WorldConfig
+
+    world = PourWorld("water", "wide_opening", "blue", WorldConfig(liquid_model=model))
+    world.reset(450.0, 0.0)
+    liq = world.liquid
+    assert liq.volumes().bottle_ml == pytest.approx(450.0)
+    cup = []
+    for _ in range(40):
+        world.step(world.scene.wrist.max_speed)
+        v = liq.volumes()
+        assert v == liq._volumes()
+        assert liq.true_cup_height_mm() == float(world.cup.height_mm(v.cup_ml))
+        cup.append(v.cup_ml)
+    assert cup[-1] > cup[0] + 20.0  # it poured: every read above saw a new state
+    world.reset(300.0, 20.0)
+    v = liq.volumes()
+    assert v == liq._volumes() and v.bottle_ml == pytest.approx(300.0, abs=1.0)
+    assert liq.true_cup_height_mm() == pytest.approx(20.0, abs=1.0)
+    world.close()

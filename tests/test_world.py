@@ -51,3 +51,26 @@ def test_substep_poses_follow_the_ramp():
         np.testing.assert_allclose(p.position, s.bottle_pose_at(ang).position, atol=1e-12)
         np.testing.assert_allclose(p.rotation, s.bottle_pose_at(ang).rotation, atol=1e-12)
     s.close()
+
+
+def test_a_steps_poses_are_the_bottles_pose_at_each_substeps_angle():
+    """``Scene.bottle_poses_at`` holds the substeps' poses as arrays (``Poses``): item by item,
+    sliced and as the arrays the liquids read, they are ``bottle_pose_at`` of each angle."""
+    from pour_gym.world.transforms import pose_arrays
+
+    s = Scene(get_bottle("small_opening"), get_cup("blue"))
+    angles = np.linspace(0.0, 2.0, 24)
+    poses = s.bottle_poses_at(angles)
+    one = [s.bottle_pose_at(float(a)) for a in angles]
+    assert len(poses) == 24 and len(list(poses)) == 24
+    for p, q in zip(poses, one, strict=True):
+        np.testing.assert_allclose(p.position, q.position, atol=1e-15)
+        np.testing.assert_allclose(p.rotation, q.rotation, atol=1e-15)
+    np.testing.assert_array_equal(poses[-1].position, poses[23].position)
+    tail = poses[20:]
+    assert len(tail) == 4
+    np.testing.assert_array_equal(tail[0].rotation, poses[20].rotation)
+    for rs, ts in (pose_arrays(poses), pose_arrays(one)):
+        np.testing.assert_allclose(rs, np.array([q.rotation for q in one]), atol=1e-15)
+        np.testing.assert_allclose(ts, np.array([q.position for q in one]), atol=1e-15)
+    s.close()

@@ -8,7 +8,7 @@ and what the depth camera sees of it (:class:`LiquidView`).
 
 :class:`LiquidModel` holds the outer code both models share (the fill check, the reset/advance
 guards, ground truth, payload mass, the camera's view); a model implements the ``_reset``,
-``_advance``, ``volumes``, ``positions``, ``regions``, ``cup_surface_mm`` and ``_stream``
+``_advance``, ``_volumes``, ``positions``, ``regions``, ``cup_surface_mm`` and ``_stream``
 methods.
 """
 
@@ -68,6 +68,10 @@ class LiquidModel(ABC):
         self.cup = cup
         self.cup_pose = cup_pose
         self._bottle_pose: Pose | None = None
+        # The volumes and the cup's height, kept until the state changes: a control step reads
+        # them ~6 and ~3 times (world, sensing, reward, info), and each costs ~5-10 us.
+        self._volumes_now: RegionVolumes | None = None
+        self._height_of: tuple[float, float] = (-1.0, 0.0)  # (cup ml, its height mm)
 
     # ------------------------------------------------------------------ lifecycle
     def reset(
@@ -82,7 +86,10 @@ class LiquidModel(ABC):
         """
         vol, pre = check_fill(self.bottle, self.cup, initial_volume_ml, initial_cup_height_mm)
         self._bottle_pose = bottle_pose
-        self._reset(bottle_pose, vol, pre)
+        try:
+            self._reset(bottle_pose, vol, pre)
+        finally:
+            self._changed()
 
     def advance(self, bottle_poses: Sequence[Pose], dt: float) -> None:
         """Advance one substep of ``dt`` s per pose, each the bottle pose at its substep's end."""
@@ -90,8 +97,15 @@ class LiquidModel(ABC):
             return
         if self._bottle_pose is None:
             raise RuntimeError("reset() the liquid before stepping it")
-        self._advance(bottle_poses, dt)
+        try:
+            self._advance(bottle_poses, dt)
+        finally:
+            self._changed()
         self._bottle_pose = bottle_poses[-1]
+
+    def _changed(self) -> None:
+        """Forget what was kept of the state (it changed)."""
+        self._volumes_now = None
 
     @abstractmethod
     def _reset(self, bottle_pose: Pose, volume_ml: float, cup_height_mm: float) -> None:
@@ -102,9 +116,15 @@ class LiquidModel(ABC):
         """Advance the state through the poses."""
 
     # ------------------------------------------------------------------ queries
-    @abstractmethod
     def volumes(self) -> RegionVolumes:
-        """Volumes per region, ml; they sum to the initial total."""
+        """Volumes per region, ml; they sum to the initial total (computed once per state)."""
+        if self._volumes_now is None:
+            self._volumes_now = self._volumes()
+        return self._volumes_now
+
+    @abstractmethod
+    def _volumes(self) -> RegionVolumes:
+        """Volumes per region of the current state, ml."""
 
     @abstractmethod
     def positions(self) -> np.ndarray:
@@ -129,7 +149,13 @@ class LiquidModel(ABC):
 
     def true_cup_height_mm(self) -> float:
         """Ground-truth liquid height in the cup: its volume through the cup's height function."""
-        return float(self.cup.height_mm(self.volumes().cup_ml))
+        return self._cup_height_mm(self.volumes().cup_ml)
+
+    def _cup_height_mm(self, cup_ml: float) -> float:
+        """``cup.height_mm(cup_ml)`` (mm), kept for the last volume asked."""
+        if cup_ml != self._height_of[0]:
+            self._height_of = (cup_ml, float(self.cup.height_mm(cup_ml)))
+        return self._height_of[1]
 
     def bottle_liquid_mass(self) -> float:
         """Mass of the liquid inside the bottle, kg."""
@@ -144,7 +170,7 @@ class LiquidModel(ABC):
         cup_ml = self.volumes().cup_ml
         z = None
         if cup_ml > 0:
-            s = float(self.cup.height_mm(cup_ml)) * 1e-3
+            s = self._cup_height_mm(cup_ml) * 1e-3
             z = float(self.cup_pose.position[2] + self.cup.floor_z + s)
         stream, radius = self._stream()
         return LiquidView(z, stream, radius)

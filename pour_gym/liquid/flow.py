@@ -41,7 +41,7 @@ from pour_gym.liquid import flow_kernels as K
 from pour_gym.liquid.base import LiquidModel, RegionVolumes
 from pour_gym.world.catalog import Liquid
 from pour_gym.world.geometry import Container
-from pour_gym.world.transforms import Pose
+from pour_gym.world.transforms import Pose, pose_arrays
 
 FLOW_FILE = "flow.yml"
 G = 9.81
@@ -270,8 +270,7 @@ class FlowLiquid(LiquidModel):
             P[:n], V[:n], VOL[:n], FATE[:n] = self._p, self._v, self._vol, self._fate
             self._buf = (P, V, VOL, FATE)
         P, V, VOL, FATE = self._buf
-        Rs = np.array([p.rotation for p in bottle_poses])
-        ts = np.array([p.position for p in bottle_poses])
+        Rs, ts = pose_arrays(bottle_poses)
         has_prev = self._lip_prev is not None
         st = np.array([self.bottle_ml, self.cup_ml, self.spilled_ml, self.head, float(has_prev)])
         lip_prev = self._lip_prev.copy() if has_prev else np.zeros(3)
@@ -367,7 +366,7 @@ class FlowLiquid(LiquidModel):
         """(N,) region per parcel in :meth:`positions`: all 1 (in flight)."""
         return np.ones(len(self._vol), np.int8)
 
-    def volumes(self) -> RegionVolumes:
+    def _volumes(self) -> RegionVolumes:
         """Volumes per region, ml; they sum to the initial total (to rounding)."""
         flight = float(self._vol.sum())
         return RegionVolumes(

@@ -17,7 +17,7 @@ from pour_gym.liquid import replay
 from pour_gym.liquid.base import LiquidModel, RegionVolumes
 from pour_gym.world.catalog import CUPS, Liquid
 from pour_gym.world.geometry import Container
-from pour_gym.world.transforms import Pose
+from pour_gym.world.transforms import Pose, pose_arrays
 
 
 @dataclass(frozen=True)
@@ -350,9 +350,7 @@ class ParticleLiquid(LiquidModel):
         k = len(bottle_poses)
         Rs = np.empty((k, 2, 3, 3))
         ts = np.empty((k, 2, 3))
-        for j, bp in enumerate(bottle_poses):
-            Rs[j, 0] = bp.rotation
-            ts[j, 0] = bp.position
+        Rs[:, 0], ts[:, 0] = pose_arrays(bottle_poses)
         Rs[:, 1] = self.cup_pose.rotation
         ts[:, 1] = self.cup_pose.position
         return K.pack_poses(Rs, ts)
@@ -434,7 +432,7 @@ class ParticleLiquid(LiquidModel):
         """(N,) region per particle: 0 bottle, 1 in flight, 2 cup, 3 spilled (a copy)."""
         return self._region.copy()
 
-    def volumes(self) -> RegionVolumes:
+    def _volumes(self) -> RegionVolumes:
         """Volumes per region, ml; they sum to the initial total exactly (counts of equal parts)."""
         counts = np.bincount(self._region, minlength=4)
         v = self.particle_volume_ml

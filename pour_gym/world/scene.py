@@ -17,7 +17,7 @@ import numpy as np
 import pybullet as p
 
 from pour_gym.world.geometry import Container
-from pour_gym.world.transforms import Pose, rot_x
+from pour_gym.world.transforms import Pose, Poses, rot_x
 
 
 @dataclass(frozen=True)
@@ -232,7 +232,7 @@ class Scene:
         return self.bottle_pose_at(self.wrist_angle())
 
     # ------------------------------------------------------------------ stepping
-    def step(self, target_velocity: float, n_substeps: int) -> list[Pose]:
+    def step(self, target_velocity: float, n_substeps: int) -> Poses:
         """Drive the wrist toward ``target_velocity`` (rad/s) for ``n_substeps`` substeps.
 
         The commanded speed is clipped to the wrist's maximum, ramps at most ``max_accel``, and is
@@ -291,7 +291,7 @@ class Scene:
         self._angle, self._velocity = float(angle), float(velocity)
         p.resetJointState(self.wrist_id, 0, self._angle, self._velocity, physicsClientId=self._cid)
 
-    def bottle_poses_at(self, angles: np.ndarray) -> list[Pose]:
+    def bottle_poses_at(self, angles: np.ndarray) -> Poses:
         """:meth:`bottle_pose_at` for several wrist angles (rad), at once."""
         c, s = np.cos(angles), np.sin(angles)
         rot = np.zeros((len(angles), 3, 3))
@@ -302,7 +302,7 @@ class Scene:
         pos[:] = self.wrist.pivot
         pos[:, 1] += s * g
         pos[:, 2] -= c * g
-        return [Pose(pos[k], rot[k]) for k in range(len(angles))]
+        return Poses(pos, rot)
 
     # ------------------------------------------------------------------ images
     def render(

@@ -14,7 +14,7 @@ from pour_gym.liquid.particles import ParticleLiquid, PBFConfig
 from pour_gym.world.catalog import Liquid, get_bottle, get_cup, get_liquid
 from pour_gym.world.geometry import Container
 from pour_gym.world.scene import Scene, WristConfig
-from pour_gym.world.transforms import Pose
+from pour_gym.world.transforms import Pose, Poses
 
 LIQUID_MODELS = ("particles", "flow")
 
@@ -104,7 +104,7 @@ class PourWorld:
         self.scene.set_payload(self.liquid.bottle_liquid_mass())
         self.time = 0.0
 
-    def step(self, wrist_velocity: float) -> list[Pose]:
+    def step(self, wrist_velocity: float) -> Poses:
         """Advance one control step with a commanded wrist velocity, rad/s.
 
         Returns:
