@@ -447,6 +447,13 @@ BREAKS = [
         "        if self._height_of[0] < 0.0:",
         "tests/test_liquid.py -k kept_per_step",
     ),
+    (
+        "lockstep waits for the slower env",
+        "pour_gym/commands/bench.py",
+        "    return float((a.sum() + b.sum()) / np.maximum(a, b).sum())",
+        "    return float((a.sum() + b.sum()) / np.minimum(a, b).sum())",
+        "tests/test_bench.py -k lockstep",
+    ),
 ]
 
 

@@ -1,5 +1,8 @@
 """``pour-gym bench``: what it prints is what it ran (speeds themselves are not asserted)."""
 
+import numpy as np
+import pytest
+
 from pour_gym.commands import bench
 
 
@@ -38,9 +41,22 @@ def test_vec_report_names_each_ratio(capsys):
             "solo": 1250.0,
             "independent_pair": 2400.0,
             "independent_scaling": 1.92,
+            "lockstep_ceiling": 1.6,
         }
     )
     out = capsys.readouterr().out
     assert "1000.0  (1.25x)" in out
     assert "vs a plain env  0.80x" in out
     assert "2400.0  (1.92x one alone, 1250.0" in out
+    assert "lockstep ceiling            1.60x" in out
+
+
+def test_lockstep_ceiling_is_two_for_equal_steps_and_falls_with_their_spread():
+    even = np.full(100, 1e-3)
+    assert bench.lockstep_ceiling(even, even) == pytest.approx(2.0)
+    # Alternating slow and fast steps, out of phase: every lockstep step waits for a slow one.
+    slow_fast = np.tile([2e-3, 1e-3], 50)
+    assert bench.lockstep_ceiling(slow_fast, slow_fast[::-1]) == pytest.approx(1.5)
+    assert bench.lockstep_ceiling(slow_fast, slow_fast) == pytest.approx(2.0)
+    # Only the calls both envs made are compared.
+    assert bench.lockstep_ceiling(even, np.full(30, 1e-3)) == pytest.approx(2.0)

@@ -324,25 +324,43 @@ def _warm_env(liquid_model: str, seed: int):
     return env
 
 
-def _solo_steps_per_s(steps: int, liquid_model: str, seed: int) -> float:
-    """One env in this process, random actions, resets included, steps/s."""
+def _solo_steps(steps: int, liquid_model: str, seed: int) -> tuple[float, np.ndarray]:
+    """One env in this process, random actions, resets included: steps/s, and the wall time
+    (s) of each call in the order made, a reset its own entry (a vector env's next-step
+    autoreset gives a reset a step of its own)."""
     env = _warm_env(liquid_model, seed)
     rng = np.random.default_rng(seed + 1)
+    calls = []
     t0 = time.perf_counter()
     for _ in range(steps):
+        t = time.perf_counter()
         _, _, term, trunc, _ = env.step(rng.uniform(-1, 1, (1,)).astype(np.float32))
+        calls.append(time.perf_counter() - t)
         if term or trunc:
+            t = time.perf_counter()
             env.reset()
+            calls.append(time.perf_counter() - t)
     rate = steps / (time.perf_counter() - t0)
     env.close()
-    return rate
+    return rate, np.array(calls)
+
+
+def lockstep_ceiling(a: np.ndarray, b: np.ndarray) -> float:
+    """The most two envs stepped in lockstep (as a synchronous or async vector env steps
+    them: each step waits for the slower of the two) can give over one env, with messaging
+    free: ``(sum a + sum b) / sum max(a, b)`` over the calls both made, ``a`` and ``b`` the
+    wall times (s) of each env's calls in order. 2.0 when every call costs the same."""
+    k = min(len(a), len(b))
+    a, b = np.asarray(a[:k]), np.asarray(b[:k])
+    return float((a.sum() + b.sum()) / np.maximum(a, b).sum())
 
 
 def bench_vec(steps: int = 3000, liquid_model: str = "flow", seed: int = 0) -> dict:
     """A 2-process async vector env against a 1-process one, random actions, resets
     included, every world (liquid x bottle x cup) built first and 300 steps taken; beside it,
     what two independent processes stepping an env each give against one (the machine's own
-    ceiling for two processes)."""
+    ceiling for two processes), and what lockstep allows those two envs' step times (the
+    ceiling of any vector env that steps them together)."""
     from concurrent.futures import ProcessPoolExecutor
 
     import gymnasium as gym
@@ -366,19 +384,18 @@ def bench_vec(steps: int = 3000, liquid_model: str = "flow", seed: int = 0) -> d
         out[n] = (steps // n) * n / (time.perf_counter() - t0)
         venv.close()
     with ProcessPoolExecutor(2) as pool:
-        solo = pool.submit(_solo_steps_per_s, steps, liquid_model, seed).result()
-        pair = sum(
-            f.result()
-            for f in [pool.submit(_solo_steps_per_s, steps, liquid_model, seed + k) for k in (1, 2)]
-        )
+        solo = pool.submit(_solo_steps, steps, liquid_model, seed).result()[0]
+        pair = [pool.submit(_solo_steps, steps, liquid_model, seed + k) for k in (1, 2)]
+        (rate_a, calls_a), (rate_b, calls_b) = (f.result() for f in pair)
     return {
         "liquid_model": liquid_model,
         "one": out[1],
         "two": out[2],
         "scaling": out[2] / out[1],
         "solo": solo,
-        "independent_pair": pair,
-        "independent_scaling": pair / solo,
+        "independent_pair": rate_a + rate_b,
+        "independent_scaling": (rate_a + rate_b) / solo,
+        "lockstep_ceiling": lockstep_ceiling(calls_a, calls_b),
     }
 
 
@@ -393,6 +410,10 @@ def print_vec(r: dict) -> None:
     print(
         f"  2 independent envs steps/s  {r['independent_pair']:.1f}  "
         f"({r['independent_scaling']:.2f}x one alone, {r['solo']:.1f}: the machine's ceiling)"
+    )
+    print(
+        f"  lockstep ceiling            {r['lockstep_ceiling']:.2f}x  (those two envs' step times "
+        "in step with each other, messaging free)"
     )
 
 
