@@ -110,6 +110,7 @@ def export_actor(model, vecnorm=None):
             value = value[:, :n]  # the first layer: drop the privileged inputs' columns
         mine[key] = value.clone()
     ppo.policy.load_state_dict(mine)
+    ppo.num_timesteps = model.num_timesteps  # the checkpoint's: which point of the run it is
     out_norm = None
     if vecnorm is not None:
         # Fresh statistics on the actor's entries (an unpickled VecNormalize has no env, and

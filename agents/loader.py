@@ -174,6 +174,19 @@ def load_sb3(path: str | Path, whole: bool = False) -> SB3Agent:
     return agent
 
 
+def _residual_file(model_path: Path) -> Path | None:
+    """The file naming a residual policy's base: ``residual.json`` beside its zip (or in its
+    folder's parent), else an rl-zoo3 log folder's saved config; None if neither exists."""
+    folder = model_path.parent
+    cands = [
+        folder / f"{model_path.stem}.residual.json",
+        folder / "residual.json",
+        folder.parent / "residual.json",
+        folder / "Pour-v0" / "config.yml",  # an rl-zoo3 log folder's saved hyperparameters
+    ]
+    return next((c for c in cands if c.is_file()), None)
+
+
 def _residual_kwargs(model_path: Path) -> dict:
     """The :class:`agents.residual.ResidualAction` kwargs a residual policy was trained with:
     from ``residual.json`` beside its zip (or its folder's parent), or an rl-zoo3 log folder's
@@ -184,17 +197,11 @@ def _residual_kwargs(model_path: Path) -> dict:
     """
     import json
 
-    folder = model_path.parent
-    cands = [
-        folder / f"{model_path.stem}.residual.json",
-        folder / "residual.json",
-        folder.parent / "residual.json",
-    ]
-    found = next((c for c in cands if c.is_file()), None)
-    zoo = folder / "Pour-v0" / "config.yml"  # an rl-zoo3 log folder's saved hyperparameters
-    if found is not None:
+    found = _residual_file(model_path)
+    zoo = found if found is not None and found.suffix == ".yml" else None
+    if found is not None and zoo is None:
         return json.loads(found.read_text())
-    if zoo.is_file():
+    if zoo is not None:
         import yaml
 
         from agents.residual import wrapper_spec
@@ -238,3 +245,36 @@ def load_agent(spec: str):
     if name == "ppo":
         return load_sb3(opts if opts else SHIPPED_PPO)
     raise ValueError(f"unknown agent {spec!r}; valid: {', '.join(AGENTS)}")
+
+
+def agent_files(spec: str) -> list[Path]:
+    """The files an agent's behaviour is read from: a controller's tuned gains
+    (``agents/p_controller.yml``, where it exists), a policy's zip, its observation statistics
+    and the file naming its base controller (a residual policy's), with the base's own files.
+
+    Raises:
+        ValueError: on an unknown agent, naming the valid ones.
+        FileNotFoundError: if a PPO path does not exist.
+    """
+    from agents.p_controller import CONTROLLERS, TUNED_FILE
+
+    name, _, opts = spec.partition(":")
+    if name in CONTROLLERS:
+        return [TUNED_FILE] if TUNED_FILE.exists() else []
+    if name != "ppo":
+        raise ValueError(f"unknown agent {spec!r}; valid: {', '.join(AGENTS)}")
+    model, stats = _find_model(Path(opts) if opts else SHIPPED_PPO)
+    files = [model, *([stats] if stats is not None else []), *filter(None, [_residual_file(model)])]
+    # A residual policy's base is a controller: its tuned gains belong to the agent too.
+    return [*files, *agent_files("p-controller")]
+
+
+def agent_sha1(spec: str) -> str:
+    """A SHA-1 over the contents of :func:`agent_files` (by file name and bytes, in order): two
+    agents under one spec with other weights, statistics or gains differ in it."""
+    import hashlib
+
+    digest = hashlib.sha1()
+    for path in agent_files(spec):
+        digest.update(path.name.encode() + b"\0" + path.read_bytes())
+    return digest.hexdigest()

@@ -13,10 +13,10 @@ from gymnasium import spaces
 
 from pour_gym.liquid.particles import PBFConfig
 from pour_gym.sensing.height import HeightReading, HeightSensing
+from pour_gym.sim.view import SideView
+from pour_gym.sim.world import PourWorld, WorldConfig
 from pour_gym.task import REWARD_TERMS, TASK_KEYS, PourScore, Scoring, Task, sample_task
 from pour_gym.world.scene import WristConfig
-from pour_gym.world.view import SideView
-from pour_gym.world.world import PourWorld, WorldConfig
 
 #: (name, unit, low, high) of each observation entry.
 OBS_SPEC = (
@@ -129,18 +129,18 @@ class PourEnv(gym.Env):
       (``pour_gym/data/latency.yml``).
     * ``observe_depth``: add the depth crop to the observation (default False).
     * ``particle_spacing``: liquid resolution, m (default 0.005).
-    * ``liquid_model``: ``"particles"`` (default: Position Based Fluids, ~4 steps/s) or
-      ``"flow"`` (reduced-order tank-and-stream liquid fitted to the particles, for fast
-      training; see :mod:`pour_gym.liquid.flow`).
+    * ``liquid_model``: ``"particles"`` (default: Position Based Fluids, ~10 env steps/s on
+      one core) or ``"flow"`` (reduced-order tank-and-stream liquid fitted to the particles,
+      ~1000 env steps/s, for fast training; see :mod:`pour_gym.liquid.flow`).
 
     ``reset(seed=..., options={...})`` accepts the task keys (liquid, bottle, cup,
     initial_volume_ml, target_height_mm, initial_cup_height_mm) for one episode.
 
     ## Version History
-    * v0: first release; ``liquid_model`` added (default unchanged); loop delays
-      (``sensing_latency_s`` 0.2 s, ``actuation_latency_s`` 0.1 s) on by default; a cup the
-      camera cannot find no longer raises (the episode runs without measurements, with a
-      warning).
+    * v0 (pour_gym 0.1.0, unchanged in 0.2.0): the first version: the particle and flow
+      liquids (``liquid_model``), the loop delays on by default (``sensing_latency_s`` 0.2 s,
+      ``actuation_latency_s`` 0.1 s), and a cup the camera cannot find runs the episode
+      without measurements, with a warning.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}

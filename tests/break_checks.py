@@ -6,7 +6,10 @@ collected by pytest (it edits the source tree); run it by hand on a clean checko
 
     python tests/break_checks.py [--only NAME ...] [--out docs/break_checks.md]
 
-It prints a table and writes it (markdown) to ``--out``; exit code 1 if any break is missed.
+It prints a table and writes it (markdown, with the commit it ran at) to ``--out``; a break
+counts as caught only when its test fails on an assertion, and one whose test cannot be
+collected, selects nothing or crashes is reported as an error. Exit code 1 if any break is
+missed or in error.
 """
 
 from __future__ import annotations
@@ -341,7 +344,7 @@ BREAKS = [
     ),
     (
         "the critic warm-up freezes the policy",
-        "agents/train.py",
+        "agents/training/callbacks.py",
         "                p.requires_grad_(trainable)",
         "                p.requires_grad_(True)",
         "tests/test_train.py -k critic_warmup",
@@ -355,7 +358,7 @@ BREAKS = [
     ),
     (
         "a grown policy keeps its start's output layer",
-        "agents/train.py",
+        "agents/training/start.py",
         "            mine[key][tuple(index)] = value",
         "            mine[key][tuple(index)] = 0.0 * value",
         "tests/test_train.py -k grows",
@@ -376,7 +379,7 @@ BREAKS = [
     ),
     (
         "--init refuses a start of other actions",
-        "agents/train.py",
+        "agents/training/spec.py",
         "        if mine[: len(start_actions)] != start_actions:",
         "        if False:",
         "tests/test_train.py -k grows",
@@ -398,9 +401,9 @@ BREAKS = [
     ),
     (
         "--keep-obs-stats keeps the start's statistics",
-        "agents/train.py",
-        "                venv.training = not keep_obs_stats",
-        "                venv.training = True",
+        "agents/training/start.py",
+        "        venv.training = not spec.keep_obs_stats",
+        "        venv.training = True",
         "tests/test_asymmetric.py::"
         "test_a_run_from_an_asymmetric_policy_keeps_its_critic_and_its_statistics",
     ),
@@ -457,63 +460,167 @@ BREAKS = [
 ]
 
 
-def run(only: list[str] | None = None) -> list[tuple[str, str, str, float, str]]:
+def _commit(root: Path) -> str:
+    """The commit the checks ran at, with ``+changes`` when the tree differed from it."""
+    head = subprocess.run(
+        ["git", "rev-parse", "--short=12", "HEAD"], cwd=root, capture_output=True, text=True
+    ).stdout.strip()
+    dirty = subprocess.run(
+        ["git", "status", "--porcelain", "--untracked-files=no"],
+        cwd=root,
+        capture_output=True,
+        text=True,
+    ).stdout.strip()
+    return (head or "unknown") + (" +changes" if dirty else "")
+
+
+def _selected(nodeid: str, target: str) -> bool:
+    """Whether a failed test's node id is the one a break names (``FILE``, ``FILE::TEST``,
+    ``FILE::TEST[param]``, or ``FILE -k EXPR``, whose selection pytest has already made)."""
+    path = target.split()[0]
+    if "::" not in path:
+        return nodeid.split("::")[0] == path
+    return nodeid == path or nodeid.startswith(path + "[")
+
+
+def verdict(returncode: int, junit: Path, target: str) -> str:
+    """A break's verdict from pytest's exit code and its JUnit XML report.
+
+    ``caught``: pytest exited 1 and a test the break names failed on an assertion (an
+    ``AssertionError``, ``pytest.fail``, a ``pytest.raises`` that did not raise, a strict
+    xfail that passed). ``MISSED``: the named tests passed. Anything else is an error, named:
+    the tests could not be collected or run, none was selected, or the broken code crashed
+    a test with another exception (a test that fails by crashing does not show that it checks
+    the behaviour).
+    """
+    import xml.etree.ElementTree as ET
+
+    if returncode == 0:
+        return "MISSED"
+    if returncode == 5:
+        return "error: no tests collected"
+    if returncode != 1:
+        return f"error: pytest exit {returncode} (collection, usage or internal error)"
+    try:
+        cases = ET.parse(junit).getroot().iter("testcase")
+    except (ET.ParseError, FileNotFoundError):
+        return "error: no test report"
+    crashed = []
+    for case in cases:
+        # JUnit's classname is the module's dotted path with the class, name the test's.
+        file = case.get("file") or case.get("classname", "").replace(".", "/") + ".py"
+        nodeid = f"{file}::{case.get('name')}"
+        for fail in case.findall("failure"):
+            if not _selected(nodeid, target):
+                continue
+            # The report's last line is ``path:line: ExceptionType``.
+            lines = (fail.text or "").strip().splitlines() or [""]
+            kind = lines[-1].rsplit(": ", 1)[-1]
+            if kind in ("AssertionError", "Failed") or fail.get("message", "").startswith(
+                "[XPASS(strict)]"
+            ):
+                return "caught"
+            crashed.append(kind[:80])
+        if case.find("error") is not None:
+            crashed.append("error in setup or teardown")
+    if crashed:
+        return f"error: crashed ({crashed[0]})"
+    return "error: no named test failed"
+
+
+def run(
+    breaks: list[tuple[str, str, str, str, str]] | None = None,
+    only: list[str] | None = None,
+    root: Path = ROOT,
+) -> list[tuple[str, str, str, float, str]]:
+    """Apply each break in turn, run its test, restore the file.
+
+    Args:
+        breaks: ``(name, file, code, broken code, test)`` entries (default: :data:`BREAKS`).
+        only: run only breaks whose name contains one of these.
+        root: the tree the files and tests are relative to.
+
+    Returns:
+        ``(name, test, verdict, seconds, change)`` per break run; the verdict is ``caught``,
+        ``MISSED`` or ``error: ...`` (see :func:`verdict`).
+    """
+    import tempfile
+
     results = []
-    for name, rel, code, broken, test in BREAKS:
+    for name, rel, code, broken, test in BREAKS if breaks is None else breaks:
         if only and not any(o in name for o in only):
             continue
-        path = ROOT / rel
+        path = root / rel
         text = path.read_text()
         change = f"{rel}: `{' '.join(code.split())}` -> `{' '.join(broken.split())}`"
         if text.count(code) != 1:
-            results.append((name, test, f"code not found once in {rel}", 0.0, change))
+            results.append((name, test, f"error: code not found once in {rel}", 0.0, change))
             continue
         t0 = time.perf_counter()
-        try:
-            path.write_text(text.replace(code, broken))
-            proc = subprocess.run(
-                [
-                    sys.executable,
-                    "-m",
-                    "pytest",
-                    "-q",
-                    "-x",
-                    "-p",
-                    "no:cacheprovider",
-                    *test.split(),
-                ],
-                cwd=ROOT,
-                capture_output=True,
-                text=True,
-                timeout=900,
-            )
-            verdict = "caught" if proc.returncode != 0 else "MISSED"
-        finally:
-            path.write_text(text)
-        results.append((name, test, verdict, time.perf_counter() - t0, change))
-        print(f"{verdict:7s} {name}  ({test}, {results[-1][3]:.0f} s)", flush=True)
+        with tempfile.TemporaryDirectory() as tmp:
+            junit = Path(tmp) / "report.xml"
+            try:
+                path.write_text(text.replace(code, broken))
+                proc = subprocess.run(
+                    [
+                        sys.executable,
+                        "-m",
+                        "pytest",
+                        "-q",
+                        "-x",
+                        "-p",
+                        "no:cacheprovider",
+                        "-o",
+                        "junit_family=xunit1",
+                        f"--junitxml={junit}",
+                        *test.split(),
+                    ],
+                    cwd=root,
+                    capture_output=True,
+                    text=True,
+                    timeout=900,
+                )
+                result = verdict(proc.returncode, junit, test)
+            finally:
+                path.write_text(text)
+        results.append((name, test, result, time.perf_counter() - t0, change))
+        print(f"{result:7s} {name}  ({test}, {results[-1][3]:.0f} s)", flush=True)
     return results
+
+
+HEADER = (
+    "# Break checks\n\nWritten by `python tests/break_checks.py --out docs/break_checks.md` at "
+    "commit {commit}: each row changes one line of the code and runs the test that guards it. "
+    "*caught*: the test failed on an assertion; *MISSED*: it passed; *error*: it could not run "
+    "or crashed.\n\n"
+)
+
+
+def table(results) -> str:
+    """The markdown table of :func:`run`'s results."""
+    rows = ["| behaviour broken | the break | test | result |", "|---|---|---|---|"]
+    rows += [f"| {n} | {c.replace('|', '/')} | `{t}` | {v} |" for n, t, v, _, c in results]
+    return "\n".join(rows)
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--only", nargs="*", help="breaks whose name contains any of these")
-    ap.add_argument("--out", help="write the table (markdown) here")
+    ap.add_argument("--out", help="write the table (markdown) here; with --only, its rows only")
     args = ap.parse_args()
-    results = run(args.only)
-    table = ["| behaviour broken | the break | test | result |", "|---|---|---|---|"]
-    table += [f"| {n} | {c.replace('|', '/')} | `{t}` | {v} |" for n, t, v, _, c in results]
-    text = "\n".join(table)
+    commit = _commit(ROOT)
+    results = run(only=args.only)
+    text = table(results)
     print(text)
     if args.out:
-        Path(args.out).write_text(
-            "# Break checks\n\nWritten by `python tests/break_checks.py"
-            + (f" --out {args.out}`" if args.out else "`")
-            + ": each row changes one line of the code and runs the test that guards it.\n\n"
-            + text
-            + "\n"
-        )
-    return 0 if all(r[2] == "caught" for r in results) else 1
+        Path(args.out).write_text(HEADER.format(commit=commit) + text + "\n")
+    errors = [r for r in results if r[2].startswith("error")]
+    missed = [r for r in results if r[2] == "MISSED"]
+    print(
+        f"{len(results) - len(errors) - len(missed)} caught, {len(missed)} missed, "
+        f"{len(errors)} errors"
+    )
+    return 0 if not errors and not missed else 1
 
 
 if __name__ == "__main__":

@@ -7,7 +7,7 @@ import functools
 import numpy as np
 
 from pour_gym.commands.pours import tilt_hold_back
-from pour_gym.world.world import PourWorld
+from pour_gym.sim.world import PourWorld
 
 
 @functools.cache
@@ -57,16 +57,25 @@ def after_flow(recs):
 
 
 @functools.cache
-def ramp_interval(liquid: str, liquid_model: str = "particles") -> float:
-    """Control steps from the first ml to 40 ml in the cup under a constant 0.2 rad/s tilt from
-    upright, 500 ml in the small bottle over the blue cup; crossings interpolated between the
-    control steps (the fidelity issue's measure of viscosity where the flow is thin)."""
-    from pour_gym.world.world import WorldConfig
+def ramp_interval(liquid: str, liquid_model: str = "particles", per_substep: bool = False) -> float:
+    """Control steps (of the default 10 Hz) from the first ml to 40 ml in the cup under a
+    constant 0.2 rad/s tilt from upright, 500 ml in the small bottle over the blue cup (the
+    fidelity issue's measure of viscosity where the flow is thin).
 
-    world = PourWorld(liquid, "small_opening", "blue", WorldConfig(liquid_model=liquid_model))
+    The crossings are interpolated linearly between the readings (the cup's volume after each
+    control step); ``per_substep`` runs the world at one substep per control step (240 Hz)
+    and so reads the cup every substep.
+    """
+    from pour_gym.sim.world import WorldConfig
+
+    cfg = WorldConfig(liquid_model=liquid_model)
+    if per_substep:
+        cfg = WorldConfig(liquid_model=liquid_model, control_hz=1.0 / cfg.pbf.substep)
+    per = cfg.substeps / WorldConfig().substeps  # control steps of 10 Hz per reading
+    world = PourWorld(liquid, "small_opening", "blue", cfg)
     world.reset(500.0)
     cup = [0.0]
-    while cup[-1] < 40.0 and len(cup) < 400:
+    while cup[-1] < 40.0 and len(cup) * per < 400:
         world.step(0.2)
         cup.append(world.volumes().cup_ml)
     world.close()
@@ -77,4 +86,4 @@ def ramp_interval(liquid: str, liquid_model: str = "particles") -> float:
         k = int(np.argmax(v >= ml))
         return k - 1 + (ml - v[k - 1]) / (v[k] - v[k - 1])
 
-    return float(crossing(40.0) - crossing(1.0))
+    return float(crossing(40.0) - crossing(1.0)) * per

@@ -1,11 +1,15 @@
 """The agents: the paper's P-controller, our variants of it, and the agent loader."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from agents.loader import load_agent
 from agents.p_controller import LeadController, PController, RateController
 from pour_gym.commands.evaluate import PourSpec, run_pour
+
+REPO = Path(__file__).resolve().parent.parent
 
 
 def _obs(est=0.0, rate=0.0, target=40.0, angle=0.5, valid=1.0, age=0.0):
@@ -97,7 +101,7 @@ TEXT_CUP = (
 )
 
 
-@pytest.mark.xfail(strict=True, reason=TEXT_CUP)
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason=TEXT_CUP)
 def test_anticipating_controller_unbiased_for_water_in_the_text_cup():
     """A fix (or a worse bias) shows: the mean of 8 pours is held to +-2 mm (its standard
     error is ~0.5 mm)."""
@@ -158,7 +162,13 @@ SHIPPED_TASKS = [
     PourSpec(
         "t", "oj/patterned", "orange_juice", "small_opening", "patterned", 400.0, 50.0, 0.0, 23
     ),
+    PourSpec("t", "cw/blue", "carbonated_water", "small_opening", "blue", 450.0, 50.0, 0.0, 24),
+    PourSpec("t", "oil/text", "olive_oil", "small_opening", "text", 450.0, 60.0, 0.0, 25),
+    PourSpec("t", "water/wide", "water", "wide_opening", "blue", 500.0, 35.0, 0.0, 26),
 ]
+#: The shipped policy's mean abs error on the paper's 290-pour grid (flow liquid), mm, as the
+#: README's results table reports it (from ``docs/results/flow_ppo/pours.csv``).
+SHIPPED_GRID_MM = 0.16
 
 
 @pytest.mark.skipif(
@@ -166,6 +176,9 @@ SHIPPED_TASKS = [
     reason="no shipped policy in agents/ppo/",
 )
 def test_shipped_policy_loads_and_pours_to_target():
+    """On six fixed pours (every liquid, both bottles, three cups) the shipped policy is within
+    2x of its reported accuracy and better than its base controller alone on the same pours
+    (0.14 mm against 0.30 when measured): weights that do not correct the base fail."""
     from stable_baselines3 import PPO
 
     from agents.loader import SHIPPED_PPO
@@ -174,15 +187,21 @@ def test_shipped_policy_loads_and_pours_to_target():
     # A residual policy: the env's 9 observations and its base's action in; the offset of the
     # base's target out (scale 0: the wrist command is the base's).
     assert model.observation_space.shape == (10,) and model.action_space.shape == (1,)
+    # The zip names its checkpoint as the run's record of it does.
+    best = (REPO / "docs" / "results" / "ppo_offset_rate" / "best_model.txt").read_text()
+    assert best.startswith(f"checkpoint {model.num_timesteps}:"), (model.num_timesteps, best)
     agent = load_agent("ppo")
     assert agent.base_spec == "p-controller-rate:search_speed=0.08"
     assert agent.scale == 0.0 and agent.target_offset_mm == 3.0
     assert agent.predict(np.zeros(9, np.float32))[0].shape == (1,)  # the env's action
+    errors, base_errors = [], []
     for spec in SHIPPED_TASKS:
         row = run_pour(spec, "ppo", "flow")
-        assert row["terminated"], row
-        assert row["abs_error_mm"] <= 5.0, row
-        assert row["spill_ml"] == 0.0, row
+        assert row["terminated"] and row["spill_ml"] == 0.0, row
+        errors.append(row["abs_error_mm"])
+        base_errors.append(run_pour(spec, agent.base_spec, "flow")["abs_error_mm"])
+    assert np.mean(errors) <= 2.0 * SHIPPED_GRID_MM, errors
+    assert np.mean(errors) < np.mean(base_errors), (errors, base_errors)
 
 
 def test_numpy_actor_is_the_models_deterministic_action():

@@ -12,7 +12,7 @@ import yaml
 import pour_gym  # noqa: F401
 from agents.privileged import PRIVILEGED, n_privileged
 from agents.residual import ResidualAction
-from agents.train import EVAL_TASKS, evaluate_policy_on_tasks, train
+from agents.training import EVAL_TASKS, evaluate_policy_on_tasks, train
 
 REPO = Path(__file__).resolve().parent.parent
 ONE_TASK = EVAL_TASKS[:1]
@@ -100,6 +100,7 @@ def test_asymmetric_training_ships_an_actor_that_never_sees_the_state(tmp_path):
     assert export_main([str(out / "model.zip"), str(tmp_path / "ship" / "Pour-v0")]) == 0
     shipped = PPO.load(tmp_path / "ship" / "Pour-v0.zip", device="cpu")
     assert type(shipped.policy).__name__ == "ActorCriticPolicy"
+    assert shipped.num_timesteps == model.num_timesteps == 512  # the checkpoint's count
     np.testing.assert_array_equal(shipped.predict(x[:, :10], deterministic=True)[0], a_x)
     kw = json.loads((tmp_path / "ship" / "Pour-v0.residual.json").read_text())
     assert "privileged" not in kw and kw["base"] == "p-controller-rate:search_speed=0.08"
@@ -110,14 +111,15 @@ def test_asymmetric_training_ships_an_actor_that_never_sees_the_state(tmp_path):
     # A plain policy is refused (exit code 2), as is a missing file.
     assert export_main([str(tmp_path / "ship" / "Pour-v0.zip"), str(tmp_path / "y")]) == 2
     assert export_main([str(tmp_path / "missing.zip"), str(tmp_path / "y")]) == 2
-    # The replayed agent scores the run's last evaluation to the digit.
+    # The replayed agent scores the run's last evaluation.
     last = (out / "progress.csv").read_text().splitlines()[-1].split(",")
     residual = json.loads((out / "residual.json").read_text())
     residual.pop("privileged")
     res = evaluate_policy_on_tasks(
         plain, agent.policy.vecnormalize, "flow", tasks=ONE_TASK, residual=residual
     )
-    assert res["eval_mean_abs_error_mm"] == pytest.approx(float(last[2]), abs=1e-9)
+    # (To float32 rounding: the plain policy's first layer is the asymmetric one's columns.)
+    assert res["eval_mean_abs_error_mm"] == pytest.approx(float(last[2]), abs=1e-6)
 
 
 def test_asymmetric_run_starts_from_a_plain_policy(tmp_path):

@@ -271,9 +271,10 @@ def test_interrupted_run_resumes_to_the_same_rows(tmp_path):
     full = main("p-controller", "liquids", 1, 1, str(tmp_path / "a"), liquid_model="flow")
     assert len(full) == 5 and not (tmp_path / "a" / "pours.partial.csv").exists()
     lines = (tmp_path / "a" / "pours.csv").read_text().splitlines(keepends=True)
+    from agents.loader import agent_sha1
     from pour_gym.commands.evaluate.runner import run_info
 
-    info = run_info("p-controller", "flow", load_grid())
+    info = run_info("p-controller", "flow", load_grid(), agent_sha1("p-controller"))
     b = tmp_path / "b"
     b.mkdir()
     # Interrupted after two pours, while writing the third (cut mid-row).
@@ -289,6 +290,48 @@ def test_interrupted_run_resumes_to_the_same_rows(tmp_path):
     assert (b / "pours.csv").read_text() == "".join(lines)
     assert [r["error_mm"] for r in resumed] == [r["error_mm"] for r in full]
     assert "resumed" in (b / "summary.md").read_text()
+
+
+def test_resume_refuses_another_policy_under_the_same_agent_spec(tmp_path):
+    """A run of ``ppo:FOLDER`` interrupted, the folder's zip replaced by other weights: the
+    resume is refused in one line (exit 2), naming the agent's hash; the run info records it."""
+    import shutil
+
+    import torch
+    from stable_baselines3 import PPO
+
+    from agents.loader import SHIPPED_PPO, agent_files, agent_sha1
+    from pour_gym.commands.evaluate.runner import run_info
+
+    pol = tmp_path / "pol"
+    shutil.copytree(SHIPPED_PPO.parent, pol)
+    spec = f"ppo:{pol}"
+    assert [f.name for f in agent_files(spec)][:3] == [
+        "Pour-v0.zip",
+        "Pour-v0.vecnormalize.pkl",
+        "Pour-v0.residual.json",
+    ]
+    before = agent_sha1(spec)
+    assert before == agent_sha1("ppo")  # the same files: the same agent
+    out = tmp_path / "run"
+    out.mkdir()
+    header = (REPO / "docs" / "results" / "flow_ppo" / "pours.csv").read_text().splitlines()[0]
+    (out / "pours.partial.csv").write_text(header + "\n")
+    info = run_info(spec, "flow", load_grid(), before)
+    (out / "pours.partial.csv.json").write_text(json.dumps(info))
+    model = PPO.load(pol / "Pour-v0.zip", device="cpu")
+    with torch.no_grad():
+        model.policy.action_net.bias += 0.5  # other weights, the same file name
+    model.save(pol / "Pour-v0.zip")
+    assert agent_sha1(spec) != before
+    r = _cli(
+        "evaluate", "--agent", spec, "--experiment", "liquids", "--pours", "1",
+        "--liquid-model", "flow", "--out", str(out), "--resume",
+    )  # fmt: skip
+    assert r.returncode == 2, r.stderr
+    # pybullet prints its build time on import, before any line of ours.
+    lines = [x for x in r.stderr.splitlines() if x.strip() and "pybullet build" not in x]
+    assert len(lines) == 1 and "written by another run (its agent_sha1 differs" in lines[0], lines
 
 
 @pytest.mark.skipif(

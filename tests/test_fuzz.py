@@ -62,6 +62,7 @@ def _check_step(env, obs, reward, info, total_ml):
 
 
 def _episode(env, seed, policy_name, rng, max_steps):
+    """One episode to its end; returns (steps, terminated, truncated) as the env reported them."""
     obs, info = env.reset(seed=seed)
     cup = pour_gym.get_cup(info["cup"])
     total = info["initial_volume_ml"] + float(cup.volume_ml(info["initial_cup_height_mm"]))
@@ -71,13 +72,15 @@ def _episode(env, seed, policy_name, rng, max_steps):
         obs, reward, terminated, truncated, info = env.step(policy(obs, k))
         _check_step(env, obs, reward, info, total)
         if terminated or truncated:
-            return k + 1, True
-    return max_steps, False
+            return k + 1, terminated, truncated
+    return max_steps, False, False
 
 
-def _fuzz(liquid_model: str, episodes: int, short_steps: int, seed: int = 0):
+def _fuzz(liquid_model: str, episodes: int, short_steps: int, seed: int = 0) -> dict:
     """``episodes`` episodes: most cut at ``short_steps`` by a time limit, every 10th run to
-    the registration's 600-step limit. Returns (resets, steps)."""
+    the registration's 600-step limit. Returns what the envs did, counted from their own
+    answers: ``resets`` (calls that returned), ``steps``, ``terminated`` and ``truncated``
+    (episodes that ended so), ``full_steps`` (the steps of the full-length episodes)."""
     rng = np.random.default_rng(seed)
     envs = {
         (drop, full): gym.make(
@@ -89,18 +92,23 @@ def _fuzz(liquid_model: str, episodes: int, short_steps: int, seed: int = 0):
         for drop in (0.0, 0.3)
         for full in (False, True)
     }
-    steps = 0
+    count = dict.fromkeys(("resets", "steps", "terminated", "truncated", "full_steps"), 0)
     try:
         for i in range(episodes):
             full = i % 10 == 0
             env = envs[(0.3 if i % 2 else 0.0, full)]
-            n, ended = _episode(env, int(rng.integers(2**31 - 1)), POLICIES[i % 4], rng, 700)
-            assert ended, f"episode {i} did not end in 700 steps"
-            steps += n
+            seed_i = int(rng.integers(2**31 - 1))
+            n, term, trunc = _episode(env, seed_i, POLICIES[i % 4], rng, 700)
+            assert term or trunc, f"episode {i} (seed {seed_i}) did not end in 700 steps"
+            count["resets"] += 1
+            count["steps"] += n
+            count["terminated"] += int(term)
+            count["truncated"] += int(trunc and not term)
+            count["full_steps"] += n if full else 0
     finally:
         for env in envs.values():
             env.close()
-    return episodes, steps
+    return count
 
 
 @pytest.mark.parametrize(
@@ -121,20 +129,30 @@ def test_seeds_that_crashed_the_cup_detection_run_to_the_end(seed, kwargs):
     env.close()
 
 
+def _assert_fuzzed(count: dict, episodes: int, min_steps: int, both_endings: bool) -> None:
+    """Every episode was reset and ended (by termination and by the time limit, with
+    ``both_endings``), over at least ``min_steps`` steps."""
+    assert count["resets"] == count["terminated"] + count["truncated"] == episodes, count
+    assert count["truncated"] > 0 and (count["terminated"] > 0 or not both_endings), count
+    assert count["steps"] >= min_steps, count
+
+
 def test_fuzz_flow_liquid():
-    resets, steps = _fuzz("flow", episodes=500, short_steps=40)
-    assert resets >= 500 and steps >= 20_000
+    count = _fuzz("flow", episodes=500, short_steps=40)
+    _assert_fuzzed(count, 500, 40_000, both_endings=True)
+    assert count["full_steps"] >= 50 * 300, count  # the 50 full episodes ran far past 40 steps
 
 
 def test_fuzz_particle_liquid_short():
-    resets, steps = _fuzz("particles", episodes=8, short_steps=15, seed=1)
-    assert steps >= 100
+    count = _fuzz("particles", episodes=8, short_steps=15, seed=1)
+    _assert_fuzzed(count, 8, 7 * 15 + 100, both_endings=False)
+    assert count["full_steps"] >= 100, count
 
 
 @pytest.mark.slow
 def test_soak_flow_1e5_steps():
-    _, steps = _fuzz("flow", episodes=2400, short_steps=40, seed=2)
-    assert steps >= 100_000
+    count = _fuzz("flow", episodes=2400, short_steps=40, seed=2)
+    _assert_fuzzed(count, 2400, 100_000, both_endings=True)
 
 
 @pytest.mark.slow

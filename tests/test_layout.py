@@ -3,6 +3,7 @@
 import ast
 import importlib
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -10,7 +11,16 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parent.parent
-STAGES = ("pour_gym.world", "pour_gym.liquid", "pour_gym.sensing", "pour_gym.env", "pour_gym.task")
+STAGES = (
+    "pour_gym.world",
+    "pour_gym.liquid",
+    "pour_gym.sim",
+    "pour_gym.sensing",
+    "pour_gym.env",
+    "pour_gym.task",
+)
+#: The longest function outside the compiled kernels, lines.
+MAX_FUNCTION_LINES = 120
 
 
 def _modules(package: str) -> dict[str, Path]:
@@ -48,7 +58,8 @@ def _graph():
 
 def test_every_module_imports():
     for name in _modules("pour_gym"):
-        importlib.import_module(name)
+        if not name.endswith(".__main__"):  # a script: importing it runs it
+            importlib.import_module(name)
 
 
 def test_imports_run_one_way():
@@ -61,15 +72,25 @@ def test_imports_run_one_way():
             assert not {d for d in deps if d.startswith("agents")}, mod
         if mod.startswith("agents"):
             assert not {d for d in deps if d.startswith("pour_gym.commands")}, mod
-    # The world never imports the sensing or the env; the liquid never the sensing or the env.
-    order = ["pour_gym.world", "pour_gym.liquid", "pour_gym.sensing", "pour_gym.env"]
+    # Each floor imports only the floors below it: the world nothing of pour_gym but itself,
+    # the liquid the world, the simulation (scene and liquid advanced together) both.
+    order = [
+        "pour_gym.world",
+        "pour_gym.liquid",
+        "pour_gym.sim",
+        "pour_gym.sensing",
+        "pour_gym.env",
+    ]
     for i, layer in enumerate(order):
         above = tuple(order[i + 1 :])
         for mod, deps in graph.items():
-            if mod.startswith(layer) and mod != "pour_gym.world.world":
+            if mod.startswith(layer):
                 assert not {d for d in deps if d.startswith(above)}, (mod, deps)
-    # pour_gym.world.world joins scene and liquid: it may import the liquid, nothing above.
-    assert not {d for d in graph["pour_gym.world.world"] if d.startswith(tuple(order[2:]))}
+    world = {d for m, deps in graph.items() if m.startswith("pour_gym.world") for d in deps}
+    assert all(d.startswith("pour_gym.world") for d in world), world
+    # The task's rules are applied above the liquid, which is given a validated fill.
+    liquid = {d for m, deps in graph.items() if m.startswith("pour_gym.liquid") for d in deps}
+    assert not {d for d in liquid if d.startswith("pour_gym.task")}, liquid
 
 
 def test_no_import_cycle():
@@ -90,6 +111,20 @@ def test_no_import_cycle():
             visit(m, [])
 
 
+def test_no_function_is_longer_than_a_page_outside_the_kernels():
+    """Functions of more than MAX_FUNCTION_LINES lines are numba kernels only (one compiled
+    call per pass over the particles is their speed)."""
+    long = []
+    for path in [*(REPO / "pour_gym").rglob("*.py"), *(REPO / "agents").rglob("*.py")]:
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                compiled = any("njit" in ast.unparse(d) for d in node.decorator_list)
+                n = node.end_lineno - node.lineno + 1
+                if n > MAX_FUNCTION_LINES and not compiled:
+                    long.append((path.relative_to(REPO).as_posix(), node.name, n))
+    assert not long
+
+
 def test_only_the_scene_imports_pybullet():
     users = [m for m, p in _modules("pour_gym").items() if "pybullet" in _imports(p, m)]
     assert users == ["pour_gym.world.scene"]
@@ -108,16 +143,33 @@ def test_no_caches_or_build_files_tracked():
     assert not bad
 
 
-def test_wheel_installs_and_evaluates_outside_the_repo(tmp_path):
-    """Build the wheel, install it into a fresh venv (which sees this environment's third-party
-    packages through a .pth line, not its pour_gym), and run a short evaluation from a folder
-    outside the repository."""
+def _wheel_venv(tmp_path: Path) -> Path:
+    """A fresh venv with the wheel built from this checkout installed in it (its third-party
+    packages seen through a .pth line of this environment's site-packages, not its pour_gym).
+    Returns the venv's bin folder."""
     import site
 
+    # Built from a copy of the files git keeps (a clean clone's), so that nothing ignored (an
+    # old build/ folder, caches) can reach the wheel.
+    src = tmp_path / "src"
+    files = (
+        subprocess.run(
+            ["git", "ls-files", "-co", "--exclude-standard", "-z"],
+            cwd=REPO,
+            capture_output=True,
+            check=True,
+        )
+        .stdout.decode()
+        .split("\0")
+    )
+    for rel in filter(None, files):
+        if (REPO / rel).is_file():
+            (src / rel).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(REPO / rel, src / rel)
     wheels = tmp_path / "wheels"
     subprocess.run(
         [sys.executable, "-m", "pip", "wheel", ".", "--no-deps", "-q", "-w", wheels],
-        cwd=REPO,
+        cwd=src,
         check=True,
     )
     venv = tmp_path / "venv"
@@ -136,41 +188,109 @@ def test_wheel_installs_and_evaluates_outside_the_repo(tmp_path):
     subprocess.run(
         [py, "-m", "pip", "install", "-q", "--no-deps", "--force-reinstall", wheel], check=True
     )
+    return venv / "bin"
+
+
+WHEEL_CHECK = """
+import gymnasium as gym
+import pour_gym
+from agents.loader import AGENTS, agent_files, load_agent
+
+assert "site-packages" in pour_gym.__file__, pour_gym.__file__
+for spec in AGENTS:
+    if spec != "ppo:PATH":
+        agent = load_agent(spec)
+        assert all(f.is_file() for f in agent_files(spec)), spec
+        print(spec, type(agent).__name__)
+env = gym.make("Pour-v0")
+obs, info = env.reset(seed=0)
+assert env.observation_space.contains(obs)
+print("Pour-v0", info["liquid"], pour_gym.__version__)
+"""
+
+
+def test_wheel_installs_and_runs_every_shipped_agent_outside_the_repo(tmp_path):
+    """Build the wheel, install it into a fresh venv, and from a folder outside the repository:
+    ``load_agent`` for every shipped agent, ``gym.make("Pour-v0")``, and ``pour-gym evaluate``
+    with every shipped agent (one pour per condition of the liquids experiment)."""
+    sys.path.insert(0, str(REPO))
+    from agents.loader import AGENTS
+
+    shipped = [a for a in AGENTS if a != "ppo:PATH"]
+    bin_ = _wheel_venv(tmp_path)
     work = tmp_path / "elsewhere"
     work.mkdir()
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    where = subprocess.run(
-        [py, "-c", "import pour_gym; print(pour_gym.__file__)"],
-        cwd=work,
-        env=env,
-        capture_output=True,
-        text=True,
-        check=True,
-    )
-    assert str(REPO) not in where.stdout, where.stdout  # the wheel's copy, not the checkout
     r = subprocess.run(
-        [
-            venv / "bin" / "pour-gym",
-            "evaluate",
-            "--experiment",
-            "liquids",
-            "--pours",
-            "1",
-            "--liquid-model",
-            "flow",
-            "--workers",
-            "1",
-            "--out",
-            "out",
-        ],
-        cwd=work,
-        env=env,
-        capture_output=True,
-        text=True,
+        [bin_ / "python", "-c", WHEEL_CHECK], cwd=work, env=env, capture_output=True, text=True
     )
     assert r.returncode == 0, r.stderr[-2000:]
-    rows = (work / "out" / "pours.csv").read_text().splitlines()
-    assert len(rows) == 6  # header + 5 pours
+    assert str(REPO) not in r.stdout, r.stdout  # the wheel's copy, not the checkout
+    assert [line.split()[0] for line in r.stdout.splitlines()] == [*shipped, "Pour-v0"]
+    for agent in shipped:
+        out = work / agent
+        r = subprocess.run(
+            [
+                bin_ / "pour-gym", "evaluate", "--agent", agent, "--experiment", "liquids",
+                "--pours", "1", "--liquid-model", "flow", "--workers", "1", "--out", out,
+            ],
+            cwd=work,
+            env=env,
+            capture_output=True,
+            text=True,
+        )  # fmt: skip
+        assert r.returncode == 0, (agent, r.stderr[-2000:])
+        rows = (out / "pours.csv").read_text().splitlines()
+        assert len(rows) == 6, (agent, rows)  # header + 5 pours
+
+
+def _floors() -> tuple[dict[str, str], str]:
+    """pyproject.toml's floors (``name>=version`` of every dependency and optional extra, by
+    normalised name) and its lowest Python."""
+    import re
+
+    try:
+        import tomllib
+    except ImportError:  # Python 3.10: pip's own copy of the same parser
+        from pip._vendor import tomli as tomllib
+
+    project = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]
+    extras = project["optional-dependencies"].values()
+    reqs = [*project["dependencies"], *(req for extra in extras for req in extra)]
+    floors = {}
+    for req in reqs:
+        m = re.fullmatch(r"([A-Za-z0-9_.-]+)>=([0-9.]+)", req)
+        if m:
+            floors[re.sub(r"[-_.]+", "-", m[1]).lower()] = m[2]
+        else:  # an exact pin (the formatter's) is its own floor
+            assert re.fullmatch(r"[A-Za-z0-9_.-]+==[0-9.]+", req), req
+    return floors, project["requires-python"].removeprefix(">=")
+
+
+def test_the_floors_file_pins_every_dependency_at_its_claimed_floor():
+    """``constraints/floors.txt`` (what ``.ci/floors`` installs and tests) is the lowest version
+    of every dependency pyproject.toml claims, and ``.ci/floors`` runs the lowest Python."""
+    import re
+
+    floors, python = _floors()
+    pinned = {}
+    for line in (REPO / "constraints" / "floors.txt").read_text().splitlines():
+        if line.strip() and not line.startswith("#"):
+            name, version = line.split("==")
+            pinned[re.sub(r"[-_.]+", "-", name).lower()] = version
+
+    def release(version: str) -> tuple[int, ...]:
+        parts = [int(x) for x in version.split(".")]
+        while parts and parts[-1] == 0:  # "1.0" and "1.0.0" are one version
+            parts.pop()
+        return tuple(parts)
+
+    claimed = {n: release(v) for n, v in pinned.items() if n in floors}
+    assert claimed == {n: release(v) for n, v in floors.items()}
+    assert set(pinned) - set(floors) <= {"sb3-contrib"}  # rl-zoo3's own, pinned to its match
+    assert f'PY="${{1:-python{python}}}"' in (REPO / ".ci" / "floors").read_text()
+    tested = (REPO / "constraints" / "tested.txt").read_text().lower().replace("_", "-")
+    assert all(f"\n{n}==" in tested for n in floors), "a dependency missing from the lock"
 
 
 def test_every_break_check_names_a_line_of_the_code_and_its_table_row():

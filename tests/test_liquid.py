@@ -7,8 +7,8 @@ from helpers import scripted_pour
 from pour_gym import LIQUIDS, Liquid, get_bottle, get_cup, get_liquid
 from pour_gym.liquid import replay
 from pour_gym.liquid.particles import ParticleLiquid, PBFConfig
+from pour_gym.sim.world import PourWorld
 from pour_gym.world.transforms import Pose
-from pour_gym.world.world import PourWorld
 
 BOTTLE_ASIDE = Pose(np.array([0.0, 0.3, 0.08]), np.eye(3))
 
@@ -193,7 +193,7 @@ def _rho_z(pose, pts):
 
 
 def _mid_pour(config=None, steps=12):
-    from pour_gym.world.world import WorldConfig
+    from pour_gym.sim.world import WorldConfig
 
     world = PourWorld("water", "small_opening", "patterned", WorldConfig(pbf=config or PBFConfig()))
     world.reset(350.0)
@@ -306,7 +306,7 @@ def test_wall_test_skip_changes_nothing():
 def test_volumes_and_height_kept_per_step_follow_every_step_and_reset(model):
     """``volumes()`` and the cup's height are computed once per state and kept: read at every
     step of a pour and after a new reset, they are those of the state then."""
-    from pour_gym.world.world import WorldConfig
+    from pour_gym.sim.world import WorldConfig
 
     world = PourWorld("water", "wide_opening", "blue", WorldConfig(liquid_model=model))
     world.reset(450.0, 0.0)

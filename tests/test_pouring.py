@@ -64,7 +64,7 @@ THIN_FLOW = (
 )
 
 
-@pytest.mark.xfail(strict=True, reason=THIN_FLOW)
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason=THIN_FLOW)
 def test_olive_oil_is_slower_from_its_first_ml_under_a_rising_tilt():
     """The fidelity issue's target on the particles (the flow liquid meets it, test_flow.py):
     >= 1.15x water's time from the first ml to 40 ml under 0.2 rad/s from upright."""

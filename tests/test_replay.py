@@ -8,7 +8,7 @@ import pytest
 from pour_gym.commands.evaluate import expand, load_grid
 from pour_gym.commands.evaluate.runner import fill_groups
 from pour_gym.liquid import replay
-from pour_gym.world.world import PourWorld
+from pour_gym.sim.world import PourWorld
 
 # Shared 18 steps of tilting (past the onset of 300 ml: liquid in flight and in the cup), then
 # two different continuations.

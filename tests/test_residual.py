@@ -11,7 +11,7 @@ import yaml
 import pour_gym  # noqa: F401
 from agents.loader import load_agent
 from agents.residual import ResidualAction, ResidualAgent, wrapper_spec
-from agents.train import EVAL_TASKS, evaluate_policy_on_tasks, train
+from agents.training import EVAL_TASKS, evaluate_policy_on_tasks, train
 from pour_gym.task import TASK_KEYS
 
 CONFIG = Path(__file__).resolve().parent.parent / "configs" / "ppo_offset.yml"

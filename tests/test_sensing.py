@@ -10,8 +10,8 @@ from pour_gym.commands.static import static_error
 from pour_gym.sensing.camera import CameraConfig, RGBDSensor
 from pour_gym.sensing.kalman import HeightFilter, load_params
 from pour_gym.sensing.perception import LiquidHeightEstimator
+from pour_gym.sim.world import PourWorld
 from pour_gym.world.catalog import get_cup
-from pour_gym.world.world import PourWorld
 
 
 def _settled(liquid, cup, height_mm):
@@ -221,7 +221,7 @@ def test_kalman_parameters_fitted_per_class():
 def test_ray_caster_agrees_with_tinyrenderer(cup, liquid):
     """The fast crop (analytic ray caster + compiled device model) against TinyRenderer + the
     numpy device model, noise off, bottle upright and over the cup."""
-    from pour_gym.world.world import WorldConfig
+    from pour_gym.sim.world import WorldConfig
 
     world = PourWorld(liquid, "small_opening", cup, WorldConfig(liquid_model="flow"))
     world.reset(400.0, 30.0)
@@ -261,7 +261,7 @@ def test_compiled_device_model_is_the_numpy_one_on_a_full_frame():
 
 
 def _flow_world(liquid, cup, pre_mm=30.0, volume=400.0):
-    from pour_gym.world.world import WorldConfig
+    from pour_gym.sim.world import WorldConfig
 
     world = PourWorld(liquid, "small_opening", cup, WorldConfig(liquid_model="flow"))
     world.reset(volume, pre_mm)
@@ -480,8 +480,8 @@ def test_bottle_cast_in_its_pixel_box_is_the_whole_windows_cast():
     pixel."""
     from pour_gym.sensing import raycast
     from pour_gym.sensing.camera import _TINY_SAMPLE
+    from pour_gym.sim.world import WorldConfig
     from pour_gym.world.transforms import Pose
-    from pour_gym.world.world import WorldConfig
 
     world = PourWorld("water", "small_opening", "blue", WorldConfig(liquid_model="flow"))
     world.reset(400.0, 0.0)

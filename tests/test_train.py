@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import yaml
 
-from agents.train import EVAL_TASKS, load_config, ppo_kwargs, train
+from agents.training import EVAL_TASKS, load_config, ppo_kwargs, train
 
 REPO = Path(__file__).resolve().parent.parent
 CONFIG = REPO / "configs" / "ppo.yml"
@@ -41,7 +41,7 @@ def test_config_is_zoo_format_and_parses():
     assert "n_envs" not in kw and "normalize" not in kw
     assert kw["policy_kwargs"]["net_arch"] == [128, 128]
     from agents.asymmetric import AsymmetricPolicy
-    from agents.train import policy_of
+    from agents.training import policy_of
 
     assert policy_of(cfg) is AsymmetricPolicy and policy_of(load_config(OFFSET)) == "MlpPolicy"
     with pytest.raises(ValueError, match="no such class"):
@@ -49,7 +49,7 @@ def test_config_is_zoo_format_and_parses():
 
 
 def test_eval_tasks_are_valid_and_off_the_grid():
-    from agents.train import heldout_tasks
+    from agents.training import heldout_tasks
     from pour_gym.commands.tune import CONDITIONS
     from pour_gym.task import PAPER_TARGETS_MM, PAPER_VOLUMES_ML, Task
 
@@ -115,11 +115,29 @@ def test_train_writes_a_run_resumes_and_is_seeded(tmp_path):
     assert [int(r.split(",")[0]) for r in rows] == [0, 256, 512]
 
 
+def test_train_tensorboard_writes_event_files(tmp_path):
+    """``--tensorboard`` (the ``[tensorboard]`` extra) logs the run's scalars to
+    ``OUT/tensorboard``."""
+    pytest.importorskip("tensorboard")
+    out = tmp_path / "tb"
+    train(
+        _small_config(tmp_path),
+        out,
+        timesteps=256,
+        workers=1,
+        seed=3,
+        eval_tasks=ONE_TASK,
+        tensorboard=True,
+    )
+    events = list((out / "tensorboard").rglob("events.out.tfevents.*"))
+    assert events and all(e.stat().st_size > 0 for e in events)
+
+
 def test_train_init_starts_from_a_policy(tmp_path):
     """``--init`` starts a new run from a policy's weights and statistics: its row 0 is that
     policy's held-out score, and the run moves on from there."""
     from agents.loader import SHIPPED_PPO, load_agent
-    from agents.train import evaluate_policy_on_tasks
+    from agents.training import evaluate_policy_on_tasks
 
     # The shipped policy's own config (its base, scale and offset), with a plain critic.
     plain = yaml.safe_load(_small_config(tmp_path, source=CONFIG).read_text())
@@ -200,7 +218,7 @@ def test_critic_warmup_trains_only_the_value_function(tmp_path):
     """During ``--critic-warmup`` the policy's action distribution stays as it was built (one
     rollout or two of warm-up leave it the same, and the same seed without warm-up moves it)
     while the value function learns."""
-    from agents.train import _actor_parameters
+    from agents.training import actor_parameters
 
     cfg = _small_config(tmp_path)
 
@@ -214,7 +232,7 @@ def test_critic_warmup_trains_only_the_value_function(tmp_path):
             eval_tasks=ONE_TASK,
             critic_warmup=warmup,
         )
-        frozen = {id(p) for p in _actor_parameters(model.policy)}
+        frozen = {id(p) for p in actor_parameters(model.policy)}
         named = model.policy.named_parameters()
         actor = {k for k, p in named if id(p) in frozen}
         return {k: v.numpy().copy() for k, v in model.policy.state_dict().items()}, actor
@@ -233,7 +251,7 @@ def test_critic_warmup_trains_only_the_value_function(tmp_path):
 
 
 def test_best_checkpoint_is_lowest_error_within_one_pour_of_the_best_success(tmp_path):
-    from agents.train import best_checkpoint
+    from agents.training import best_checkpoint
 
     assert best_checkpoint(tmp_path) is None
     (tmp_path / "progress.csv").write_text(
@@ -294,7 +312,7 @@ def test_pretraining_clones_the_teacher(tmp_path):
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from agents.train import make_env
+    from agents.training import make_env
 
     venv = make_env("flow", 1, 5, {})
     data = bc.collect(load_agent("p-controller"), venv, 2, 0.99, progress=False)

@@ -9,7 +9,7 @@ import numpy as np
 from pour_gym.commands.pours import tilt_hold_back
 from pour_gym.liquid import replay
 from pour_gym.liquid.particles import clear_settle_cache
-from pour_gym.world.world import PourWorld, WorldConfig
+from pour_gym.sim.world import PourWorld, WorldConfig
 
 
 def bench_physics(

@@ -20,9 +20,9 @@ import yaml
 
 from pour_gym.commands.pours import tilt_hold_back
 from pour_gym.liquid.flow import FLOW_FILE, FlowConfig, FlowLiquid
+from pour_gym.sim.world import PourWorld, WorldConfig
 from pour_gym.world.catalog import get_bottle, get_cup, get_liquid
 from pour_gym.world.transforms import Pose
-from pour_gym.world.world import PourWorld, WorldConfig
 
 #: (liquid, bottle, initial volume ml, hold angle deg, hold s).
 RECORDINGS = [

@@ -20,7 +20,7 @@ import yaml
 from pour_gym.commands.pours import tilt_hold_back
 from pour_gym.sensing.height import HeightSensing
 from pour_gym.sensing.kalman import KALMAN_FILE, HeightFilter, KalmanParams
-from pour_gym.world.world import PourWorld, WorldConfig
+from pour_gym.sim.world import PourWorld, WorldConfig
 
 #: (liquid, initial volume ml, tilt deg, hold s, seed): off the grid's 50 ml steps.
 RECORDINGS = {

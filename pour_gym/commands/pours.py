@@ -9,8 +9,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from pour_gym.liquid.base import RegionVolumes
+from pour_gym.sim.world import PourWorld
 from pour_gym.world.transforms import Pose
-from pour_gym.world.world import PourWorld
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,6 @@
 """``pour-gym record``: one pour as a video of three panels, frame by frame.
 
-Left, the scene from the side with the liquid drawn (:class:`~pour_gym.world.view.SideView`);
+Left, the scene from the side with the liquid drawn (:class:`~pour_gym.sim.view.SideView`);
 middle, the depth crop around the cup as the device reports it (colour-mapped, invalid pixels
 black); right, the heights so far: true, raw (h_r), after Eq. 1, Kalman-filtered and the target,
 with the wrist angle. imageio writes GIF or MP4 (its ffmpeg plugin).
@@ -65,7 +65,7 @@ def record(
 
     import pour_gym  # noqa: F401
     from agents.loader import load_agent
-    from pour_gym.world.view import SideView
+    from pour_gym.sim.view import SideView
 
     out = Path(out)
     if out.suffix.lower() not in FORMATS:

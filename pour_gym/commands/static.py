@@ -6,7 +6,7 @@ import numpy as np
 
 from pour_gym.sensing.camera import RGBDSensor
 from pour_gym.sensing.perception import LiquidHeightEstimator, eq1_factor
-from pour_gym.world.world import PourWorld
+from pour_gym.sim.world import PourWorld
 
 #: Table 1 of Do & Burgard: (mean, std) in mm at 60 mm in the blue cup.
 PAPER_TABLE1 = {

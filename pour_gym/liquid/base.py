@@ -20,7 +20,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pour_gym.task import check_fill
 from pour_gym.world.catalog import Liquid
 from pour_gym.world.geometry import Container
 from pour_gym.world.transforms import Pose
@@ -78,13 +77,11 @@ class LiquidModel(ABC):
         self, bottle_pose: Pose, initial_volume_ml: float, initial_cup_height_mm: float = 0.0
     ) -> None:
         """Fill the upright bottle with ``initial_volume_ml`` and the cup to
-        ``initial_cup_height_mm``.
-
-        Raises:
-            ValueError: on a volume outside [0, bottle capacity] or a pre-fill outside
-                [0, cup inner height).
+        ``initial_cup_height_mm``: a fill within the containers' limits, as
+        :func:`pour_gym.task.check_fill` returns it (:class:`~pour_gym.sim.world.PourWorld`
+        checks it before it resets the liquid).
         """
-        vol, pre = check_fill(self.bottle, self.cup, initial_volume_ml, initial_cup_height_mm)
+        vol, pre = float(initial_volume_ml), float(initial_cup_height_mm)
         self._bottle_pose = bottle_pose
         try:
             self._reset(bottle_pose, vol, pre)

@@ -15,7 +15,7 @@ from pour_gym.sensing.perception import (
     Measurement,
     PerceptionConfig,
 )
-from pour_gym.world.world import PourWorld
+from pour_gym.sim.world import PourWorld
 
 #: Pixels around the liquid region that the per-step capture includes (see
 #: ``HeightSensing._measure_window``).
@@ -44,7 +44,7 @@ class HeightReading:
 
 
 class HeightSensing:
-    """Camera, pipeline and filter over a :class:`~pour_gym.world.world.PourWorld`.
+    """Camera, pipeline and filter over a :class:`~pour_gym.sim.world.PourWorld`.
 
     Args:
         world: The physical world.

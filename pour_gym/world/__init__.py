@@ -1,2 +1,1 @@
-"""The physical world: container geometry, the catalogs, poses, the PyBullet scene, and the world
-that advances the scene and the liquid together."""
+"""The physical world: container geometry, the catalogs, poses and the PyBullet scene."""

@@ -72,8 +72,8 @@ def main(
         backend: ``local`` (process pool) or ``ray`` (each pour a Ray task).
         address: A Ray cluster to join (``ray`` only; default: a local Ray).
     """
-    from agents.loader import load_agent
-    from pour_gym.world.world import LIQUID_MODELS
+    from agents.loader import agent_sha1, load_agent
+    from pour_gym.sim.world import LIQUID_MODELS
 
     if liquid_model not in LIQUID_MODELS:
         raise ValueError(
@@ -93,7 +93,7 @@ def main(
             "or choose another --out"
         )
     t0 = time.perf_counter()
-    info = run_info(agent, liquid_model, grid)
+    info = run_info(agent, liquid_model, grid, agent_sha1(agent))
     rows = run_grid(specs, agent, workers, partial, liquid_model, info, backend, address)
     wall = time.perf_counter() - t0
     command = " ".join(["pour-gym", *sys.argv[1:]]) if sys.argv[1:] else "pour-gym evaluate"
@@ -109,6 +109,7 @@ def main(
             "resume": resume,
             "backend": backend,
         },
+        "agent_sha1": info["agent_sha1"],
     }
     text = write_outputs(Path(out), rows, config, command, wall)
     partial.unlink()

@@ -51,7 +51,7 @@ def run_pour(
         spec: The pour.
         agent: An agent spec (:func:`agents.loader.load_agent`).
         liquid_model: ``"particles"`` or ``"flow"`` (see
-            :class:`~pour_gym.world.world.WorldConfig`).
+            :class:`~pour_gym.sim.world.WorldConfig`).
         env_kwargs: Further ``Pour-v0`` arguments (e.g. the latencies).
     """
     import gymnasium as gym
@@ -108,14 +108,19 @@ def _spec_key(row) -> tuple:
     return tuple(str(row[k]) for k in ("experiment", "condition", "liquid", "seed"))
 
 
-def run_info(agent: str, liquid_model: str, grid: dict) -> dict:
-    """What makes a run's rows: the agent, the liquid model and the grid (by its hash)."""
+def run_info(agent: str, liquid_model: str, grid: dict, agent_sha1: str | None = None) -> dict:
+    """What makes a run's rows: the agent (its spec and, given, the hash of the files it is
+    loaded from: :func:`agents.loader.agent_sha1`), the liquid model and the grid (by its
+    hash)."""
     text = json.dumps(grid, sort_keys=True, default=str)
-    return {
+    info = {
         "agent": agent,
         "liquid_model": liquid_model,
         "grid_sha1": hashlib.sha1(text.encode()).hexdigest(),
     }
+    if agent_sha1 is not None:
+        info["agent_sha1"] = agent_sha1
+    return info
 
 
 def _info_path(partial: Path) -> Path:
@@ -312,8 +317,8 @@ def run_grid(
                 diff = [k for k in info if (old or {}).get(k) != info[k]]
                 raise ValueError(
                     f"{partial} was written by another run (its {', '.join(diff) or 'record'} "
-                    f"differs: {old}); resume with the same --agent, --liquid-model and grid, "
-                    "or choose another --out"
+                    f"differs: {old}); resume with the same --agent (the same policy or gains "
+                    "files), --liquid-model and grid, or choose another --out"
                 )
             done = {_spec_key(r): r for r in read_pours_csv(partial)}
         # Rewrite what survived, so a row cut short by a kill is not continued.

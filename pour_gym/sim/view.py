@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pour_gym.world.world import PourWorld
+from pour_gym.sim.world import PourWorld
 
 #: Side camera, world frame, m: eye, target; vertical field of view, deg.
 SIDE_EYE = (-0.75, 0.06, 0.16)
@@ -19,7 +19,7 @@ SIDE_FOV_DEG = 30.0
 
 
 class SideView:
-    """Renders :class:`~pour_gym.world.world.PourWorld` from the side.
+    """Renders :class:`~pour_gym.sim.world.PourWorld` from the side.
 
     Args:
         world: The world to draw.

@@ -1,4 +1,4 @@
-"""The physical world: the PyBullet scene and the liquid, advanced together.
+"""The simulation: the PyBullet scene and the liquid, advanced together.
 
 :class:`PourWorld` is what the environment, the benchmark and the tests drive: a wrist velocity
 command per control step in, bottle pose, region volumes and ground-truth cup height out.
@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 from pour_gym.liquid.base import LiquidModel, RegionVolumes
 from pour_gym.liquid.flow import FlowConfig, FlowLiquid
 from pour_gym.liquid.particles import ParticleLiquid, PBFConfig
+from pour_gym.task import check_fill
 from pour_gym.world.catalog import Liquid, get_bottle, get_cup, get_liquid
 from pour_gym.world.geometry import Container
 from pour_gym.world.scene import Scene, WristConfig
@@ -98,9 +99,15 @@ class PourWorld:
         return self.config.control_dt
 
     def reset(self, initial_volume_ml: float, initial_cup_height_mm: float = 0.0) -> None:
-        """Bottle upright holding ``initial_volume_ml``; cup pre-filled to the given height."""
+        """Bottle upright holding ``initial_volume_ml``; cup pre-filled to the given height.
+
+        Raises:
+            ValueError: on a volume outside [0, bottle capacity] or a pre-fill outside
+                [0, cup inner height) (:func:`pour_gym.task.check_fill`).
+        """
+        vol, pre = check_fill(self.bottle, self.cup, initial_volume_ml, initial_cup_height_mm)
         pose = self.scene.reset(0.0)
-        self.liquid.reset(pose, initial_volume_ml, initial_cup_height_mm)
+        self.liquid.reset(pose, vol, pre)
         self.scene.set_payload(self.liquid.bottle_liquid_mass())
         self.time = 0.0
 

@@ -1,0 +1,62 @@
+"""``pour-gym bench``: steps/s and the split of a step."""
+
+from __future__ import annotations
+
+import argparse
+
+PARTS = ("physics", "sensing", "env", "reset", "replay", "vec")
+
+
+def add_parser(sub) -> None:
+    b = sub.add_parser(
+        "bench",
+        help="measure the speed of the simulation",
+        description="Steps/s and the split of a step. replay: two particle pours of one fill, "
+        "the second replaying the first's shared steps; vec: a 2-process vector env against a "
+        "1-process one, two independent envs, and what lockstep allows those two envs' steps.",
+    )
+    b.add_argument("--part", choices=["all", *PARTS], default="all")
+    b.add_argument("--episodes", type=int, default=5, help="env episodes to time")
+    b.add_argument("--volume", type=float, default=400.0, help="initial volume, ml")
+    b.add_argument(
+        "--liquid-model",
+        default="flow",
+        choices=["particles", "flow"],
+        help="liquid model of a single part (the whole bench runs both)",
+    )
+    b.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from pour_gym.commands import bench
+
+    parts = list(PARTS) if args.part == "all" else [args.part]
+    # The whole bench measures both liquid models; one part, the model asked for.
+    models = ["flow", "particles"] if args.part == "all" else [args.liquid_model]
+    res: dict = {}
+    if "physics" in parts:
+        for m in models:
+            r = res[f"physics_{m}"] = bench.bench_physics(volume_ml=args.volume, liquid_model=m)
+            bench.print_physics(r)
+    if "sensing" in parts:
+        bench.print_sensing(bench.bench_sensing())
+    if "env" in parts:
+        for m in models:
+            for policy in ("p-controller", "random"):
+                if m == "particles" and args.part == "all" and policy == "random":
+                    continue  # minutes per episode: the P-controller's say enough
+                eps = 1 if m == "particles" and args.part == "all" else args.episodes
+                r = bench.bench_env(episodes=eps, liquid_model=m, policy=policy)
+                res[f"env_{m}_{policy}"] = r
+                bench.print_env(r)
+    if "reset" in parts:
+        for m in models:
+            r = res[f"reset_{m}"] = bench.bench_reset(20 if m == "flow" else 6, liquid_model=m)
+            bench.print_reset(r)
+    if "replay" in parts:
+        bench.print_replay(bench.bench_replay())
+    if "vec" in parts:
+        r = res["vec"] = bench.bench_vec(liquid_model="flow")
+        bench.print_vec(r)
+    bench.print_targets(res)
+    return 0

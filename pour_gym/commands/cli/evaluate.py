@@ -1,0 +1,66 @@
+"""``pour-gym evaluate``: the paper's experiments with an agent."""
+
+from __future__ import annotations
+
+import argparse
+import os
+
+#: The agent specs every command that runs an agent accepts.
+AGENT_HELP = (
+    "p-controller[:key=value,...] (the paper's), p-controller-rate[:...], "
+    "p-controller-lead[:...], ppo (the shipped policy) or ppo:PATH"
+)
+
+
+def add_parser(sub) -> None:
+    e = sub.add_parser(
+        "evaluate",
+        help="rerun the paper's experiments with an agent",
+        description="Rerun the paper's experiments (290 pours) with an agent. Every finished "
+        "pour is appended to OUT/pours.partial.csv, with what made the run beside it; "
+        "--resume finishes an interrupted run and refuses one with another agent (or other "
+        "policy files under its name), liquid model or grid.",
+    )
+    e.add_argument("--agent", default="p-controller", help=AGENT_HELP)
+    e.add_argument(
+        "--experiment", default="all", help="experiment name(s), comma-separated, or all"
+    )
+    e.add_argument("--pours", type=int, default=None, help="pours per condition (default: grid's)")
+    e.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="processes")
+    e.add_argument("--out", default="runs/evaluate", help="output folder")
+    e.add_argument(
+        "--grid", default=None, help="experiment grid YAML (default: the paper's, as in configs/)"
+    )
+    e.add_argument("--resume", action="store_true", help="finish an interrupted run in --out")
+    e.add_argument(
+        "--liquid-model",
+        default="particles",
+        choices=["particles", "flow"],
+        help="particles (Position Based Fluids) or flow (reduced-order, fast)",
+    )
+    e.add_argument("--backend", default="local", help="local (process pool) or ray")
+    e.add_argument(
+        "--address",
+        default=None,
+        help="Ray cluster to join, host:port or auto (--backend ray; default: a "
+        "local Ray with --workers CPUs)",
+    )
+    e.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from pour_gym.commands.evaluate import main as eval_main
+
+    eval_main(
+        args.agent,
+        args.experiment,
+        args.pours,
+        args.workers,
+        args.out,
+        args.grid,
+        args.resume,
+        args.liquid_model,
+        args.backend,
+        args.address,
+    )
+    return 0

@@ -1,0 +1,97 @@
+"""``pour-gym train``: PPO (stable-baselines3) on Pour-v0."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def add_parser(sub) -> None:
+    tr = sub.add_parser(
+        "train",
+        help="train a PPO policy (stable-baselines3) on Pour-v0",
+        description="PPO on Pour-v0 with an rl-zoo3 config; with the config's env_wrapper a "
+        "residual policy on a controller (optionally with a target offset and, with "
+        "privileged: true and policy: agents.asymmetric.AsymmetricPolicy, a critic that sees "
+        "the simulation's state); optionally from a clone of an agent or from a policy. "
+        "Writes model.zip, vecnormalize.pkl, config.yml, command.txt, progress.csv, "
+        "learning_curve.png and best_model.zip into OUT.",
+    )
+    tr.add_argument("--algo", default="ppo", help="the algorithm (ppo)")
+    tr.add_argument("--config", default="configs/ppo.yml", help="rl-zoo3 hyperparameter file")
+    tr.add_argument("--timesteps", type=int, default=None, help="default: the config's")
+    tr.add_argument("--workers", type=int, default=None, help="env processes (default: all cores)")
+    tr.add_argument("--seed", type=int, default=0, help="seed of the run")
+    tr.add_argument(
+        "--liquid-model",
+        default=None,
+        choices=["particles", "flow"],
+        help="default: the config's env_kwargs (flow)",
+    )
+    tr.add_argument("--out", default="runs/train", help="run folder")
+    tr.add_argument("--resume", action="store_true", help="continue from the latest checkpoint")
+    tr.add_argument("--tensorboard", action="store_true", help="also log to OUT/tensorboard")
+    tr.add_argument(
+        "--pretrain",
+        metavar="AGENT",
+        default=None,
+        help="clone this agent (as for evaluate, e.g. p-controller-rate) before PPO starts",
+    )
+    tr.add_argument(
+        "--pretrain-episodes",
+        type=int,
+        default=None,
+        help="teacher episodes to clone (default 120)",
+    )
+    tr.add_argument(
+        "--init",
+        metavar="PATH",
+        default=None,
+        help="start from this SB3 PPO zip or run folder (e.g. agents/ppo/Pour-v0.zip)",
+    )
+    tr.add_argument(
+        "--eval-tasks",
+        type=int,
+        default=None,
+        metavar="N",
+        help="held-out tasks per evaluation: the 32 fixed ones, then drawn off-grid ones "
+        "(default 32)",
+    )
+    tr.add_argument(
+        "--critic-warmup",
+        type=int,
+        default=0,
+        metavar="N",
+        help="train only the value function for the first N timesteps (default 0)",
+    )
+    tr.add_argument(
+        "--keep-obs-stats",
+        action="store_true",
+        help="with --init: keep the start policy's observation statistics fixed (not updated "
+        "by the run)",
+    )
+    tr.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from agents.training import heldout_tasks, train
+
+    extra = {} if args.eval_tasks is None else {"eval_tasks": heldout_tasks(args.eval_tasks)}
+    train(
+        args.config,
+        args.out,
+        timesteps=args.timesteps,
+        workers=args.workers,
+        seed=args.seed,
+        liquid_model=args.liquid_model,
+        resume=args.resume,
+        algo=args.algo,
+        tensorboard=args.tensorboard,
+        pretrain=args.pretrain,
+        pretrain_episodes=args.pretrain_episodes,
+        init=args.init,
+        critic_warmup=args.critic_warmup,
+        keep_obs_stats=args.keep_obs_stats,
+        **extra,
+    )
+    print(f"wrote {args.out}/model.zip")
+    return 0

@@ -1,0 +1,114 @@
+"""The docs as a newcomer reads them: a short README free of history, links that resolve, the
+pages read off the code equal to it, and one version everywhere."""
+
+import re
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parent.parent
+DOCS = REPO / "docs"
+#: The README's size limit, bytes.
+README_MAX_BYTES = 12_000
+#: Words of a lab notebook, not of a front door (matched case-insensitively, whole words).
+HISTORY_WORDS = (
+    "release",
+    "releases",
+    "previous",
+    "throwaway",
+    "slow day",
+    "slower day",
+    "tried",
+    "until now",
+    "no longer",
+    "commit",
+)
+LINK = re.compile(r"\]\(([^)\s]+)\)")
+
+
+def _pages() -> list[Path]:
+    """README.md, CHANGELOG.md and every hand-written or generated page under docs/ (the runs'
+    own summaries included)."""
+    return [REPO / "README.md", REPO / "CHANGELOG.md", *sorted(DOCS.rglob("*.md"))]
+
+
+def test_the_readme_is_short_and_free_of_history():
+    text = (REPO / "README.md").read_text()
+    assert len(text.encode()) <= README_MAX_BYTES
+    found = [w for w in HISTORY_WORDS if re.search(rf"\b{w}\b", text, re.IGNORECASE)]
+    assert not found, found
+
+
+def test_every_relative_link_resolves():
+    broken = []
+    for page in _pages():
+        for target in LINK.findall(page.read_text()):
+            if re.match(r"[a-z]+:", target) or target.startswith("#"):
+                continue  # a web address or an anchor of the page itself
+            if not (page.parent / target.split("#")[0]).exists():
+                broken.append((page.relative_to(REPO).as_posix(), target))
+    assert not broken
+
+
+def test_the_lab_notes_are_linked_from_the_index_alone():
+    linking = sorted(
+        page.relative_to(REPO).as_posix()
+        for page in _pages()
+        if page.parent != DOCS / "lab" and any("lab/" in t for t in LINK.findall(page.read_text()))
+    )
+    assert linking == ["docs/index.md"]
+
+
+def test_the_pages_read_off_the_code_equal_it():
+    from pour_gym.commands.docs import PAGES
+
+    stale = [name for name, page in PAGES.items() if (DOCS / name).read_text() != page()]
+    assert not stale, f"regenerate with python -m pour_gym.commands.docs: {stale}"
+
+
+def test_the_readme_results_are_rows_of_the_results_page():
+    """The README's headline table is a subset of ``docs/results.md``'s rows (which
+    ``tests/test_results.py`` holds to the committed runs)."""
+    results = (DOCS / "results.md").read_text().splitlines()
+    readme = (REPO / "README.md").read_text().splitlines()
+    rows = [r.replace("](docs/results/", "](results/") for r in readme if r.startswith("| [")]
+    assert len(rows) >= 3
+    assert all(r in results for r in rows), rows
+
+
+def test_the_index_names_every_module():
+    index = (DOCS / "index.md").read_text()
+    missing = [
+        p.relative_to(REPO).as_posix()
+        for folder in ("pour_gym", "agents")
+        for p in sorted((REPO / folder).rglob("*.py"))
+        if p.stem not in ("__init__", "__main__") and p.name not in index
+    ]
+    assert not missing
+
+
+def test_one_version_everywhere():
+    import pour_gym
+
+    try:
+        import tomllib
+    except ImportError:  # Python 3.10: pip's own copy of the same parser
+        from pip._vendor import tomli as tomllib
+
+    project = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]
+    changelog = (REPO / "CHANGELOG.md").read_text()
+    released = re.findall(r"^## \[(\d+\.\d+\.\d+)\] - \d{4}-\d{2}-\d{2}$", changelog, re.M)
+    assert released, "no released version in CHANGELOG.md"
+    assert released[0] == pour_gym.__version__ == project["version"]
+    assert project["license"] == "MIT" and "MIT License" in (REPO / "LICENSE").read_text()
+    # The env's Version History names package versions.
+    from pour_gym.env import PourEnv
+
+    history = PourEnv.__doc__.split("## Version History", 1)[1]
+    assert f"pour_gym {released[-1]}" in history and pour_gym.__version__ in history
+
+
+@pytest.mark.parametrize("page", ["env.md", "commands.md", "results.md", "break_checks.md"])
+def test_generated_pages_say_what_writes_them(page):
+    head = (DOCS / page).read_text()[:600]
+    assert re.search(r"`(python |pour-gym )[^`]+`", head), head
