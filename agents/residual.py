@@ -9,10 +9,13 @@ initialises PPO's action layer near zero, so the untrained policy pours like the
 PPO learns only what to change (e.g. search more slowly where a transparent liquid stays unseen
 until it is centimetres deep).
 
-The base matters: the shipped policy corrects the paper's controller, which searches again
-whenever the filtered rate falls below 1 mm/s, so no correction can stall its pour. On the rate
+The base matters for a correction of the wrist: the paper's controller searches again
+whenever the filtered rate falls below 1 mm/s, so no correction can stall its pour; on the rate
 cascade, which creeps onto the target, exploration held at -0.015 rad/s stalls pours short of
-it until the time limit, and PPO learned to pour faster and less precisely (README, Train).
+it until the time limit, and PPO learned to pour faster and less precisely (docs/fidelity.md,
+Limitations). The shipped policy therefore has no correction (``scale`` 0): it is the offset
+alone, on the rate cascade with the paper's slow search (``p-controller-rate:search_speed=0.08``,
+``agents/ppo/Pour-v0.residual.json``).
 
 With ``target_offset_mm`` > 0 the policy has an offset action (after the correction, or alone
 with ``scale`` 0): it moves the baseline's target

@@ -9,7 +9,7 @@
 # controller's target, target_offset_mm x action[1] lower. SB3's near-zero action layer makes
 # the untrained policy pour as the paper's controller. The shipped policy starts from stage 1
 # (configs/ppo_velocity.yml: the correction alone) with `pour-gym train --init`, which keeps
-# the correction's weights and adds the offset's output near zero (README, Train); from
+# the correction's weights and adds the offset's output near zero (docs/training.md); from
 # scratch (as rl-zoo3 trains this file) it learns both, more slowly.
 # The offset moves the stop, which the delay of the stop makes too late by an amount the
 # observation predicts (the filtered rate, the optical class), almost one for one in the final

@@ -10,7 +10,7 @@
 # controller searches again whenever the filtered rate drops below 1 mm/s, so a correction
 # that slows it cannot stall the pour short of the target; on the rate cascade, which creeps
 # onto the target, exploration did stall it, and PPO learned to pour faster and less precisely
-# instead (README, Train).
+# instead (docs/training.md).
 # use_sde: gSDE, a perturbation of the action held for sde_sample_freq steps (~one pour); its
 # std at log_std_init -4.5 is ~0.05 of the correction's scale. gamma 1 and gae_lambda 0.99: the
 # outcome (the final error) is at the pour's end, 150-350 steps after the choices that make it.

@@ -167,7 +167,7 @@ SHIPPED_TASKS = [
     PourSpec("t", "water/wide", "water", "wide_opening", "blue", 500.0, 35.0, 0.0, 26),
 ]
 #: The shipped policy's mean abs error on the paper's 290-pour grid (flow liquid), mm, as the
-#: README's results table reports it (from ``docs/results/flow_ppo/pours.csv``).
+#: README's and docs/results.md's tables report it (``docs/results/flow_ppo/pours.csv``).
 SHIPPED_GRID_MM = 0.16
 
 

@@ -60,7 +60,7 @@ def test_olive_oil_pours_slower_than_water():
 
 THIN_FLOW = (
     "known: under a rising tilt the particles' olive oil starts late and then surges, 1.03x "
-    "water's time from the first ml to 40 ml (README, Fidelity: viscosity where the flow is thin)"
+    "water's time from the first ml to 40 ml (docs/fidelity.md: viscosity where the flow is thin)"
 )
 
 

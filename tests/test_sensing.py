@@ -319,7 +319,7 @@ def test_compiled_liquid_compositing_is_the_numpy_one(liquid):
     for fn in (s._surface_compiled, s._surface):
         rgb, z, normal = (a.copy() for a in base)
         disp = np.zeros_like(z)
-        s._trace_cache = None
+        s._trace_cache.clear()
         fn(zs, win, rays, z, normal, rgb, disp)
         out.append((rgb, z, normal, disp))
     (ra, za, na, da), (rb, zb, nb_, db) = out

@@ -108,7 +108,7 @@ def bench_sensing(frames: int = 50) -> dict:  # the sensor sees the same view of
         return (time.perf_counter() - t0) / n * 1e3
 
     def traced(**kw):
-        sensor._trace_cache = None  # while liquid pours the surface moves every step
+        sensor._trace_cache.clear()  # while liquid pours the surface moves every step
         return sensor.capture(view, rng, **kw)
 
     full = sensor.capture(view, rng, full=True)

@@ -2,7 +2,7 @@
 # (then copied here): the paper's controller tuned at each sensing latency (actuation 0.1 s) on the
 # tuning pours, its mean signed error there, and the standard error of the opaque mean. `chosen` is
 # the smallest latency whose opaque over-pour is within one standard error of the paper's +2 mm:
-# 0.2 s, the env's default (SENSING_LATENCY_S; see README, Fidelity).
+# 0.2 s, the env's default (SENSING_LATENCY_S; see docs/fidelity.md).
 chosen: &id001
   sensing_latency_s: 0.2
   actuation_latency_s: 0.1

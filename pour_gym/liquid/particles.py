@@ -6,12 +6,12 @@ walls; the kernels live in :mod:`pour_gym.liquid.pbf_kernels`.
 
 from __future__ import annotations
 
-from collections import OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
+from pour_gym.cache import BoundedCache
 from pour_gym.liquid import pbf_kernels as K
 from pour_gym.liquid import replay
 from pour_gym.liquid.base import LiquidModel, RegionVolumes
@@ -183,8 +183,8 @@ def cup_envelope(cup: Container, reach: float) -> np.ndarray:
 
 _NO_PROBE = np.array([0.0, 1.0, 0.0, 0.0])  # an empty cylinder: counts nothing
 
-_SETTLED: OrderedDict = OrderedDict()
 _SETTLED_MAX = 32
+_SETTLED = BoundedCache(_SETTLED_MAX, refresh=True)
 
 
 def clear_settle_cache() -> None:
@@ -278,7 +278,6 @@ class ParticleLiquid(LiquidModel):
         self._bottle_pose = bottle_pose
         if key in _SETTLED:
             x, v, active, region = _SETTLED[key]
-            _SETTLED.move_to_end(key)
             self._set_state(x.copy(), v.copy(), active.copy(), region.copy())
         else:
             xb = bottle_pose.apply(lattice_in(self.bottle, n_b, spacing))
@@ -291,8 +290,6 @@ class ParticleLiquid(LiquidModel):
                 self.advance([bottle_pose] * steps, cfg.substep)
             state = (self._x.copy(), self._v.copy(), self._active.copy(), self._region.copy())
             _SETTLED[key] = state
-            while len(_SETTLED) > _SETTLED_MAX:
-                _SETTLED.popitem(last=False)
         self.initial_total_ml = self.n * self.particle_volume_ml
         # The roots of the replay's keys (see pour_gym.liquid.replay): the settled state and
         # everything the kernels read besides the poses, the cup's geometry aside while no step

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pour_gym.cache import BoundedCache
 from pour_gym.liquid.base import LiquidView
 from pour_gym.sensing import liquid_kernels, perception_kernels, raycast
 from pour_gym.sensing.camera_numpy import NumpyReference
@@ -176,14 +177,15 @@ _TABLE_HI = np.array(TABLE_TOP_CENTER) + np.array(TABLE_HALF_EXTENTS[:2])
 #: rasterises at integer pixel corners and flips the rows). The ray caster casts the same rays,
 #: so that both renderers give the device model the same depths.
 _TINY_SAMPLE = (-0.5, 0.5)
-#: Pixel rays by (camera, window, sample offset): they depend on nothing else.
-_RAYS: dict = {}
+#: Pixel rays by (camera, window, sample offset): they depend on nothing else (the full frame's
+#: and the crop's of each camera placement).
+_RAYS = BoundedCache(32)
+_RENDERS_MAX = 8  # ~11 MB each: every bottle and cup of the catalogs
 #: Full-frame renders of the scene with the bottle upright, by (bottle, cup, camera, clip planes,
 #: window, wrist angle).
-_RENDERS: dict = {}
-_RENDERS_MAX = 8  # ~11 MB each: every bottle and cup of the catalogs
+_RENDERS = BoundedCache(_RENDERS_MAX)
 #: The noise-free part of the device model on those renders (``RGBDSensor._capture_at_rest``).
-_GEOMETRY: dict = {}
+_GEOMETRY = BoundedCache(_RENDERS_MAX)
 
 
 def _geometry_arrays(h: int, w: int) -> tuple[np.ndarray, ...]:
@@ -233,11 +235,24 @@ class RGBDSensor(NumpyReference):
         self._bound = np.array([[c.max_outer_radius, 0.0, c.rim_z] for c in bodies])
         colors = [(0, 0, 0), TABLE_RGBA[:3], self.cup.color[:3], scene.bottle.color[:3]]
         self._colors = 255.0 * np.array(colors)  # by body id + 1 (none, table, cup, bottle)
-        self._trace_cache = None
-        self._static: dict = {}  # the ray caster's table and cup, by window
-        self._rays: dict = {}  # pixel rays by (window, sample offset)
-        self._device_geo: dict = {}  # the device model's noise-free part by window, the last few
         self._light = np.array(LIGHT_DIRECTION) / np.linalg.norm(LIGHT_DIRECTION)
+        crop = self.crop
+        # The refraction trace while the surface rests (its height and pixels the key).
+        self._trace_cache = BoundedCache(1)
+        # The ray caster's table and cup by window: the crop's, and the last few windows'.
+        self._static = BoundedCache(5, keep=lambda win: win == crop)
+        # Pixel rays by (window, sample offset): the full frame's, the crop's, the last windows'.
+        self._rays = BoundedCache(12, keep=lambda key: key[0] == crop)
+        # The device model's noise-free part by window, the most recently used few.
+        self._device_geo = BoundedCache(4, refresh=True)
+        # Each stage's backend, chosen once: the compiled kernels (the crop ray cast), or the
+        # numpy reference with the crop drawn by TinyRenderer (renderer="tinyrenderer", the
+        # path the tests hold the kernels to). Full frames are TinyRenderer's either way.
+        compiled = self.config.renderer == "raycast"
+        self._draw_crop = self._cast_window if compiled else self._render
+        self._draw_surface = self._surface_compiled if compiled else self._surface
+        self._draw_stream = self._splat_stream_compiled if compiled else self._splat_stream
+        self._device_backend = self._device_compiled if compiled else self._device_numpy
 
     # ------------------------------------------------------------------ geometry
     def project(self, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -281,8 +296,6 @@ class RGBDSensor(NumpyReference):
                 _RAYS[shared] = self._pixel_rays(win, du, dv)
             rays = _RAYS[shared]
         self._rays[key] = rays
-        while len(self._rays) > 12:  # the full frame's, the crop's, the last windows'
-            del self._rays[next(k for k in self._rays if k[0] != self.crop)]
         return rays
 
     def _pixel_rays(self, win: Window, du: float = 0.0, dv: float = 0.0) -> np.ndarray:
@@ -334,61 +347,24 @@ class RGBDSensor(NumpyReference):
         if not full:
             win = Window(win.u0, win.v0, self.crop.u0 + self.crop.width - win.u0, win.height)
         rays = self._rays_of(win)  # forward component 1: point = C + z * ray
-        if not full and cfg.renderer == "raycast":
-            rgb, z, normal = self._cast(win, self._rays_of(win, *_TINY_SAMPLE), rays)
-        else:
+        # 1. The rigid scene: the crop ray cast (or rendered), full frames rendered.
+        if full:
             # The rigid scene moves only with the wrist: at rest (every reset: the bottle
             # upright) the full frame's render and normals are reused; the noise is drawn afresh.
-            n, f = self.near, self.far
-            key = (self.scene.bottle, self.cup, cfg, n, f, win, round(self.scene.wrist_angle(), 9))
+            key = self._render_key(win)
             if key in _RENDERS and cfg.renderer == "raycast" and not len(view.stream):
                 return self._capture_at_rest(key, view, rng)
-            if key in _RENDERS:
-                rgb, z, normal = (a.copy() for a in _RENDERS[key])
-            else:
-                fx = cfg.focal_px
-                left = (win.u0 - 0.5 - cfg.cx) / fx * n
-                right = (win.u0 + win.width - 0.5 - cfg.cx) / fx * n
-                top = (cfg.cy - (win.v0 - 0.5)) / fx * n
-                bottom = (cfg.cy - (win.v0 + win.height - 0.5)) / fx * n
-                proj = self.scene.projection_matrix(left, right, bottom, top, n, f)
-                rgb, buf, seg = self.scene.render(win.width, win.height, self._view, proj)
-                z = (f * n / (f - (f - n) * buf.astype(np.float64))).astype(np.float64)
-                z[seg < 0] = np.inf
-                normal = self._normals(z, rays)
-                if full and key[-1] == 0.0:
-                    _RENDERS[key] = (rgb.copy(), z.copy(), normal.copy())
-                    while len(_RENDERS) > _RENDERS_MAX:  # oldest first
-                        del _RENDERS[next(iter(_RENDERS))]
+            rgb, z, normal = self._render(win, rays, keep=True)
+        else:
+            rgb, z, normal = self._draw_crop(win, rays)
+        # 2. The liquid composited: its surface (refracted when transparent) and its stream.
         disp_extra = np.zeros_like(z)  # disparity override for refracted pixels (px), 0 = none
         invalid = ~np.isfinite(z)
-
         if view.surface_z is not None:
-            if cfg.renderer == "raycast":
-                self._surface_compiled(view.surface_z, win, rays, z, normal, rgb, disp_extra)
-            else:
-                self._surface(view.surface_z, win, rays, z, normal, rgb, disp_extra)
-        if len(view.stream) and cfg.renderer == "raycast":
-            u, v, zz = self.project(view.stream)
-            liquid_kernels.splat_stream(
-                u,
-                v,
-                zz,
-                np.maximum(1, np.round(view.particle_radius * cfg.focal_px / zz)),
-                win.u0,
-                win.v0,
-                self.liquid.transparent,
-                (255 * np.asarray(self.liquid.color)).astype(np.uint8),
-                -self.R[:, 2],
-                z,
-                normal,
-                rgb,
-                invalid,
-                disp_extra,
-            )
-        elif len(view.stream):
-            self._splat_stream(view, win, z, normal, rgb, invalid, disp_extra)
-
+            self._draw_surface(view.surface_z, win, rays, z, normal, rgb, disp_extra)
+        if len(view.stream):
+            self._draw_stream(view, win, z, normal, rgb, invalid, disp_extra)
+        # 3. The device model: triangulation, noise, quantisation, invalid pixels.
         depth = self._device(
             z, rays, normal, disp_extra, invalid, rng, asked.width, None if full else win
         )
@@ -401,6 +377,60 @@ class RGBDSensor(NumpyReference):
             cfg.cy,
             self.R,
             self.C,
+        )
+
+    def _render_key(self, win: Window) -> tuple:
+        """The key of a render of ``win``: the scene's bodies, the camera and the wrist angle."""
+        cfg, n, f = self.config, self.near, self.far
+        return (self.scene.bottle, self.cup, cfg, n, f, win, round(self.scene.wrist_angle(), 9))
+
+    def _render(self, win: Window, rays: np.ndarray, keep: bool = False):
+        """The rigid scene by TinyRenderer: colour, depth along the optical axis and normals.
+
+        With ``keep`` (full frames) a render with the bottle upright is kept
+        (``_RENDERS``) and reused while the scene rests.
+        """
+        key = self._render_key(win)
+        if key in _RENDERS:
+            return tuple(a.copy() for a in _RENDERS[key])
+        cfg, n, f = self.config, self.near, self.far
+        fx = cfg.focal_px
+        left = (win.u0 - 0.5 - cfg.cx) / fx * n
+        right = (win.u0 + win.width - 0.5 - cfg.cx) / fx * n
+        top = (cfg.cy - (win.v0 - 0.5)) / fx * n
+        bottom = (cfg.cy - (win.v0 + win.height - 0.5)) / fx * n
+        proj = self.scene.projection_matrix(left, right, bottom, top, n, f)
+        rgb, buf, seg = self.scene.render(win.width, win.height, self._view, proj)
+        z = (f * n / (f - (f - n) * buf.astype(np.float64))).astype(np.float64)
+        z[seg < 0] = np.inf
+        normal = self._normals(z, rays)
+        if keep and key[-1] == 0.0:
+            _RENDERS[key] = (rgb.copy(), z.copy(), normal.copy())
+        return rgb, z, normal
+
+    def _cast_window(self, win: Window, rays: np.ndarray):
+        """:meth:`_cast` of ``win``, on the rays TinyRenderer samples."""
+        return self._cast(win, self._rays_of(win, *_TINY_SAMPLE), rays)
+
+    def _splat_stream_compiled(self, view, win, z, normal, rgb, invalid, disp_extra) -> None:
+        """:meth:`_splat_stream` by the compiled kernel."""
+        cfg = self.config
+        u, v, zz = self.project(view.stream)
+        liquid_kernels.splat_stream(
+            u,
+            v,
+            zz,
+            np.maximum(1, np.round(view.particle_radius * cfg.focal_px / zz)),
+            win.u0,
+            win.v0,
+            self.liquid.transparent,
+            (255 * np.asarray(self.liquid.color)).astype(np.uint8),
+            -self.R[:, 2],
+            z,
+            normal,
+            rgb,
+            invalid,
+            disp_extra,
         )
 
     def _surface_compiled(self, zs, win, rays, z, normal, rgb, disp_extra) -> None:
@@ -434,8 +464,8 @@ class RGBDSensor(NumpyReference):
         # The trace depends only on the surface height and the pixels: reuse it while the
         # surface rests.
         key = (round(zs, 7), win, on.tobytes())
-        if self._trace_cache is not None and self._trace_cache[0] == key:
-            disp, nz = self._trace_cache[1]
+        if key in self._trace_cache:
+            disp, nz = self._trace_cache[key]
         else:
             disp, nz = liquid_kernels.refraction_trace(
                 self.C,
@@ -453,7 +483,7 @@ class RGBDSensor(NumpyReference):
                 self.R,
                 self.config.focal_px,
             )
-            self._trace_cache = (key, (disp, nz))
+            self._trace_cache[key] = (disp, nz)
         liquid_kernels.draw_refracted(
             on, disp, nz, np.asarray(self.liquid.color), disp_extra, normal, rgb
         )
@@ -472,9 +502,8 @@ class RGBDSensor(NumpyReference):
             self._cast(c, self._rays_of(c, *_TINY_SAMPLE), self._rays_of(c))
             v, u = win.v0 - c.v0, win.u0 - c.u0
             sl = (slice(v, v + win.height), slice(u, u + win.width))
-            static = self._static[win] = tuple(a[sl].copy() for a in self._static[c])
-            while len(self._static) > 5:  # the crop's and the last few windows'
-                del self._static[next(k for k in self._static if k != c)]
+            static = tuple(a[sl].copy() for a in self._static[c])
+            self._static[win] = static
         if static is None:
             # The table and the cup never move: cast them once per window.
             cp = self.scene.cup_pose
@@ -496,7 +525,8 @@ class RGBDSensor(NumpyReference):
                 (0, win.width),
             )
             normal0, rgb0 = self._shaded(z0, body0, rays)
-            static = self._static[win] = (z0, body0, normal0, rgb0)
+            static = (z0, body0, normal0, rgb0)
+            self._static[win] = static
         z0, body0, normal0, rgb0 = static
         bp = self.scene.bottle_pose()
         cfg = self.config
@@ -548,35 +578,35 @@ class RGBDSensor(NumpyReference):
         """Triangulate as the device: disparity, noise, quantisation, invalid pixels.
 
         Reports the first ``w_out`` columns (default all); the others only shadow them. With
-        ``win`` (the frame's window) the noise-free part is kept from the window's previous
-        frame and redone where the scene changed.
+        ``win`` (the frame's window) the compiled path keeps the noise-free part from the
+        window's previous frame and redoes it where the scene changed.
 
         The compiled kernels (:mod:`pour_gym.sensing.raycast`) by default; the numpy
-        version below with ``CameraConfig(renderer="tinyrenderer")``, the reference the tests
-        hold the kernel to.
+        reference (:meth:`_device_numpy`) with ``CameraConfig(renderer="tinyrenderer")``, the
+        one the tests hold the kernels to.
         """
-        cfg = self.config
         w_out = z.shape[1] if w_out is None else w_out
-        if cfg.renderer == "raycast":
-            fb, grazing = cfg.focal_px * cfg.baseline, float(np.radians(cfg.grazing_deg))
-            args = (z, rays, normal, disp_extra, invalid, fb, grazing)
-            if win is None:
-                geo = _geometry_arrays(*z.shape)
-                raycast.device_geometry(*args, *geo[:5])
-            else:
-                # Kept per window from the previous frame and redone where the scene changed
-                # (the same values: it is a function of the pixel's inputs).
-                kept = self._device_geo.pop(win, None)
-                if kept is None:
-                    kept = (np.full((*z.shape, 6), np.nan), _geometry_arrays(*z.shape))
-                self._device_geo[win] = kept  # most recent last
-                while len(self._device_geo) > 4:
-                    del self._device_geo[next(iter(self._device_geo))]
-                last, geo = kept
-                raycast.device_geometry_changed(*args, last, *geo[:5])
-            raycast.device_shadow(geo[0], geo[4], geo[5])
-            return self._report(geo, self._noise(z.shape[0], w_out, rng), w_out)
-        return self._device_numpy(z, rays, normal, disp_extra, invalid, rng, w_out)
+        return self._device_backend(z, rays, normal, disp_extra, invalid, rng, w_out, win)
+
+    def _device_compiled(self, z, rays, normal, disp_extra, invalid, rng, w_out, win):
+        """:meth:`_device` by the compiled kernels."""
+        cfg = self.config
+        fb, grazing = cfg.focal_px * cfg.baseline, float(np.radians(cfg.grazing_deg))
+        args = (z, rays, normal, disp_extra, invalid, fb, grazing)
+        if win is None:
+            geo = _geometry_arrays(*z.shape)
+            raycast.device_geometry(*args, *geo[:5])
+        else:
+            # Kept per window from the previous frame and redone where the scene changed
+            # (the same values: it is a function of the pixel's inputs).
+            kept = self._device_geo.get(win)
+            if kept is None:
+                kept = (np.full((*z.shape, 6), np.nan), _geometry_arrays(*z.shape))
+                self._device_geo[win] = kept
+            last, geo = kept
+            raycast.device_geometry_changed(*args, last, *geo[:5])
+        raycast.device_shadow(geo[0], geo[4], geo[5])
+        return self._report(geo, self._noise(z.shape[0], w_out, rng), w_out)
 
     def _report(self, geo, noise, w_out: int) -> np.ndarray:
         """:func:`~pour_gym.sensing.raycast.device_report` of the noise-free part ``geo`` (see
@@ -639,8 +669,6 @@ class RGBDSensor(NumpyReference):
             )
             raycast.device_shadow(disp, finite, shadow)
             _GEOMETRY[key] = geo
-            while len(_GEOMETRY) > _RENDERS_MAX:
-                del _GEOMETRY[next(iter(_GEOMETRY))]
         # The liquid in the crop, drawn on copies of the crop's part of the render.
         c = self.crop
         rows, cols = slice(c.v0, c.v0 + c.height), slice(c.u0, c.u0 + c.width)

@@ -13,21 +13,32 @@ import numpy as np
 from scipy import special
 
 from pour_gym.sensing.liquid_kernels import wall_hit
+from pour_gym.sensing.raycast import (
+    ANGLE_CAP_DEG,
+    AXIAL_BASE,
+    AXIAL_GRAZING,
+    AXIAL_GRAZING_FROM_DEG,
+    AXIAL_QUADRATIC,
+    AXIAL_Z0,
+    BLOCK_WEIGHT,
+    LATERAL_BASE,
+    LATERAL_SLOPE,
+    WHITE_WEIGHT,
+)
 
 
 def sigma_axial(z: np.ndarray, theta: np.ndarray) -> np.ndarray:
     """Axial depth noise of a Kinect v1, m (Nguyen, Izadi & Lovell 2012), z in m, theta in rad."""
-    th = np.minimum(theta, np.radians(89.0))
-    s = 0.0012 + 0.0019 * (z - 0.4) ** 2
-    return s + np.where(
-        th > np.radians(60), 0.0001 * th**2 / (np.sqrt(z) * (np.pi / 2 - th) ** 2), 0.0
-    )
+    th = np.minimum(theta, np.radians(ANGLE_CAP_DEG))
+    s = AXIAL_BASE + AXIAL_QUADRATIC * (z - AXIAL_Z0) ** 2
+    grazing = AXIAL_GRAZING * th**2 / (np.sqrt(z) * (np.pi / 2 - th) ** 2)
+    return s + np.where(th > np.radians(AXIAL_GRAZING_FROM_DEG), grazing, 0.0)
 
 
 def sigma_lateral(theta: np.ndarray) -> np.ndarray:
     """Lateral noise, px (Nguyen, Izadi & Lovell 2012)."""
-    th = np.minimum(theta, np.radians(89.0))
-    return 0.8 + 0.035 * th / (np.pi / 2 - th)
+    th = np.minimum(theta, np.radians(ANGLE_CAP_DEG))
+    return LATERAL_BASE + LATERAL_SLOPE * th / (np.pi / 2 - th)
 
 
 class NumpyReference:
@@ -47,11 +58,11 @@ class NumpyReference:
             # The trace depends only on the surface height and the pixels: reuse it while
             # the surface rests.
             key = (round(zs, 7), win, on.tobytes())
-            if self._trace_cache is not None and self._trace_cache[0] == key:
-                disp, nz = self._trace_cache[1]
+            if key in self._trace_cache:
+                disp, nz = self._trace_cache[key]
             else:
                 disp, nz = self._trace_transparent(rays[on], zs)
-                self._trace_cache = (key, (disp, nz))
+                self._trace_cache[key] = (disp, nz)
             disp_extra[on] = disp
             normal[on] = nz
             rgb[on] = (0.7 * rgb[on] + 0.3 * 255 * np.asarray(self.liquid.color)).astype(np.uint8)
@@ -158,8 +169,11 @@ class NumpyReference:
                     disp_extra[vv, uu] = 0.0
                     rgb[vv, uu] = (255 * np.asarray(self.liquid.color)).astype(np.uint8)
 
-    def _device_numpy(self, z, rays, normal, disp_extra, invalid, rng, w_out) -> np.ndarray:
-        """The device model in numpy (see ``RGBDSensor._device``)."""
+    def _device_numpy(
+        self, z, rays, normal, disp_extra, invalid, rng, w_out, win=None
+    ) -> np.ndarray:
+        """The device model in numpy (see ``RGBDSensor._device``), on the whole frame every
+        time (``win`` is the compiled path's key to what it keeps)."""
         cfg = self.config
         fb = cfg.focal_px * cfg.baseline
         finite = np.isfinite(z) & (z > 0)
@@ -177,7 +191,7 @@ class NumpyReference:
             block = rng.standard_normal(((h + b - 1) // b, (w + b - 1) // b))
             block = np.repeat(np.repeat(block, b, 0), b, 1)[:h, :w]
             white = rng.standard_normal((h, w))
-            disp = disp + sig_d * (0.8 * block + 0.6 * white)
+            disp = disp + sig_d * (BLOCK_WEIGHT * block + WHITE_WEIGHT * white)
             # Lateral noise: each pixel reports a neighbour's measurement.
             # The sample position jitters by round(N(0, (sigma_L / 2)^2)) px, clipped to +-1:
             # one pixel to a side with probability P(N(0, 1) > 1 / sigma_L), drawn from 32

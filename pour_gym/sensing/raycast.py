@@ -25,6 +25,23 @@ import numpy as np
 from numba import njit
 
 BODY_NONE, BODY_TABLE = -1, 0
+# The device's noise model, written once for this compiled path and the numpy reference
+# (:mod:`pour_gym.sensing.camera_numpy` reads them from here). Axial noise of a Kinect v1
+# (Nguyen, Izadi & Lovell 2012), m: AXIAL_BASE + AXIAL_QUADRATIC (z - AXIAL_Z0)^2, plus
+# AXIAL_GRAZING th^2 / (sqrt(z) (pi/2 - th)^2) beyond AXIAL_GRAZING_FROM_DEG; lateral noise,
+# px: LATERAL_BASE + LATERAL_SLOPE th / (pi/2 - th); both with the angle capped at
+# ANGLE_CAP_DEG. The disparity noise is BLOCK_WEIGHT x a draw shared by a block of pixels
+# (the correlation window) + WHITE_WEIGHT x a draw of its own (variance 0.8^2 + 0.6^2 = 1).
+AXIAL_BASE = 0.0012
+AXIAL_QUADRATIC = 0.0019
+AXIAL_Z0 = 0.4
+AXIAL_GRAZING = 0.0001
+AXIAL_GRAZING_FROM_DEG = 60.0
+LATERAL_BASE = 0.8
+LATERAL_SLOPE = 0.035
+ANGLE_CAP_DEG = 89.0
+BLOCK_WEIGHT = 0.8
+WHITE_WEIGHT = 0.6
 _TWO_M32 = 2.0**-32
 
 
@@ -272,17 +289,17 @@ def shade(normal, body, colors, light, out_rgb):
 @njit(cache=True)
 def _sigma_axial(z, th):
     # Nguyen, Izadi & Lovell (2012), as camera_numpy.sigma_axial.
-    th = min(th, math.radians(89.0))
-    s = 0.0012 + 0.0019 * (z - 0.4) ** 2
-    if th > math.radians(60.0):
-        s += 0.0001 * th * th / (math.sqrt(z) * (math.pi / 2 - th) ** 2)
+    th = min(th, math.radians(ANGLE_CAP_DEG))
+    s = AXIAL_BASE + AXIAL_QUADRATIC * (z - AXIAL_Z0) ** 2
+    if th > math.radians(AXIAL_GRAZING_FROM_DEG):
+        s += AXIAL_GRAZING * th * th / (math.sqrt(z) * (math.pi / 2 - th) ** 2)
     return s
 
 
 @njit(cache=True)
 def _sigma_lateral(th):
-    th = min(th, math.radians(89.0))
-    return 0.8 + 0.035 * th / (math.pi / 2 - th)
+    th = min(th, math.radians(ANGLE_CAP_DEG))
+    return LATERAL_BASE + LATERAL_SLOPE * th / (math.pi / 2 - th)
 
 
 @njit(cache=True)
@@ -472,7 +489,9 @@ def device_report(
                 # column (jj >= w_out) takes the last reported column's (indexing beyond it
                 # read past the arrays' rows, and past their end on the last row).
                 jn = jj if jj < wo1 else wo1
-                d += sig[ii, jj] * (0.8 * block[ii // unb, jn // unb] + 0.6 * white[ii, jn])
+                d += sig[ii, jj] * (
+                    BLOCK_WEIGHT * block[ii // unb, jn // unb] + WHITE_WEIGHT * white[ii, jn]
+                )
             dq = np.round(d / subpixel) * subpixel
             depth = fb / max(dq, 1e-6)
             bad = flag[ii, jj] or depth < z_min or depth > z_max or shadow[ii, jj]

@@ -49,7 +49,7 @@ def run_summary(rows: list[dict]) -> dict:
 
 
 def headline_row(name: str, args: dict, s: dict) -> str:
-    """One row of the evaluations table (the README's headline table uses the same rows)."""
+    """One row of the evaluations table (the README's headline table copies some of them)."""
     return (
         f"| [{name}](results/{name}/summary.md) | `{args.get('agent', 'p-controller')}` | "
         f"{args.get('liquid_model', 'particles')} | {s['n']} | {s['mean_abs_mm']:.2f} | "
