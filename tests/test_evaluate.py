@@ -280,6 +280,13 @@ def test_interrupted_run_resumes_to_the_same_rows(tmp_path):
     # Interrupted after two pours, while writing the third (cut mid-row).
     (b / "pours.partial.csv").write_text("".join(lines[:3]) + lines[3][:20])
     (b / "pours.partial.csv.json").write_text(json.dumps(info))
+    from pour_gym.commands.evaluate.runner import read_pours_csv
+
+    try:
+        kept = read_pours_csv(b / "pours.partial.csv")
+    except Exception as err:  # the cut row must be left out, not parsed
+        pytest.fail(f"the row cut short was read: {err!r}")
+    assert [r["seed"] for r in kept] == [r["seed"] for r in full[:2]]
     with pytest.raises(FileExistsError, match="--resume"):
         main("p-controller", "liquids", 1, 1, str(b), liquid_model="flow")
     with pytest.raises(ValueError, match="written by another run.*agent"):

@@ -447,13 +447,14 @@ def test_device_model_kept_per_window_is_the_one_redone(monkeypatch):
     import pour_gym  # noqa: F401
 
     fresh = RGBDSensor._device
-    kept = []
+    kept, differ = [], []
 
     def both(self, z, rays, normal, disp_extra, invalid, rng, w_out=None, win=None):
         twin = copy.deepcopy(rng)
         a = fresh(self, z, rays, normal, disp_extra, invalid, rng, w_out, win)
         b = fresh(self, z, rays, normal, disp_extra, invalid, twin, w_out, None)
-        assert np.array_equal(a, b)
+        # Recorded, not asserted here: the env reports an error inside a step as its own.
+        differ.append(int(np.sum(a != b)))
         kept.append(win is not None)
         return a
 
@@ -471,6 +472,7 @@ def test_device_model_kept_per_window_is_the_one_redone(monkeypatch):
         assert term and abs(info["true_height_mm"] - 40.0) < 5.0  # a whole pour
         env.close()
     assert sum(kept) > 300
+    assert not any(differ), f"{sum(d > 0 for d in differ)} frames differ"
 
 
 def test_bottle_cast_in_its_pixel_box_is_the_whole_windows_cast():
