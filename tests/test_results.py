@@ -3,6 +3,7 @@ reproduces, on a sample of its pours, from the agent and liquid model its ``comm
 ``config.yml`` name; ``docs/results.md`` is ``pour-gym report``'s page of them."""
 
 import shlex
+from dataclasses import fields
 from pathlib import Path
 
 import pytest
@@ -16,17 +17,7 @@ RESULTS = REPO / "docs" / "results"
 RUNS = sorted(d for d in RESULTS.iterdir() if (d / "pours.csv").exists())
 #: Pours rerun per committed run: the flow liquid's are quick, a particle pour takes ~30 s.
 SAMPLE = {"flow": 3, "particles": 1}
-SPEC_COLUMNS = (
-    "experiment",
-    "condition",
-    "liquid",
-    "bottle",
-    "cup",
-    "initial_volume_ml",
-    "target_height_mm",
-    "initial_cup_height_mm",
-    "seed",
-)
+SPEC_COLUMNS = tuple(f.name for f in fields(PourSpec))
 
 
 def _args(run: Path) -> dict:

@@ -13,12 +13,11 @@ from agents.training.folder import (
     append_command,
     latest_checkpoint,
     save_final,
-    write_progress,
     write_residual,
 )
 from agents.training.spec import RunSpec, run_spec
-from agents.training.start import from_clone, from_policy
-from agents.training.tasks import EVAL_TASKS, evaluate_policy_on_tasks, make_env
+from agents.training.start import from_clone, from_policy, write_row_zero
+from agents.training.tasks import EVAL_TASKS, make_env
 
 
 def _used(spec: RunSpec) -> dict:
@@ -79,15 +78,7 @@ def _new_model(spec: RunSpec, raw_venv):
         t_offset = from_clone(model, raw_venv, venv, spec, used)
     if spec.residual is not None and spec.start is None:
         # The untrained residual policy is its baseline: the curve starts there.
-        res = evaluate_policy_on_tasks(
-            model,
-            model.get_vec_normalize_env(),
-            spec.liquid_model,
-            spec.env_kwargs,
-            spec.eval_tasks,
-            spec.residual,
-        )
-        write_progress(spec.out, {"timesteps": 0, "wall_s": 0.0, **res})
+        write_row_zero(model, spec)
     (spec.out / "config.yml").write_text(yaml.safe_dump(used, sort_keys=False))
     return model, venv, t_offset
 

@@ -10,6 +10,7 @@ from pathlib import Path
 import yaml
 
 from agents.training.config import ALGOS, load_config, parse_value
+from agents.training.folder import latest_checkpoint
 from agents.training.tasks import EVAL_TASKS
 
 
@@ -43,8 +44,6 @@ class RunSpec:
     init: str | Path | None
     start: object | None
     """The ``--init`` policy (an :class:`agents.loader.SB3Agent`), or None."""
-    start_actions: tuple | None
-    """The residual actions of the ``--init`` policy, or None."""
     pretrain: str | None
     teacher: object | None
     """The agent cloned before PPO starts, or None."""
@@ -61,8 +60,8 @@ def _resumed(out: Path, resume: bool, eval_tasks) -> tuple[dict, tuple]:
     """A resumed run keeps what it was started with (config.yml): its own held-out tasks, so
     that its curve and its best checkpoint stay on one set whatever this call passes, and
     whether its observation statistics are kept."""
-    if resume and not (out / "checkpoints" / "latest.json").exists():
-        raise FileNotFoundError(f"--resume: no checkpoint in {out / 'checkpoints'}")
+    if resume:
+        latest_checkpoint(out)  # raises FileNotFoundError without one
     if not resume and out.exists() and any(out.iterdir()):
         raise FileExistsError(
             f"{out} holds another run: pass --resume to continue it, or choose another --out"
@@ -190,7 +189,6 @@ def run_spec(
         saved=saved,
         init=init,
         start=start,
-        start_actions=start_actions,
         pretrain=pretrain,
         teacher=teacher,
         pretrain_episodes=n_demo,

@@ -52,6 +52,21 @@ def load_policy(model, start) -> None:
     model.policy.load_state_dict(mine)
 
 
+def write_row_zero(model, spec: RunSpec, wall_s: float = 0.0) -> dict:
+    """The held-out score of the run's starting policy, written as ``progress.csv``'s row 0;
+    returns it."""
+    res = evaluate_policy_on_tasks(
+        model,
+        model.get_vec_normalize_env(),
+        spec.liquid_model,
+        spec.env_kwargs,
+        spec.eval_tasks,
+        spec.residual,
+    )
+    write_progress(spec.out, {"timesteps": 0, "wall_s": wall_s, **res})
+    return res
+
+
 def from_policy(model, venv, spec: RunSpec, used: dict) -> None:
     """Start ``model`` from the ``--init`` policy (:func:`load_policy`) and its observation
     statistics; write its held-out score as row 0.
@@ -81,15 +96,7 @@ def from_policy(model, venv, spec: RunSpec, used: dict) -> None:
         venv.obs_rms = rms
         venv.training = not spec.keep_obs_stats
     used["init"] = str(init)
-    res = evaluate_policy_on_tasks(
-        model,
-        model.get_vec_normalize_env(),
-        spec.liquid_model,
-        spec.env_kwargs,
-        spec.eval_tasks,
-        spec.residual,
-    )
-    write_progress(spec.out, {"timesteps": 0, "wall_s": 0.0, **res})
+    res = write_row_zero(model, spec)
     print(
         f"starting from {init}: held-out abs err {res['eval_mean_abs_error_mm']:.2f} mm,"
         f" success {res['eval_success_rate']:.0%}",
@@ -119,14 +126,8 @@ def from_clone(model, raw_venv, venv, spec: RunSpec, used: dict) -> float:
         **{k: round(v, 5) if isinstance(v, float) else v for k, v in fit.items()},
     }
     t_offset = time.perf_counter() - t0
-    res = evaluate_policy_on_tasks(
-        model,
-        model.get_vec_normalize_env(),
-        spec.liquid_model,
-        spec.env_kwargs,
-        spec.eval_tasks,
-    )
-    write_progress(spec.out, {"timesteps": 0, "wall_s": round(t_offset, 1), **res})
+    # (spec.residual is None: a teacher is cloned into a plain policy only.)
+    res = write_row_zero(model, spec, round(t_offset, 1))
     print(
         f"pretrained on {fit['episodes']} episodes labelled by {spec.pretrain} "
         f"({fit['steps']} steps; teacher {fit['teacher_mean_abs_error_mm']:.2f} mm): "
