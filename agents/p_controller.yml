@@ -5,57 +5,35 @@ paper:
     search_speed: 0.08
     flow_rate_mm_s: 1.0
     hold_timeout_s: 2.0
-  score_mm: 2.782
-  opaque_signed_mm: 1.65
-  transparent_signed_mm: 3.915
-  mean_pour_s: 28.77
+  score_mm: 5.257
+  opaque_signed_mm: 1.951
+  transparent_signed_mm: 8.563
+  mean_pour_s: 27.96
   command: pour-gym tune --calibrate-latency --liquid-model flow --workers 2 --out
-    runs/latency.yml (the gains tuned at the chosen 0.2 s sensing + 0.1 s actuation)
+    runs/tune/latency.yml (the gains tuned at the chosen 0.6 s sensing + 0.1 s actuation)
 rate:
   gains:
-    kh: 0.3
-    kv: 0.02
-    max_rate_mm_s: 15.0
-    search_speed: 0.15
-    hold_timeout_s: 2.0
-  score_mm: 1.1259
-  command: pour-gym tune --agent p-controller-rate --liquid-model flow --workers 2
-    --out runs/rate.yml
-  mean_signed_mm: 1.1259
-  mean_pour_s: 26.89
+    kh: 0.6
+    kv: 0.005
+    search_speed: 0.08
+  score_mm: 3.6366
+  mean_signed_mm: 3.6366
+  mean_pour_s: 26.03
   max_mean_pour_s: 30.0
+  command: pour-gym tune --agent p-controller-rate --liquid-model flow
   grid:
     kh:
+    - 0.1
+    - 0.2
     - 0.3
     - 0.6
-    - 1.2
     kv:
+    - 0.005
     - 0.01
     - 0.02
-    - 0.05
-lead:
-  gains:
-    kh: 0.3
-    kv: 0.02
-    max_rate_mm_s: 15.0
-    search_speed: 0.15
-    stop_margin_mm: 1.0
-    lead_s: 0.3
-    hold_timeout_s: 2.0
-  score_mm: 3.4612
-  mean_signed_mm: -1.7606
-  command: pour-gym tune --agent p-controller-lead --liquid-model flow --workers 2
-    --out runs/lead.yml
-  grid:
-    kh:
-    - 0.3
-    - 0.6
-    kv:
-    - 0.02
-    - 0.05
-    lead_s:
-    - 0.3
-    - 0.6
+    search_speed:
+    - 0.08
+    - 0.15
   conditions:
   - - water
     - small_opening
@@ -107,5 +85,80 @@ lead:
     - blue
     - 475.0
     - 55.0
-  mean_pour_s: 21.09
+lead:
+  gains:
+    kh: 0.3
+    kv: 0.01
+    lead_s: 0.3
+    search_speed: 0.08
+  score_mm: 3.9292
+  mean_signed_mm: -0.1922
+  mean_pour_s: 29.92
   max_mean_pour_s: 30.0
+  command: pour-gym tune --agent p-controller-lead --liquid-model flow
+  grid:
+    kh:
+    - 0.15
+    - 0.3
+    - 0.6
+    kv:
+    - 0.01
+    - 0.02
+    lead_s:
+    - 0.3
+    - 0.6
+    - 0.9
+    search_speed:
+    - 0.08
+    - 0.15
+  conditions:
+  - - water
+    - small_opening
+    - blue
+    - 375.0
+    - 45.0
+  - - milk
+    - small_opening
+    - text
+    - 275.0
+    - 55.0
+  - - olive_oil
+    - wide_opening
+    - patterned
+    - 425.0
+    - 35.0
+  - - orange_juice
+    - small_opening
+    - patterned
+    - 325.0
+    - 25.0
+  - - carbonated_water
+    - wide_opening
+    - text
+    - 475.0
+    - 65.0
+  - - milk
+    - wide_opening
+    - blue
+    - 425.0
+    - 35.0
+  - - water
+    - small_opening
+    - patterned
+    - 375.0
+    - 45.0
+  - - milk
+    - small_opening
+    - blue
+    - 325.0
+    - 35.0
+  - - water
+    - wide_opening
+    - text
+    - 225.0
+    - 25.0
+  - - orange_juice
+    - wide_opening
+    - blue
+    - 475.0
+    - 55.0

@@ -30,7 +30,7 @@ Pour-v0:
   normalize: "dict(norm_obs=True, norm_reward=False)"
   env_wrapper:
     - agents.residual.ResidualAction:
-        base: "p-controller-rate:search_speed=0.08"
+        base: "p-controller-rate:kh=0.3,kv=0.02,search_speed=0.08"
         scale: 0.0
         time_weight: 0.0
         target_offset_mm: 3.0

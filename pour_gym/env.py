@@ -40,7 +40,7 @@ RENDER_VIEWS = ("side", "camera")
 #: ``pour-gym tune --calibrate-latency`` (``pour_gym/data/latency.yml``): the smallest sensing
 #: latency at which the paper's controller, tuned at it, over-pours opaque liquids by the paper's
 #: ~2 mm (Sec. 4.1) within the tuning pours' resolution.
-SENSING_LATENCY_S = 0.2
+SENSING_LATENCY_S = 0.6
 ACTUATION_LATENCY_S = 0.1
 
 
@@ -125,8 +125,9 @@ class PourEnv(gym.Env):
       rounded to whole control steps (camera, point cloud processing, filter); counted in
       ``measurement_age``. ``actuation_latency_s``: time from an action to the wrist acting on
       it, s, rounded to whole control steps (the arm's command path). 0 turns either off.
-      Defaults 0.2 s and 0.1 s: the paper's robot, calibrated to its ~2 mm opaque over-pour
-      (``pour_gym/data/latency.yml``).
+      Defaults 0.6 s and 0.1 s: the paper's robot, calibrated to its ~2 mm opaque over-pour
+      (``pour_gym/data/latency.yml``; the stream the camera sees falling into an opaque liquid
+      reads high, so the controller stops early and only a longer delay over-pours by 2 mm).
     * ``observe_depth``: add the depth crop to the observation (default False).
     * ``particle_spacing``: liquid resolution, m (default 0.005).
     * ``liquid_model``: ``"particles"`` (default: Position Based Fluids, ~10 env steps/s on
@@ -141,6 +142,10 @@ class PourEnv(gym.Env):
       liquids (``liquid_model``), the loop delays on by default (``sensing_latency_s`` 0.2 s,
       ``actuation_latency_s`` 0.1 s), and a cup the camera cannot find runs the episode
       without measurements, with a warning.
+    * v0 (pour_gym 0.3.0): the camera sees the simulated liquid (the particles' reconstructed
+      surface, the flow liquid's crater, the stream down into the cup, splashes and spill),
+      never the scored height; the filter and the loop delay refitted to it
+      (``sensing_latency_s`` 0.6 s).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}

@@ -25,6 +25,49 @@ ROOT = Path(__file__).resolve().parents[1]
 #: (name, file, the code, the broken code, the test that must fail).
 BREAKS = [
     (
+        "the camera sees the liquid's own level, not the scored height",
+        "pour_gym/liquid/flow.py",
+        "        z = self.surface_z()",
+        "        z = self.cup_pose.position[2] + self.cup.floor_z"
+        " + self.true_cup_height_mm() * 1e-3",
+        "tests/test_surface.py -k not_read_the_score",
+    ),
+    (
+        "a transparent surface refracts at its local normal",
+        "pour_gym/sensing/liquid_kernels.py",
+        "            tx, ty, tz = eta * dx + k * nx, eta * dy + k * ny, eta * dz + k * nz",
+        "            tx, ty, tz = eta * dx, eta * dy, eta * dz + k",
+        "tests/test_surface.py -k tilted_plane",
+    ),
+    (
+        "the stream plunging into the particles is not their surface",
+        "pour_gym/liquid/surface.py",
+        "        loose = v[:, 2] < -self.falling",
+        "        loose = v[:, 2] < -1e9",
+        "tests/test_surface.py -k digs_the_surface",
+    ),
+    (
+        "a particle holds its calibrated rest volume",
+        "pour_gym/liquid/particles.py",
+        "        k = cfg.rest_volume",
+        "        k = 1.0",
+        "tests/test_surface.py -k stands_at_the_volume_height",
+    ),
+    (
+        "a rough surface does not return the pattern",
+        "pour_gym/sensing/camera.py",
+        "        return (np.abs(zz - box) > cfg.rough_mm * 1e-3) & field.wet()",
+        "        return (np.abs(zz - box) > 1e9) & field.wet()",
+        "tests/test_surface.py -k rough",
+    ),
+    (
+        "the flow liquid's crater is forced by the stream that lands",
+        "pour_gym/liquid/flow.py",
+        "            xy, flux = self._p[k, :2], landed_m3 / dt * speed",
+        "            xy, flux = self._p[k, :2], 0.0",
+        "tests/test_surface.py -k dug_under_the_stream",
+    ),
+    (
         "a replayed step is the one whose poses it was solved with",
         "pour_gym/liquid/particles.py",
         "            key = replay.digest(self._history, poses, float(dt))",

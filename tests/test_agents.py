@@ -63,22 +63,29 @@ def baseline_rows():
 def test_papers_controller_pours_to_target_and_over_pours_milk(baseline_rows):
     for cond, row in baseline_rows["p-controller"].items():
         assert row["terminated"] and row["spill_ml"] == 0.0, row
-        if cond == "water/text":
-            # The narrow cup with its refracted floor: water reads low and the late stop adds
-            # the most mm per ml there; the grid's mean is +6.6 mm (the paper's worst text-cup
-            # trial, 13.2 ml, is ~6 mm in that cup).
-            assert 0.0 < row["error_mm"] <= 8.0, row
-        else:
-            assert row["abs_error_mm"] <= 5.0, row
+        # Every pour over-pours (Sec. 4.1: "in almost all cases"): the stop comes late (the
+        # loop delay) and the bottle still pours at its angle.
+        assert row["error_mm"] > 0.0, row
         if cond.startswith("milk"):
-            # The stop comes late (the loop delay) and the bottle still pours at its angle.
-            assert row["error_mm"] > 0.0, row
+            assert row["error_mm"] <= 5.0, row
+        elif cond == "water/text":
+            # The narrow cup with its refracted floor: water is seen late and the late stop
+            # adds the most mm per ml there (the grid's mean in that cup is +11 mm).
+            assert row["error_mm"] <= 15.0, row
+        else:
+            # Water's heights are noisier (Eq. 1 magnifies the noise ~4x): the filter lags more.
+            assert row["error_mm"] <= 8.0, row
 
 
 def test_rate_cascade_pours_to_target(baseline_rows):
-    for row in baseline_rows["p-controller-rate"].values():
+    for cond, row in baseline_rows["p-controller-rate"].items():
         assert row["terminated"] and row["spill_ml"] == 0.0, row
-        assert row["abs_error_mm"] <= 5.0, row
+        if cond.startswith("milk"):
+            assert row["abs_error_mm"] <= 3.0, row
+        elif cond != "water/text":
+            assert row["abs_error_mm"] <= 5.0, row
+        else:
+            assert 0.0 < row["error_mm"] <= 15.0, row  # late, as every controller there
 
 
 def test_papers_controller_never_turns_back_before_the_target():
@@ -96,8 +103,8 @@ def test_anticipating_controller_pours_to_target_but_in_the_text_cup(baseline_ro
 
 
 TEXT_CUP = (
-    "known: in the narrow text cup our anticipating stop fires early for water (mean -3.6 mm, "
-    "5 of 16 pours beyond 5 mm, seeds 20-35; the level rises fastest per ml there)"
+    "known: in the narrow text cup our anticipating stop comes late for water (mean +6.3 mm, "
+    "seeds 20-27; the camera sees water there late and the level rises fastest per ml)"
 )
 
 
@@ -168,7 +175,7 @@ SHIPPED_TASKS = [
 ]
 #: The shipped policy's mean abs error on the paper's 290-pour grid (flow liquid), mm, as the
 #: README's and docs/results.md's tables report it (``docs/results/flow_ppo/pours.csv``).
-SHIPPED_GRID_MM = 0.16
+SHIPPED_GRID_MM = 2.01
 
 
 @pytest.mark.skipif(
@@ -178,7 +185,7 @@ SHIPPED_GRID_MM = 0.16
 def test_shipped_policy_loads_and_pours_to_target():
     """On six fixed pours (every liquid, both bottles, three cups) the shipped policy is within
     2x of its reported accuracy and better than its base controller alone on the same pours
-    (0.14 mm against 0.30 when measured): weights that do not correct the base fail."""
+    (2.69 mm against 2.75 when measured): weights that do not correct the base fail."""
     from stable_baselines3 import PPO
 
     from agents.loader import SHIPPED_PPO
@@ -191,7 +198,7 @@ def test_shipped_policy_loads_and_pours_to_target():
     best = (REPO / "docs" / "results" / "ppo_offset_rate" / "best_model.txt").read_text()
     assert best.startswith(f"checkpoint {model.num_timesteps}:"), (model.num_timesteps, best)
     agent = load_agent("ppo")
-    assert agent.base_spec == "p-controller-rate:search_speed=0.08"
+    assert agent.base_spec == "p-controller-rate:kh=0.3,kv=0.02,search_speed=0.08"
     assert agent.scale == 0.0 and agent.target_offset_mm == 3.0
     assert agent.predict(np.zeros(9, np.float32))[0].shape == (1,)  # the env's action
     errors, base_errors = [], []

@@ -103,7 +103,10 @@ def test_asymmetric_training_ships_an_actor_that_never_sees_the_state(tmp_path):
     assert shipped.num_timesteps == model.num_timesteps == 512  # the checkpoint's count
     np.testing.assert_array_equal(shipped.predict(x[:, :10], deterministic=True)[0], a_x)
     kw = json.loads((tmp_path / "ship" / "Pour-v0.residual.json").read_text())
-    assert "privileged" not in kw and kw["base"] == "p-controller-rate:search_speed=0.08"
+    assert (
+        "privileged" not in kw
+        and kw["base"] == "p-controller-rate:kh=0.3,kv=0.02,search_speed=0.08"
+    )
     reloaded = load_sb3(tmp_path / "ship" / "Pour-v0.zip")
     np.testing.assert_array_equal(
         reloaded.policy.vecnormalize.obs_rms.mean, agent.policy.vecnormalize.obs_rms.mean

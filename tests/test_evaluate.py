@@ -244,7 +244,7 @@ def test_findings_table_from_a_grid_run(tmp_path):
     assert len(FINDINGS) == 13
     assert verdicts["over-pour"] == "reproduced" and verdicts["opaque delay"] == "reproduced"
     assert verdicts["transparent worse"] == "reproduced"
-    assert verdicts["volume rise"] == "reproduced" and verdicts["patterned widest"] == "reproduced"
+    assert verdicts["volume rise"] == "reproduced" and verdicts["alike in mm"] == "reproduced"
     assert verdicts["worst trials"] == "reproduced"
     # A run that under-pours milk by 4 mm in the text cup, and everything else by 1 mm.
     under = check_all(_grid_rows(lambda s: -4.0 if s.cup == "text" else -1.0))

@@ -93,6 +93,65 @@ def test_imports_run_one_way():
     assert not {d for d in liquid if d.startswith("pour_gym.task")}, liquid
 
 
+#: The scored quantity's readers: the ruler's height (the cup's volume through its height
+#: function) and the task's scoring.
+SCORING = {"true_cup_height_mm", "_cup_height_mm", "true_height_mm", "pour_gym.task"}
+
+
+def _names(node: ast.AST) -> set[str]:
+    """Every attribute and name a piece of code reads, and the modules it imports."""
+    out = set()
+    for n in ast.walk(node):
+        if isinstance(n, ast.Attribute):
+            out.add(n.attr)
+        elif isinstance(n, ast.Name):
+            out.add(n.id)
+        elif isinstance(n, ast.ImportFrom):
+            out.add(n.module or "")
+        elif isinstance(n, ast.Import):
+            out.update(a.name for a in n.names)
+    return out
+
+
+def test_the_sensing_never_reads_the_score():
+    """Neither the sensing package nor what a liquid gives the camera (``view`` and every
+    method of its class it calls, transitively) reads the scored height."""
+    for mod, path in _modules("pour_gym/sensing").items():
+        assert not _names(ast.parse(path.read_text())) & SCORING, mod
+    methods: dict[str, ast.FunctionDef] = {}
+    for path in (REPO / "pour_gym" / "liquid").glob("*.py"):
+        for cls in ast.walk(ast.parse(path.read_text())):
+            if isinstance(cls, ast.ClassDef):
+                for f in cls.body:
+                    if isinstance(f, ast.FunctionDef):
+                        methods[f"{cls.name}.{f.name}"] = f
+    todo = [k for k in methods if k.endswith((".view", "._view"))]
+    assert len(todo) >= 3  # the interface's and both models'
+    seen = set()
+    while todo:
+        key = todo.pop()
+        if key in seen:
+            continue
+        seen.add(key)
+        names = _names(methods[key])
+        assert not names & SCORING, (key, names & SCORING)
+        # The methods it calls on self, in any liquid class (a model's or the interface's).
+        called = {
+            n.func.attr
+            for n in ast.walk(methods[key])
+            if isinstance(n, ast.Call)
+            and isinstance(n.func, ast.Attribute)
+            and isinstance(n.func.value, ast.Name)
+            and n.func.value.id == "self"
+        }
+        todo += [k for k in methods if k.split(".")[1] in called]
+    assert {"FlowLiquid.cup_surface_mm", "FlowLiquid.surface_z"} <= seen
+    # The surfaces the models hand over are built in pour_gym.liquid.surface, which reads
+    # particles and the stream only.
+    surface = ast.parse((REPO / "pour_gym" / "liquid" / "surface.py").read_text())
+    assert not _names(surface) & SCORING
+
+
 def test_no_import_cycle():
     graph = _graph()
     state: dict[str, int] = {}

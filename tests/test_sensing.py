@@ -135,11 +135,12 @@ def test_occluding_bottle_gives_height_or_honest_nothing():
     while world.wrist_angle < np.radians(100):  # the neck passes over the cup and pours
         world.step(1.0)
         view = world.liquid.view()
-        frame = sensor.capture(view, rng)
+        # The frame without the stream: the stream falling into the cup is measured as the
+        # liquid it is (tests/test_surface.py); here the bottle is the occluder under test.
+        frame = sensor.capture(dataclasses.replace(view, stream=view.stream[:0]), rng)
         m = est.measure(frame)
-        # Occluded: the bottle covers (is 2 cm nearer than) part of what was seen upright; the
-        # same frame without the stream, so that the stream does not count as the bottle.
-        d = sensor.capture(dataclasses.replace(view, stream=view.stream[:0]), rng).depth
+        # Occluded: the bottle covers (is 2 cm nearer than) part of what was seen upright.
+        d = frame.depth
         covered = np.mean((d > 0) & (d0 > 0) & (d < d0 - 0.02)) > 0.02
         occluded += covered
         if m.detected:

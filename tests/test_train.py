@@ -304,7 +304,8 @@ def test_pretraining_clones_the_teacher(tmp_path):
     )
     used = yaml.safe_load((out / "config.yml").read_text())["pretrain"]
     assert used["teacher"] == "p-controller" and used["episodes"] == 2 + 2 * 1
-    assert used["steps"] > 200 and used["teacher_mean_abs_error_mm"] < 5.0
+    # The teacher pours (the paper's controller: 3.8 mm on the flow grid, more for water).
+    assert used["steps"] > 200 and used["teacher_mean_abs_error_mm"] < 8.0
     rows = (out / "progress.csv").read_text().splitlines()
     assert rows[1].startswith("0,") and len(rows) == 3  # the cloned policy's row, then PPO's
     assert model.policy.log_std.item() == pytest.approx(bc.LOG_STD, abs=0.05)
@@ -447,6 +448,8 @@ def test_rl_zoo3_trains_a_residual_policy_and_our_loader_replays_it(tmp_path):
     agent = load_agent(f"ppo:{run}")
     wrapper = cfg["Pour-v0"]["env_wrapper"][0]["agents.residual.ResidualAction"]
     assert isinstance(agent, ResidualAgent) and agent.scale == wrapper["scale"]
-    assert agent.base_spec == wrapper["base"] == "p-controller-rate:search_speed=0.08"
+    assert (
+        agent.base_spec == wrapper["base"] == "p-controller-rate:kh=0.3,kv=0.02,search_speed=0.08"
+    )
     action, _ = agent.predict(np.zeros(9, np.float32))
     assert action.shape == (1,)

@@ -32,8 +32,19 @@ GRIDS = {
         "paper",
         {"kp": [0.0002, 0.0005, 0.001, 0.002], "search_speed": [0.05, 0.08, 0.12, 0.2]},
     ),
-    "p-controller-rate": ("rate", {"kh": [0.3, 0.6, 1.2], "kv": [0.01, 0.02, 0.05]}),
-    "p-controller-lead": ("lead", {"kh": [0.3, 0.6], "kv": [0.02, 0.05], "lead_s": [0.3, 0.6]}),
+    "p-controller-rate": (
+        "rate",
+        {"kh": [0.1, 0.2, 0.3, 0.6], "kv": [0.005, 0.01, 0.02], "search_speed": [0.08, 0.15]},
+    ),
+    "p-controller-lead": (
+        "lead",
+        {
+            "kh": [0.15, 0.3, 0.6],
+            "kv": [0.01, 0.02],
+            "lead_s": [0.3, 0.6, 0.9],
+            "search_speed": [0.08, 0.15],
+        },
+    ),
 }
 #: Longest mean pour time of the tuning pours for gains to compete, s: half the episode's limit.
 MAX_MEAN_POUR_S = 30.0

@@ -8,8 +8,10 @@ and what the depth camera sees of it (:class:`LiquidView`).
 
 :class:`LiquidModel` holds the outer code both models share (the fill check, the reset/advance
 guards, ground truth, payload mass, the camera's view); a model implements the ``_reset``,
-``_advance``, ``_volumes``, ``positions``, ``regions``, ``cup_surface_mm`` and ``_stream``
-methods.
+``_advance``, ``_volumes``, ``positions``, ``regions``, ``cup_surface_mm`` and ``_view``
+methods. The camera's view is the model's own surface and drops, never the scored height
+(``true_cup_height_mm``): ``tests/test_layout.py`` holds :meth:`LiquidModel.view` and the
+sensing package off the scoring functions.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pour_gym.liquid.surface import HeightField
 from pour_gym.world.catalog import Liquid
 from pour_gym.world.geometry import Container
 from pour_gym.world.transforms import Pose
@@ -41,14 +44,18 @@ class LiquidView:
     """What the depth camera needs to know of the liquid at capture time.
 
     Attributes:
-        surface_z: World height of the liquid surface in the cup, m, or None for an empty cup.
-        stream: (K, 3) world positions of liquid outside bottle and cup (the falling stream), m.
+        surface_z: World height of a flat liquid surface in the cup, m, or None (an empty cup,
+            or a surface that is not flat: ``field``).
+        stream: (K, 3) world positions of the liquid the camera sees as drops: the falling
+            stream down to where it joins the cup's liquid, splashes, spilled liquid, m.
         particle_radius: Radius of a stream particle, m.
+        field: The surface in the cup as a height field when it is not flat, else None.
     """
 
     surface_z: float | None
     stream: np.ndarray
     particle_radius: float
+    field: HeightField | None = None
 
 
 class LiquidModel(ABC):
@@ -70,6 +77,7 @@ class LiquidModel(ABC):
         # The volumes and the cup's height, kept until the state changes: a control step reads
         # them ~6 and ~3 times (world, sensing, reward, info), and each costs ~5-10 us.
         self._volumes_now: RegionVolumes | None = None
+        self._view_now: LiquidView | None = None
         self._height_of: tuple[float, float] = (-1.0, 0.0)  # (cup ml, its height mm)
 
     # ------------------------------------------------------------------ lifecycle
@@ -103,6 +111,7 @@ class LiquidModel(ABC):
     def _changed(self) -> None:
         """Forget what was kept of the state (it changed)."""
         self._volumes_now = None
+        self._view_now = None
 
     @abstractmethod
     def _reset(self, bottle_pose: Pose, volume_ml: float, cup_height_mm: float) -> None:
@@ -141,8 +150,8 @@ class LiquidModel(ABC):
         """Radius of one entry of :meth:`positions` as drawn, m."""
 
     @abstractmethod
-    def _stream(self) -> tuple[np.ndarray, float]:
-        """The falling stream as the camera sees it: (K, 3) world points, m, and their radius."""
+    def _view(self) -> LiquidView:
+        """What the camera sees of the current state (the model's own surface and drops)."""
 
     def true_cup_height_mm(self) -> float:
         """Ground-truth liquid height in the cup: its volume through the cup's height function."""
@@ -159,15 +168,8 @@ class LiquidModel(ABC):
         return self.volumes().bottle_ml * 1e-6 * self.liquid.density
 
     def view(self) -> LiquidView:
-        """What the depth camera sees of this liquid: the surface in the cup and the stream.
-
-        The surface lies where the cup's liquid volume fills it (flat), for both models: PBF
-        compresses ~2 % under gravity, so the particle tops would read ~1.5 mm low at 60 mm.
-        """
-        cup_ml = self.volumes().cup_ml
-        z = None
-        if cup_ml > 0:
-            s = self._cup_height_mm(cup_ml) * 1e-3
-            z = float(self.cup_pose.position[2] + self.cup.floor_z + s)
-        stream, radius = self._stream()
-        return LiquidView(z, stream, radius)
+        """What the depth camera sees of this liquid: the surface in the cup (flat, or a height
+        field) and the drops (stream, splashes, spill), computed once per state."""
+        if self._view_now is None:
+            self._view_now = self._view()
+        return self._view_now

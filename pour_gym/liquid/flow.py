@@ -20,8 +20,11 @@ then dominates), for training and for quick evaluation runs:
   plane inside the rim goes to the cup when it reaches the surface (running down the wall if it
   meets it); outside, it is spilled when it reaches the table. Liquid above the cup's capacity
   overflows (spilled). The camera sees the stream drawn like the particle liquid's, down to
-  the cup's rim.
-* **Cup.** A volume; its surface is flat at the height of the cup's height function.
+  the surface in the cup.
+* **Cup.** A volume; its level is that of the cup's height function. Under the stream the
+  camera sees a crater whose depth follows the stream's momentum flux where it lands as a
+  damped oscillator (:class:`~pour_gym.liquid.surface.CraterModel`), its constants fitted by
+  ``pour-gym fit-flow`` to the particles' reconstructed surfaces; flat at rest.
 
 Not modelled: sloshing, splashing out of the cup, glugging (the particle liquid has no air
 either).
@@ -31,14 +34,15 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from importlib import resources
 
 import numpy as np
 import yaml
 
 from pour_gym.liquid import flow_kernels as K
-from pour_gym.liquid.base import LiquidModel, RegionVolumes
+from pour_gym.liquid.base import LiquidModel, LiquidView, RegionVolumes
+from pour_gym.liquid.surface import CraterConfig, CraterModel
 from pour_gym.world.catalog import Liquid
 from pour_gym.world.geometry import Container
 from pour_gym.world.transforms import Pose, pose_arrays
@@ -64,6 +68,7 @@ class FlowConfig:
         quadrature: Points across the opening in the outflow integral.
         compiled: Advance with the compiled kernel (:mod:`pour_gym.liquid.flow_kernels`);
             False runs the numpy reference of the same model.
+        crater: The surface's crater under the stream (what the camera sees).
     """
 
     discharge: float = 0.6
@@ -74,6 +79,7 @@ class FlowConfig:
     slices: int = 400
     quadrature: int = 24
     compiled: bool = True
+    crater: CraterConfig = field(default_factory=CraterConfig)
 
     def __post_init__(self) -> None:
         if not 0 < self.discharge <= 2:
@@ -94,6 +100,9 @@ class FlowConfig:
             return cls(**overrides)
         data = yaml.safe_load(text) or {}
         kw = {k: float(data[k]) for k in ("discharge", "viscous_drag", "lag_s") if k in data}
+        if "crater" in data:
+            names = ("gain", "frequency_hz", "damping", "width")
+            kw["crater"] = CraterConfig(**{k: float(data["crater"][k]) for k in names})
         kw.update(overrides)
         return cls(**kw)
 
@@ -183,6 +192,7 @@ class FlowLiquid(LiquidModel):
             cup.capacity_ml,
             STREAM_RADIUS,
         )
+        self.crater = CraterModel(cfg.crater, cup, cp)
         self._clear(0.0, 0.0)
 
     def _clear(self, bottle_ml: float, cup_ml: float) -> None:
@@ -197,6 +207,7 @@ class FlowLiquid(LiquidModel):
         self._fate = np.zeros(0, np.int8)  # 0 undecided, 1 to the cup, 2 spilled
         self._lip_prev: np.ndarray | None = None
         self._buf = (np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), np.zeros(0, np.int8))
+        self.crater.reset()
 
     @property
     def n(self) -> int:
@@ -254,6 +265,23 @@ class FlowLiquid(LiquidModel):
 
     # ------------------------------------------------------------------ stepping
     def _advance(self, bottle_poses: Sequence[Pose], dt: float) -> None:
+        before = self.cup_ml
+        self._advance_volumes(bottle_poses, dt)
+        self._advance_crater((self.cup_ml - before) * 1e-6, len(bottle_poses) * dt)
+
+    def _advance_crater(self, landed_m3: float, dt: float) -> None:
+        """The crater under what landed in the cup over ``dt`` s: the momentum flux Q v, with
+        the landing speed and place those of the lowest parcel still falling in the cup."""
+        inside = np.flatnonzero(self._fate == 1)
+        xy, flux = None, 0.0
+        if len(inside) and landed_m3 > 0:
+            k = inside[np.argmin(self._p[inside, 2])]
+            drop = max(float(self._p[k, 2]) - self.surface_z(), 0.0)
+            speed = float(np.sqrt(self._v[k] @ self._v[k] + 2 * G * drop))
+            xy, flux = self._p[k, :2], landed_m3 / dt * speed
+        self.crater.advance(flux, xy, dt)
+
+    def _advance_volumes(self, bottle_poses: Sequence[Pose], dt: float) -> None:
         if not self.config.compiled:
             for pose in bottle_poses:
                 self._substep(pose, dt)
@@ -385,17 +413,25 @@ class FlowLiquid(LiquidModel):
     def particle_radius(self) -> float:
         return STREAM_RADIUS
 
-    def _stream(self) -> tuple[np.ndarray, float]:
+    def _view(self) -> LiquidView:
+        """The cup's level (flat, or with the crater under the stream) and the stream."""
+        stream = self._stream()
+        surface_mm = self.cup_surface_mm()
+        if surface_mm is None:
+            return LiquidView(None, stream, STREAM_RADIUS)
+        z = self.surface_z()
+        crater = self.crater.field(z, surface_mm)
+        return LiquidView(None if crater is not None else z, stream, STREAM_RADIUS, crater)
+
+    def _stream(self) -> np.ndarray:
         """The stream drawn as the particle liquid draws its own: spheres of the particles'
         2.5 mm radius, 5 mm apart along the parcels' path (consecutive parcels left the bottle
-        one substep apart). A thicker drawn stream would cover more of the cup's measuring
-        region than the particles do and bias the opaque readings.
+        one substep apart), down to the surface in the cup. A thicker drawn stream would cover
+        more of the cup's measuring region than the particles do and bias the opaque readings.
         """
-        # As with the particles, the stream is seen down to the rim; below it, inside the cup,
-        # the liquid counts as the cup's (its surface).
-        p = self._p[self._fate != 1]
+        p = self._p
         if len(p) < 2:
-            return p.copy(), STREAM_RADIUS
+            return p.copy()
         a, b = p[:-1], p[1:]
         gap = np.linalg.norm(b - a, axis=1)
         pts = [p]
@@ -404,4 +440,4 @@ class FlowLiquid(LiquidModel):
             m = int(gap[k] / (2 * STREAM_RADIUS))
             t = (np.arange(1, m) / m)[:, None]
             pts.append(a[k] + t * (b[k] - a[k]))
-        return np.concatenate(pts), STREAM_RADIUS
+        return np.concatenate(pts)

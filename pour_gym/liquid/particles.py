@@ -14,7 +14,8 @@ import numpy as np
 from pour_gym.cache import BoundedCache
 from pour_gym.liquid import pbf_kernels as K
 from pour_gym.liquid import replay
-from pour_gym.liquid.base import LiquidModel, RegionVolumes
+from pour_gym.liquid.base import LiquidModel, LiquidView, RegionVolumes
+from pour_gym.liquid.surface import ParticleSurface
 from pour_gym.world.catalog import CUPS, Liquid
 from pour_gym.world.geometry import Container
 from pour_gym.world.transforms import Pose, pose_arrays
@@ -49,6 +50,15 @@ class PBFConfig:
             calibrated to 3, which gives olive oil 1.4-1.6x the water pour time (water's wall
             shear stays negligible).
         settle_time: Simulated time the initial lattice settles at reset, s.
+        rest_volume: The volume a particle holds at rest under gravity, over spacing^3. PBF
+            packs a settled liquid slightly denser than its lattice (its constraint is
+            unilateral and the solver stops after ``iterations``), so a particle holds less
+            than spacing^3 and a fill counted in lattice cells stands lower than its volume.
+            Calibrated by :func:`calibrate_rest_volume` on a cylinder (no cup of the
+            catalog): the settled surface then stands at the volume's height.
+        surface_offset: Height of the liquid's surface above its top particles' centres, in
+            spacings (:class:`~pour_gym.liquid.surface.ParticleSurface`); calibrated with
+            ``rest_volume``.
         wall_skip_margin: A particle found farther than its wall reach plus this margin (in
             particle radii, spacing / 2) from both containers skips the solver iterations' wall
             tests while it moves less than the margin: their outcome is then known, so the
@@ -69,8 +79,14 @@ class PBFConfig:
     wall_shear_scale: float = 3.0
     settle_time: float = 0.4
     wall_skip_margin: float = 1.0
+    rest_volume: float = 0.9628
+    surface_offset: float = 0.4911
 
     def __post_init__(self) -> None:
+        if not 0.8 <= self.rest_volume <= 1.2:
+            raise ValueError(f"rest_volume must be in [0.8, 1.2], got {self.rest_volume}")
+        if not 0.0 <= self.surface_offset <= 1.5:
+            raise ValueError(f"surface_offset must be in [0, 1.5], got {self.surface_offset}")
         if not 0.002 <= self.spacing <= 0.02:
             raise ValueError(f"spacing must be in [0.002, 0.02] m, got {self.spacing}")
         if not 1.2 <= self.kernel_scale <= 3.0:
@@ -217,7 +233,8 @@ class ParticleLiquid(LiquidModel):
         self._gravity = np.array([0.0, 0.0, -9.81])
         self._domain = 1.0
         self._numerics(self.config.spacing)
-        self.particle_volume_ml = self.config.spacing**3 * 1e6
+        self.particle_volume_ml = self.config.rest_volume * self.config.spacing**3 * 1e6
+        self._surface_model = _surface_model(cup, cup_pose, self.config.spacing, self.config)
         self._set_state(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0, bool), np.zeros(0, np.int8))
         self.initial_total_ml = 0.0
 
@@ -258,11 +275,13 @@ class ParticleLiquid(LiquidModel):
     def _reset(self, bottle_pose: Pose, vol: float, pre: float) -> None:
         # The initial lattice settles for settle_time; settled states are cached per fill.
         cfg = self.config
-        n_b = int(round(vol * 1e-6 / cfg.spacing**3))
+        k = cfg.rest_volume
+        n_b = int(round(vol * 1e-6 / (k * cfg.spacing**3)))
         # The particle volume is chosen so that the bottle holds exactly the requested volume.
-        spacing = (vol * 1e-6 / n_b) ** (1 / 3) if n_b else cfg.spacing
+        spacing = (vol * 1e-6 / (k * n_b)) ** (1 / 3) if n_b else cfg.spacing
         self._numerics(spacing)
-        self.particle_volume_ml = spacing**3 * 1e6
+        self.particle_volume_ml = k * spacing**3 * 1e6
+        self._surface_model = _surface_model(self.cup, self.cup_pose, spacing, cfg)
         n_c = int(round(float(self.cup.volume_ml(pre)) / self.particle_volume_ml))
         key = (
             self.liquid,
@@ -466,5 +485,29 @@ class ParticleLiquid(LiquidModel):
     def particle_radius(self) -> float:
         return 0.5 * self._spacing
 
-    def _stream(self) -> tuple[np.ndarray, float]:
-        return self._x[self._region == K.REGION_FLIGHT], 0.5 * self._spacing
+    def _view(self) -> LiquidView:
+        """The surface reconstructed from the cup's particles (:class:`ParticleSurface`), and
+        as drops every particle in flight, spilled, or in the cup but not yet its body."""
+        in_cup = self._region == K.REGION_CUP
+        cup = self._x[in_cup]
+        drops = [self._x[(self._region == K.REGION_FLIGHT) | (self._region == K.REGION_SPILLED)]]
+        field = None
+        if len(cup):
+            field, loose = self._surface_model.split(cup, self._v[in_cup])
+            drops.append(cup[loose])
+            if not field.wet().any():
+                field = None
+        return LiquidView(None, np.concatenate(drops), 0.5 * self._spacing, field)
+
+
+_SURFACES = BoundedCache(8)
+
+
+def _surface_model(
+    cup: Container, cup_pose: Pose, spacing: float, config: PBFConfig
+) -> ParticleSurface:
+    """The surface reconstruction of a cup at a spacing (its weights computed once)."""
+    key = (cup, tuple(np.round(cup_pose.position, 9)), round(spacing, 12), config.surface_offset)
+    if key not in _SURFACES:
+        _SURFACES[key] = ParticleSurface(cup, cup_pose.position, spacing, config.surface_offset)
+    return _SURFACES[key]

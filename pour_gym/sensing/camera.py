@@ -66,6 +66,11 @@ class CameraConfig:
         noise_block: Side of the blocks over which disparity noise is correlated, px.
         crop_margin: Margin around the cup's projected outline in the per-step crop, px.
         noise: False turns off all noise (ideal triangulation with quantisation only).
+        correlation_px: Side of the window over which the device matches its pattern, px
+            (9 on the Kinect v1 and the Xtion Pro).
+        rough_mm: A liquid surface that departs from its mean over the correlation window by
+            more than this, mm, does not return the pattern (the pixel is invalid): the crater
+            under a stream, splashes, the edge of a puddle.
         renderer: How the per-step crop is drawn: ``"raycast"`` (analytic ray caster of the
             cup, bottle and table, :mod:`pour_gym.sensing.raycast`) or ``"tinyrenderer"``
             (PyBullet's). Full frames (reset, ``render()``) always use TinyRenderer.
@@ -85,6 +90,8 @@ class CameraConfig:
     noise_block: int = 4
     crop_margin: int = 6
     noise: bool = True
+    correlation_px: int = 9
+    rough_mm: float = 1.5
     renderer: str = "raycast"
 
     def __post_init__(self) -> None:
@@ -360,7 +367,9 @@ class RGBDSensor(NumpyReference):
         # 2. The liquid composited: its surface (refracted when transparent) and its stream.
         disp_extra = np.zeros_like(z)  # disparity override for refracted pixels (px), 0 = none
         invalid = ~np.isfinite(z)
-        if view.surface_z is not None:
+        if view.field is not None:
+            self._draw_field(view.field, win, rays, z, normal, rgb, disp_extra, invalid)
+        elif view.surface_z is not None:
             self._draw_surface(view.surface_z, win, rays, z, normal, rgb, disp_extra)
         if len(view.stream):
             self._draw_stream(view, win, z, normal, rgb, invalid, disp_extra)
@@ -487,6 +496,55 @@ class RGBDSensor(NumpyReference):
         liquid_kernels.draw_refracted(
             on, disp, nz, np.asarray(self.liquid.color), disp_extra, normal, rgb
         )
+
+    def _draw_field(self, field, win, rays, z, normal, rgb, disp_extra, invalid) -> None:
+        """Composite a surface that is not flat (a height field) into the frame, in place: an
+        opaque one returns its surface, a transparent one is traced through its local normals
+        (:func:`~pour_gym.sensing.liquid_kernels.field_refraction`); both renderers use the
+        compiled kernels here (``tests/test_sensing.py`` holds them to Snell's law on tilted
+        planes and to the flat path on a flat field)."""
+        c = self.crop
+        if win.width > c.width:  # the full frame: the cup and its liquid lie in the crop
+            sl = (slice(c.v0, c.v0 + c.height), slice(c.u0, c.u0 + c.width))
+            self._draw_field(
+                field, c, rays[sl], z[sl], normal[sl], rgb[sl], disp_extra[sl], invalid[sl]
+            )
+            return
+        cp = self.scene.cup_pose.position
+        h, w = z.shape
+        on = np.empty((h, w), np.int8)
+        hit = np.empty((h, w))
+        nrm = np.empty((h, w, 3))
+        pz, pr = np.asarray(self.cup.profile_z, float), np.asarray(self.cup.profile_r, float)
+        floor = float(cp[2] + self.cup.floor_z)
+        n_on = liquid_kernels.field_pixels(
+            self.C, rays, z, field.z, field.x0, field.y0, field.cell, float(field.z.max()),
+            floor, cp, pz, pr, self._rough(field), on, hit, nrm,
+        )  # fmt: skip
+        if not n_on:
+            return
+        if not self.liquid.transparent:
+            color = (255 * np.asarray(self.liquid.color)).astype(np.uint8)
+            liquid_kernels.draw_field_opaque(on, hit, nrm, color, z, normal, rgb, invalid)
+            return
+        liquid_kernels.field_refraction(
+            self.C, rays, on, hit, nrm, self.liquid.refractive_index, cp, floor,
+            self.cup.bottom_radius, pz, pr, self.projector, self.R, self.config.focal_px,
+            np.asarray(self.liquid.color, float), disp_extra, normal, rgb, invalid,
+        )  # fmt: skip
+
+    def _rough(self, field) -> np.ndarray:
+        """(ny, nx) bool: the wet nodes where the surface departs from its mean over the
+        device's correlation window by more than ``rough_mm``."""
+        cfg = self.config
+        dist = float(np.linalg.norm(self.C - self.scene.cup_pose.position))
+        k = max(1, int(round(cfg.correlation_px * dist / cfg.focal_px / field.cell)) // 2)
+        zz = field.z
+        pad = np.pad(zz, k, mode="reflect", reflect_type="odd")  # keeps a plane a plane
+        cs = np.pad(np.cumsum(np.cumsum(pad, 0), 1), ((1, 0), (1, 0)))
+        n = 2 * k + 1
+        box = (cs[n:, n:] - cs[:-n, n:] - cs[n:, :-n] + cs[:-n, :-n]) / (n * n)
+        return (np.abs(zz - box) > cfg.rough_mm * 1e-3) & field.wet()
 
     def _cast(self, win: Window, cast_rays: np.ndarray, rays: np.ndarray):
         """The rigid scene by the analytic ray caster (:mod:`pour_gym.sensing.raycast`):
@@ -676,7 +734,9 @@ class RGBDSensor(NumpyReference):
         z, normal = z0[rows, cols].copy(), normal0[rows, cols].copy()
         disp_extra, invalid = np.zeros_like(z), ~np.isfinite(z)
         rays = self._rays_of(c)
-        if view.surface_z is not None:
+        if view.field is not None:
+            self._draw_field(view.field, c, rays, z, normal, rgb[rows, cols], disp_extra, invalid)
+        elif view.surface_z is not None:
             self._surface_compiled(view.surface_z, c, rays, z, normal, rgb[rows, cols], disp_extra)
         # The kept arrays, with the crop's pixels and rows redone (restored after: they are
         # shared by every sensor of this scene).

@@ -315,3 +315,242 @@ def splat_stream(
                     for ch in range(3):
                         normal[vv, uu, ch] = facing[ch]
                         rgb[vv, uu, ch] = color[ch]
+
+
+@njit(cache=True)
+def _field_height(hz, x0, y0, cell, x, y):
+    """Bilinear height of a height field at world (x, y), m (clamped to the grid), as
+    :meth:`~pour_gym.liquid.surface.HeightField.at`."""
+    ny, nx = hz.shape
+    fx = min(max((x - x0) / cell, 0.0), nx - 1.000001)
+    fy = min(max((y - y0) / cell, 0.0), ny - 1.000001)
+    j, i = int(fx), int(fy)
+    a, b = fx - j, fy - i
+    h = (1 - a) * (1 - b) * hz[i, j] + a * (1 - b) * hz[i, j + 1]
+    h += (1 - a) * b * hz[i + 1, j] + a * b * hz[i + 1, j + 1]
+    return h
+
+
+@njit(cache=True)
+def _field_gradient(hz, x0, y0, cell, x, y):
+    """(dz/dx, dz/dy) of a height field at world (x, y): its nodes' central differences
+    interpolated bilinearly (a normal that varies continuously across cells)."""
+    ny, nx = hz.shape
+    fx = min(max((x - x0) / cell, 0.0), nx - 1.000001)
+    fy = min(max((y - y0) / cell, 0.0), ny - 1.000001)
+    j, i = int(fx), int(fy)
+    a, b = fx - j, fy - i
+    gx = 0.0
+    gy = 0.0
+    for di in range(2):
+        for dj in range(2):
+            ii, jj = i + di, j + dj
+            wgt = (a if dj else 1 - a) * (b if di else 1 - b)
+            jl, jh = max(jj - 1, 0), min(jj + 1, nx - 1)
+            il, ih = max(ii - 1, 0), min(ii + 1, ny - 1)
+            gx += wgt * (hz[ii, jh] - hz[ii, jl]) / ((jh - jl) * cell)
+            gy += wgt * (hz[ih, jj] - hz[il, jj]) / ((ih - il) * cell)
+    return gx, gy
+
+
+@njit(cache=True)
+def field_pixels(
+    C, rays, z, hz, x0, y0, cell, z_top, floor, cup_pos, prof_z, prof_r, rough, on, hit, nrm
+):
+    """The pixels whose ray meets a height-field surface inside the cup before the rigid scene:
+    where (depth along the optical axis, m) and the surface's normal there.
+
+    Each ray is marched down from the field's highest point in steps of at most half a cell
+    across, and the first crossing is refined by 30 bisections (to ~1e-9 of the step).
+
+    Args:
+        C: (3,) camera centre, world, m. rays: (H, W, 3) pixel rays (unit forward component).
+        z: (H, W) depth of the rigid scene along the optical axis, m (inf: nothing).
+        hz, x0, y0, cell: The height field (:class:`~pour_gym.liquid.surface.HeightField`).
+        z_top: Its highest node, m. floor: World height of the cup's inner floor, m.
+        cup_pos: (3,) cup origin, world, m. prof_z, prof_r: The cup's inner profile, m.
+        rough: (ny, nx) bool, nodes where the surface is too rough for the device's pattern.
+        on: (H, W) int8 out: 0 the ray misses the surface, 1 it meets it, 2 it meets it where
+            it is too rough (the pixel is invalid).
+        hit: (H, W) out: depth of the crossing, m. nrm: (H, W, 3) out: unit normal there.
+
+    Returns:
+        The number of pixels that meet it.
+    """
+    h, w = z.shape
+    ny, nx = hz.shape
+    count = 0
+    for i in range(h):
+        for j in range(w):
+            on[i, j] = 0
+            dx, dy, dz = rays[i, j, 0], rays[i, j, 1], rays[i, j, 2]
+            if dz >= 0.0:
+                continue
+            ta = (z_top + 1e-6 - C[2]) / dz
+            tb = min((floor - C[2]) / dz, z[i, j] - 1e-4)
+            if tb <= ta or tb <= 0.0:
+                continue
+            ta = max(ta, 0.0)
+            across = math.sqrt(dx * dx + dy * dy)
+            n = int(math.ceil((tb - ta) * across / (0.5 * cell))) + 1
+            step = (tb - ta) / n
+            t0 = t1 = ta
+            found = False
+            for k in range(1, n + 1):
+                t1 = ta + k * step
+                px, py = C[0] + t1 * dx, C[1] + t1 * dy
+                f1 = C[2] + t1 * dz - _field_height(hz, x0, y0, cell, px, py)
+                if f1 <= 0.0:
+                    found = True
+                    break
+                t0 = t1
+            if not found:
+                continue
+            lo, hi = t0, t1
+            for _ in range(30):
+                mid = 0.5 * (lo + hi)
+                fm = C[2] + mid * dz
+                fm -= _field_height(hz, x0, y0, cell, C[0] + mid * dx, C[1] + mid * dy)
+                if fm > 0.0:
+                    lo = mid
+                else:
+                    hi = mid
+            t = hi
+            px, py, pz = C[0] + t * dx, C[1] + t * dy, C[2] + t * dz
+            ex, ey = px - cup_pos[0], py - cup_pos[1]
+            if math.sqrt(ex * ex + ey * ey) >= _interp(pz - floor, prof_z, prof_r):
+                continue
+            gx, gy = _field_gradient(hz, x0, y0, cell, px, py)
+            ln = math.sqrt(gx * gx + gy * gy + 1.0)
+            nrm[i, j, 0], nrm[i, j, 1], nrm[i, j, 2] = -gx / ln, -gy / ln, 1.0 / ln
+            hit[i, j] = t
+            jn = min(max(int(round((px - x0) / cell)), 0), nx - 1)
+            iN = min(max(int(round((py - y0) / cell)), 0), ny - 1)
+            on[i, j] = 2 if rough[iN, jn] else 1
+            count += 1
+    return count
+
+
+@njit(cache=True)
+def draw_field_opaque(on, hit, nrm, color, z, normal, rgb, invalid):
+    """Draw an opaque height-field surface into the frame, in place: depth, normal, flat colour;
+    its rough pixels invalid."""
+    h, w = on.shape
+    for i in range(h):
+        for j in range(w):
+            if on[i, j]:
+                z[i, j] = hit[i, j]
+                for ch in range(3):
+                    normal[i, j, ch] = nrm[i, j, ch]
+                    rgb[i, j, ch] = color[ch]
+                if on[i, j] == 2:
+                    invalid[i, j] = True
+
+
+@njit(cache=True)
+def field_refraction(
+    C,
+    rays,
+    on,
+    hit,
+    nrm,
+    n_l,
+    cup_pos,
+    floor,
+    bottom_radius,
+    prof_z,
+    prof_r,
+    projector,
+    R,
+    focal,
+    color,
+    disp_extra,
+    normal,
+    rgb,
+    invalid,
+):
+    """Draw a transparent height-field surface into the frame, in place: the disparity the
+    device measures for each pixel whose ray enters it (see :func:`refraction_trace`).
+
+    The camera ray refracts at the surface's local normal (Snell) and meets the cup's floor or
+    wall at P. The projector's ray to P is found by Fermat's principle on the plane tangent to
+    the surface where the camera ray entered: for a plane the path lies in the plane holding
+    the projector, P and the plane's normal, so the flat surface's one-dimensional solve
+    applies in the plane's own frame. A ray that refracts upward, a tangent plane the projector
+    does not see from above, or a rough surface leaves the pixel invalid.
+    """
+    h, w = on.shape
+    eta = 1.0 / n_l
+    for i in range(h):
+        for j in range(w):
+            if on[i, j] == 0:
+                continue
+            for ch in range(3):
+                rgb[i, j, ch] = np.uint8(0.7 * rgb[i, j, ch] + 0.3 * 255 * color[ch])
+            if on[i, j] == 2:
+                invalid[i, j] = True
+                continue
+            ln = math.sqrt(rays[i, j, 0] ** 2 + rays[i, j, 1] ** 2 + rays[i, j, 2] ** 2)
+            dx, dy, dz = rays[i, j, 0] / ln, rays[i, j, 1] / ln, rays[i, j, 2] / ln
+            t = hit[i, j]
+            sx, sy, sz = (
+                C[0] + t * rays[i, j, 0],
+                C[1] + t * rays[i, j, 1],
+                C[2] + t * rays[i, j, 2],
+            )
+            nx, ny, nz = nrm[i, j, 0], nrm[i, j, 1], nrm[i, j, 2]
+            cos_i = -(dx * nx + dy * ny + dz * nz)
+            k = eta * cos_i - math.sqrt(max(1.0 - eta * eta * (1.0 - cos_i * cos_i), 0.0))
+            tx, ty, tz = eta * dx + k * nx, eta * dy + k * ny, eta * dz + k * nz
+            if tz >= -1e-9:
+                invalid[i, j] = True
+                continue
+            s_floor = (floor - sz) / tz
+            px, py, pz = sx + s_floor * tx, sy + s_floor * ty, sz + s_floor * tz
+            ox, oy, oz = 0.0, 0.0, 1.0
+            ex, ey = px - cup_pos[0], py - cup_pos[1]
+            if ex * ex + ey * ey > bottom_radius * bottom_radius:
+                s = wall_hit(
+                    sx - cup_pos[0],
+                    sy - cup_pos[1],
+                    sz - floor,
+                    tx,
+                    ty,
+                    tz,
+                    s_floor,
+                    prof_z,
+                    prof_r,
+                )
+                px, py, pz = sx + s * tx, sy + s * ty, sz + s * tz
+                rx, ry = px - cup_pos[0], py - cup_pos[1]
+                lr = math.sqrt(rx * rx + ry * ry)
+                ox, oy, oz = -rx / lr, -ry / lr, 0.0
+            # The tangent plane's frame: heights along its normal, distances across it.
+            H1 = (projector[0] - sx) * nx + (projector[1] - sy) * ny + (projector[2] - sz) * nz
+            if H1 <= 1e-6:
+                invalid[i, j] = True
+                continue
+            H2 = max((sx - px) * nx + (sy - py) * ny + (sz - pz) * nz, 1e-9)
+            fpx, fpy, fpz = projector[0] - H1 * nx, projector[1] - H1 * ny, projector[2] - H1 * nz
+            fqx, fqy, fqz = px + H2 * nx, py + H2 * ny, pz + H2 * nz
+            hx, hy, hzv = fqx - fpx, fqy - fpy, fqz - fpz
+            D = math.sqrt(hx * hx + hy * hy + hzv * hzv)
+            x = D * H1 / (H1 + H2)
+            for _ in range(8):
+                r1 = math.sqrt(x * x + H1 * H1)
+                r2 = math.sqrt((D - x) * (D - x) + H2 * H2)
+                g = x / r1 - n_l * (D - x) / r2
+                dg = H1 * H1 / (r1 * r1 * r1) + n_l * H2 * H2 / (r2 * r2 * r2)
+                x = min(max(x - g / dg, 0.0), D)
+            f = x / max(D, 1e-12)
+            qx = fpx + f * hx - projector[0]
+            qy = fpy + f * hy - projector[1]
+            qz = fpz + f * hzv - projector[2]
+            xp = (qx * R[0, 0] + qy * R[1, 0] + qz * R[2, 0]) / (
+                qx * R[0, 2] + qy * R[1, 2] + qz * R[2, 2]
+            )
+            xc = (dx * R[0, 0] + dy * R[1, 0] + dz * R[2, 0]) / (
+                dx * R[0, 2] + dy * R[1, 2] + dz * R[2, 2]
+            )
+            disp_extra[i, j] = focal * (xc - xp)
+            normal[i, j, 0], normal[i, j, 1], normal[i, j, 2] = ox, oy, oz

@@ -82,9 +82,10 @@ args:
   agent: p-controller-lead
   experiment: all
   pours: null
-  workers: 1
-  out: runs/flow_p-controller-lead
+  workers: 2
+  out: runs/g_flow_p-controller-lead
   liquid_model: flow
   resume: false
   backend: local
-wall_s: 68.6
+agent_sha1: 6b0ca73299250b6ae81257cc7ab11f46841e7a75
+wall_s: 99.3

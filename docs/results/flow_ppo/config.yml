@@ -83,8 +83,9 @@ args:
   experiment: all
   pours: null
   workers: 2
-  out: runs/flow_ppo
+  out: runs/g_flow_ppo
   liquid_model: flow
   resume: false
   backend: local
-wall_s: 157.2
+agent_sha1: 6f510e677c075ffdfdab0d584a1710dc635024b8
+wall_s: 127.1

@@ -79,12 +79,13 @@ grid:
         - 30
       label: 10-30 mm
 args:
-  agent: p-controller-rate:search_speed=0.08
+  agent: p-controller-rate:kh=0.3,kv=0.02,search_speed=0.08
   experiment: all
   pours: null
-  workers: 1
-  out: /tmp/flow_rate008
+  workers: 2
+  out: runs/g_flow_ppo_base
   liquid_model: flow
   resume: false
   backend: local
-wall_s: 449.0
+agent_sha1: 6b0ca73299250b6ae81257cc7ab11f46841e7a75
+wall_s: 110.8

@@ -11,6 +11,7 @@ import sys
 COMMANDS = (
     "bench",
     "static",
+    "sensor_error",
     "fit_kalman",
     "fit_flow",
     "evaluate",

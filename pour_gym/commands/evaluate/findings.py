@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pour_gym.commands.evaluate.stats import SCHENCK_FOX_ML, summarize
+from pour_gym.commands.evaluate.stats import PAPER_WORST_ML, SCHENCK_FOX_ML, summarize
 
 TRANSPARENT = ("water", "carbonated_water", "olive_oil")
 OPAQUE = ("milk", "orange_juice")
@@ -172,23 +172,29 @@ def _worst_trials(rows):
         return Verdict("", "n/a")
     below = all(w[0] < SCHENCK_FOX_ML for w in worst.values())
     water = all(w[1] in TRANSPARENT for w in worst.values())
+    near = all(0.5 <= w[0] / PAPER_WORST_ML[c] <= 2.0 for c, w in worst.items())
     text = ", ".join(f"{c} {w[0]:.1f} ml ({w[1]})" for c, w in worst.items())
-    return Verdict(text, _grade(below and water, below))
+    return Verdict(text, _grade(below and water and near, below))
 
 
-def _worst_by_cup(rows) -> dict:
-    """Per cup: (mean abs volume error of its worst 10-pour trial, ml; that trial's liquid)."""
+def _worst_by_cup(rows, key: str = "worst_ml") -> dict:
+    """Per cup: (its worst 10-pour trial's mean abs volume error, ml, or with ``key="mm"`` its
+    mean abs height error, mm; that trial's liquid)."""
+    return {
+        w["cup"]: (w["worst_ml"] if key == "worst_ml" else w["trial"]["mean_abs_mm"],
+                   w["trial"]["liquid"])
+        for w in summarize(rows)[1]
+    }  # fmt: skip
 
-    return {w["cup"]: (w["worst_ml"], w["trial"]["liquid"]) for w in summarize(rows)[1]}
 
-
-def _patterned_widest(rows):
-    worst = _worst_by_cup(rows)
-    if len(worst) < 3:
+def _alike_in_mm(rows):
+    ml, mm = _worst_by_cup(rows), _worst_by_cup(rows, "mm")
+    if len(ml) < 3:
         return Verdict("", "n/a")
-    top = max(worst, key=lambda c: worst[c][0])
-    second = sorted((w[0] for w in worst.values()), reverse=True)[1]
-    return Verdict(f"largest: {top}", _grade(top == "patterned", worst["patterned"][0] >= second))
+    spread = max(w[0] for w in mm.values()) / max(min(w[0] for w in mm.values()), 1e-9)
+    top = max(ml, key=lambda c: ml[c][0])
+    text = ", ".join(f"{c} {w[0]:.2f} mm" for c, w in mm.items()) + f"; most ml: {top}"
+    return Verdict(text, _grade(spread <= 1.5 and top == "patterned", spread <= 2.0))
 
 
 FINDINGS = (
@@ -303,17 +309,21 @@ FINDINGS = (
     ),
     Finding(
         "worst trials",
-        "Each cup's worst 10-pour trial (all while pouring water) is below Schenck & Fox's 38 ml",
+        "Each cup's worst 10-pour trial, all while pouring water, is 23.9 / 13.2 / 30.5 ml "
+        "(blue / text / patterned), below Schenck & Fox's 38 ml",
         "23.9 / 13.2 / 30.5 ml",
-        "reproduced: all three below 38 ml and with a transparent liquid; partly: below 38 ml",
+        "reproduced: each cup's worst trial with a transparent liquid and within a factor of 2 "
+        "of the paper's for that cup; partly: all three below 38 ml",
         _worst_trials,
     ),
     Finding(
-        "patterned widest",
-        "The patterned cup, the widest, has the largest worst-trial volume error",
-        "patterned 30.5 ml",
-        "reproduced: patterned largest; partly: patterned not below the second",
-        _patterned_widest,
+        "alike in mm",
+        "The patterned cup, the widest, has the largest worst-trial volume error: errors in "
+        "height alike across cups give more ml in the widest",
+        "patterned 30.5 ml (at a 50 mm fill its three are 4.9 / 5.6 / 5.2 mm)",
+        "reproduced: the three worst trials' height errors within 1.5x of each other and the "
+        "patterned cup's the most ml; partly: within 2x",
+        _alike_in_mm,
     ),
 )
 
