@@ -14,7 +14,8 @@ whenever the filtered rate falls below 1 mm/s, so no correction can stall its po
 cascade, which creeps onto the target, exploration held at -0.015 rad/s stalls pours short of
 it until the time limit, and PPO learned to pour faster and less precisely (docs/fidelity.md,
 Limitations). The shipped policy therefore has no correction (``scale`` 0): it is the offset
-alone, on the rate cascade with the paper's slow search (``p-controller-rate:search_speed=0.08``,
+alone, on the rate cascade with the paper's slow search
+(``p-controller-rate:kh=0.3,kv=0.02,search_speed=0.08``,
 ``agents/ppo/Pour-v0.residual.json``).
 
 With ``target_offset_mm`` > 0 the policy has an offset action (after the correction, or alone

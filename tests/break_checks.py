@@ -56,8 +56,8 @@ BREAKS = [
     (
         "a rough surface does not return the pattern",
         "pour_gym/sensing/camera.py",
-        "        return (np.abs(zz - box) > cfg.rough_mm * 1e-3) & field.wet()",
-        "        return (np.abs(zz - box) > 1e9) & field.wet()",
+        "        liquid_kernels.rough_nodes(field.z, k, cfg.rough_mm * 1e-3, field.floor_z, out)",
+        "        liquid_kernels.rough_nodes(field.z, k, 1e9, field.floor_z, out)",
         "tests/test_surface.py -k rough",
     ),
     (

@@ -27,6 +27,9 @@ def test_flow_constants_are_the_refit_of_the_particle_pours():
     assert refit["lag_s"] == pytest.approx(committed["lag_s"], abs=0.005), hint
     for key, rms in committed["cup_rms_ml"].items():
         assert refit["cup_rms_ml"][key] == pytest.approx(rms, abs=1.0), (key, hint)
+    # The crater fitted to the particles' surfaces: the surfaces' RMS as committed.
+    for key, rms in committed["surface_rms_mm"].items():
+        assert refit["surface_rms_mm"][key] == pytest.approx(rms, abs=0.1), (key, hint)
 
 
 @pytest.mark.slow

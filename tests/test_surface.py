@@ -298,3 +298,30 @@ def test_sensor_error_command_writes_its_table(tmp_path):
         text=True,
     )
     assert bad.returncode == 2 and "invalid choice: 'sph'" in bad.stderr
+
+
+def test_the_flow_liquids_crater_holds_on_held_out_pours():
+    """On the two held-out pours of ``pour_gym.commands.fit_flow.HELD_OUT`` the fitted surface
+    is within twice the largest RMS of the fitted pours (``surface_rms_mm`` in flow.yml) of the
+    particles' surface, and no worse than a flat one by more than 0.1 mm (the crater explains
+    little of the particles' surface: see docs/liquid.md)."""
+    from dataclasses import replace
+    from importlib import resources
+
+    import yaml
+
+    from pour_gym.commands.fit_flow import HELD_OUT, record, surface_rms
+    from pour_gym.liquid.flow import FlowConfig
+    from pour_gym.liquid.surface import CraterConfig
+
+    fitted = FlowConfig.fitted()
+    data = yaml.safe_load(resources.files("pour_gym.data").joinpath("flow.yml").read_text())
+    bound = 2.0 * max(data["surface_rms_mm"].values())
+    for pour in HELD_OUT:
+        rec = record(*pour)
+        assert sum(f is not None for f in rec["fields"]) > 20
+        ours = surface_rms(rec, fitted)
+        flat = surface_rms(rec, replace(fitted, crater=CraterConfig()))
+        print(pour, f"fitted {ours:.3f} mm, flat {flat:.3f} mm, bound {bound:.3f} mm")
+        assert 0.0 < ours <= bound, (pour, ours, bound)
+        assert ours <= flat + 0.1, (pour, ours, flat)

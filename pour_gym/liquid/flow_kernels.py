@@ -235,3 +235,28 @@ def _fly(
             st[1] -= over
             st[2] += over
     return keep
+
+
+@njit(cache=True)
+def crater_field(gx, gy, cx, cy, width, depth, level, ax, ay, r_s, dry, out):
+    """The crater's height field (see :meth:`pour_gym.liquid.surface.CraterModel.field`) in
+    one pass: ``level - depth (bump - mean)`` with the Gaussian bump of ``width`` (m) at
+    (cx, cy), its mean over the nodes inside radius ``r_s`` of the cup's axis (ax, ay), and no
+    node below ``dry`` (m). ``gx``, ``gy``: (n, n) node positions, m. out: (n, n)."""
+    n0, n1 = gx.shape
+    inv = -0.5 / (width * width)
+    total = 0.0
+    count = 0
+    for i in range(n0):
+        for j in range(n1):
+            dx, dy = gx[i, j] - cx, gy[i, j] - cy
+            b = math.exp(inv * (dx * dx + dy * dy))
+            out[i, j] = b
+            ex, ey = gx[i, j] - ax, gy[i, j] - ay
+            if ex * ex + ey * ey < r_s * r_s:
+                total += b
+                count += 1
+    mean = total / count if count else 0.0
+    for i in range(n0):
+        for j in range(n1):
+            out[i, j] = max(level - depth * (out[i, j] - mean), dry)

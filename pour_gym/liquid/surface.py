@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pour_gym.liquid import flow_kernels
 from pour_gym.world.geometry import Container
 
 #: How far below the floor a dry node lies, m: a camera ray meets the floor before it.
@@ -252,6 +253,7 @@ class CraterModel:
         g = np.arange(self.n) * cell
         self._gx, self._gy = np.meshgrid(self.x0 + g, self.y0 + g)
         self.floor = float(self.cup_pos[2] + cup.floor_z)
+        self._transitions: dict[float, np.ndarray] = {}
         self.reset()
 
     def reset(self) -> None:
@@ -262,18 +264,26 @@ class CraterModel:
 
     def advance(self, flux: float, xy: np.ndarray | None, dt: float) -> None:
         """Advance the crater's depth by ``dt`` s under the momentum flux ``flux`` (m^4/s^2)
-        landing at world ``xy`` (None: nothing lands; the crater keeps its place)."""
-        cfg = self.config
+        landing at world ``xy`` (None: nothing lands; the crater keeps its place), exactly:
+        the oscillator's state about its steady depth goes through its transition matrix."""
         if xy is not None:
             self.xy = np.asarray(xy, float)
-        w = 2 * np.pi * cfg.frequency_hz
-        target = cfg.gain * flux
-        # Semi-implicit Euler in steps of at most 2 ms (stable for these frequencies).
-        n = max(1, int(np.ceil(dt / 0.002)))
-        h = dt / n
-        for _ in range(n):
-            self.rate += h * (w * w * (target - self.depth) - 2 * cfg.damping * w * self.rate)
-            self.depth += h * self.rate
+        target = self.config.gain * flux
+        a = self._transition(dt)
+        d, r = self.depth - target, self.rate
+        self.depth = target + a[0, 0] * d + a[0, 1] * r
+        self.rate = a[1, 0] * d + a[1, 1] * r
+
+    def _transition(self, dt: float) -> np.ndarray:
+        """exp(M dt) of the oscillator x'' = -w^2 x - 2 zeta w x' (kept per dt)."""
+        if dt not in self._transitions:
+            from scipy.linalg import expm
+
+            cfg = self.config
+            w = 2 * np.pi * cfg.frequency_hz
+            m = np.array([[0.0, 1.0], [-w * w, -2.0 * cfg.damping * w]])
+            self._transitions[dt] = expm(m * dt)
+        return self._transitions[dt]
 
     def field(self, level_z: float, surface_mm: float) -> HeightField | None:
         """The surface around the flat ``level_z`` (world, m; ``surface_mm`` above the floor),
@@ -281,13 +291,12 @@ class CraterModel:
         cfg = self.config
         if abs(self.depth) < cfg.flat or surface_mm <= 0:
             return None
-        d2 = (self._gx - self.xy[0]) ** 2 + (self._gy - self.xy[1]) ** 2
-        bump = np.exp(-0.5 * d2 / cfg.width**2)
-        rho = np.hypot(self._gx - self.cup_pos[0], self._gy - self.cup_pos[1])
-        r_s = float(self.cup.inner_radius(surface_mm * 1e-3))
-        inside = rho < r_s
-        # Volume conserving: the crater's displaced volume raises the rest of the surface.
-        mean = float(bump[inside].mean()) if np.any(inside) else 0.0
-        z = level_z - self.depth * (bump - mean)
-        z = np.maximum(z, self.floor - DRY_DEPTH)
+        # Volume conserving: the crater's displaced volume (its bump's mean over the surface)
+        # raises the rest of the surface.
+        z = np.empty_like(self._gx)
+        flow_kernels.crater_field(
+            self._gx, self._gy, float(self.xy[0]), float(self.xy[1]), cfg.width,
+            float(self.depth), float(level_z), float(self.cup_pos[0]), float(self.cup_pos[1]),
+            float(self.cup.inner_radius(surface_mm * 1e-3)), self.floor - DRY_DEPTH, z,
+        )  # fmt: skip
         return HeightField(self.x0, self.y0, self.cell, z, self.floor)

@@ -519,7 +519,8 @@ class RGBDSensor(NumpyReference):
         floor = float(cp[2] + self.cup.floor_z)
         n_on = liquid_kernels.field_pixels(
             self.C, rays, z, field.z, field.x0, field.y0, field.cell, float(field.z.max()),
-            floor, cp, pz, pr, self._rough(field), on, hit, nrm,
+            float(field.z.min()), floor, cp, pz, pr, float(pr.max()), self._rough(field), on,
+            hit, nrm,
         )  # fmt: skip
         if not n_on:
             return
@@ -535,16 +536,14 @@ class RGBDSensor(NumpyReference):
 
     def _rough(self, field) -> np.ndarray:
         """(ny, nx) bool: the wet nodes where the surface departs from its mean over the
-        device's correlation window by more than ``rough_mm``."""
+        device's correlation window by more than ``rough_mm``
+        (:func:`~pour_gym.sensing.liquid_kernels.rough_nodes`)."""
         cfg = self.config
         dist = float(np.linalg.norm(self.C - self.scene.cup_pose.position))
         k = max(1, int(round(cfg.correlation_px * dist / cfg.focal_px / field.cell)) // 2)
-        zz = field.z
-        pad = np.pad(zz, k, mode="reflect", reflect_type="odd")  # keeps a plane a plane
-        cs = np.pad(np.cumsum(np.cumsum(pad, 0), 1), ((1, 0), (1, 0)))
-        n = 2 * k + 1
-        box = (cs[n:, n:] - cs[:-n, n:] - cs[n:, :-n] + cs[:-n, :-n]) / (n * n)
-        return (np.abs(zz - box) > cfg.rough_mm * 1e-3) & field.wet()
+        out = np.empty(field.z.shape, np.bool_)
+        liquid_kernels.rough_nodes(field.z, k, cfg.rough_mm * 1e-3, field.floor_z, out)
+        return out
 
     def _cast(self, win: Window, cast_rays: np.ndarray, rays: np.ndarray):
         """The rigid scene by the analytic ray caster (:mod:`pour_gym.sensing.raycast`):

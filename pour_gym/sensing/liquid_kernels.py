@@ -355,20 +355,25 @@ def _field_gradient(hz, x0, y0, cell, x, y):
 
 @njit(cache=True)
 def field_pixels(
-    C, rays, z, hz, x0, y0, cell, z_top, floor, cup_pos, prof_z, prof_r, rough, on, hit, nrm
-):
+    C, rays, z, hz, x0, y0, cell, z_top, z_bot, floor, cup_pos, prof_z, prof_r, r_max, rough,
+    on, hit, nrm,
+):  # fmt: skip
     """The pixels whose ray meets a height-field surface inside the cup before the rigid scene:
     where (depth along the optical axis, m) and the surface's normal there.
 
-    Each ray is marched down from the field's highest point in steps of at most half a cell
-    across, and the first crossing is refined by 30 bisections (to ~1e-9 of the step).
+    Each ray is marched through the slab between the field's highest and lowest nodes in steps
+    of at most half a cell across, and the first crossing is refined by regula falsi (Illinois)
+    to 1e-8 m in height. A ray that passes the slab farther than the cup's widest radius from
+    its axis is skipped unmarched.
 
     Args:
         C: (3,) camera centre, world, m. rays: (H, W, 3) pixel rays (unit forward component).
         z: (H, W) depth of the rigid scene along the optical axis, m (inf: nothing).
         hz, x0, y0, cell: The height field (:class:`~pour_gym.liquid.surface.HeightField`).
-        z_top: Its highest node, m. floor: World height of the cup's inner floor, m.
+        z_top, z_bot: Its highest and lowest nodes, m. floor: World height of the cup's
+            inner floor, m.
         cup_pos: (3,) cup origin, world, m. prof_z, prof_r: The cup's inner profile, m.
+        r_max: The cup's widest inner radius, m.
         rough: (ny, nx) bool, nodes where the surface is too rough for the device's pattern.
         on: (H, W) int8 out: 0 the ray misses the surface, 1 it meets it, 2 it meets it where
             it is too rough (the pixel is invalid).
@@ -387,10 +392,19 @@ def field_pixels(
             if dz >= 0.0:
                 continue
             ta = (z_top + 1e-6 - C[2]) / dz
-            tb = min((floor - C[2]) / dz, z[i, j] - 1e-4)
+            tb = min((max(z_bot, floor) - 1e-6 - C[2]) / dz, z[i, j] - 1e-4)
             if tb <= ta or tb <= 0.0:
                 continue
             ta = max(ta, 0.0)
+            # The ray's closest approach to the cup's axis within the slab (a segment).
+            ax, ay = C[0] + ta * dx - cup_pos[0], C[1] + ta * dy - cup_pos[1]
+            bx, by = C[0] + tb * dx - cup_pos[0], C[1] + tb * dy - cup_pos[1]
+            ex, ey = bx - ax, by - ay
+            ee = ex * ex + ey * ey
+            u = min(max(-(ax * ex + ay * ey) / ee, 0.0), 1.0) if ee > 0.0 else 0.0
+            cx, cy = ax + u * ex, ay + u * ey
+            if cx * cx + cy * cy > r_max * r_max:
+                continue
             across = math.sqrt(dx * dx + dy * dy)
             n = int(math.ceil((tb - ta) * across / (0.5 * cell))) + 1
             step = (tb - ta) / n
@@ -406,16 +420,28 @@ def field_pixels(
                 t0 = t1
             if not found:
                 continue
+            # Regula falsi with the Illinois step (the bracket's stale end halved): the field is
+            # bilinear within a cell, so a few steps bring the crossing under 1e-8 m.
             lo, hi = t0, t1
-            for _ in range(30):
-                mid = 0.5 * (lo + hi)
-                fm = C[2] + mid * dz
-                fm -= _field_height(hz, x0, y0, cell, C[0] + mid * dx, C[1] + mid * dy)
-                if fm > 0.0:
-                    lo = mid
-                else:
-                    hi = mid
+            flo = C[2] + lo * dz - _field_height(hz, x0, y0, cell, C[0] + lo * dx, C[1] + lo * dy)
+            fhi = f1
+            side = 0
             t = hi
+            for _ in range(12):
+                t = (lo * fhi - hi * flo) / (fhi - flo) if fhi != flo else 0.5 * (lo + hi)
+                ft = C[2] + t * dz - _field_height(hz, x0, y0, cell, C[0] + t * dx, C[1] + t * dy)
+                if abs(ft) < 1e-8:
+                    break
+                if ft > 0.0:
+                    lo, flo = t, ft
+                    if side == 1:
+                        fhi *= 0.5
+                    side = 1
+                else:
+                    hi, fhi = t, ft
+                    if side == -1:
+                        flo *= 0.5
+                    side = -1
             px, py, pz = C[0] + t * dx, C[1] + t * dy, C[2] + t * dz
             ex, ey = px - cup_pos[0], py - cup_pos[1]
             if math.sqrt(ex * ex + ey * ey) >= _interp(pz - floor, prof_z, prof_r):
@@ -554,3 +580,46 @@ def field_refraction(
             )
             disp_extra[i, j] = focal * (xc - xp)
             normal[i, j, 0], normal[i, j, 1], normal[i, j, 2] = ox, oy, oz
+
+
+@njit(cache=True)
+def _odd_row(hz, i, j):
+    """hz[i, j] with row i continued beyond the grid by odd reflection (j inside)."""
+    ny = hz.shape[0]
+    if i < 0:
+        return 2.0 * hz[0, j] - hz[-i, j]
+    if i > ny - 1:
+        return 2.0 * hz[ny - 1, j] - hz[2 * (ny - 1) - i, j]
+    return hz[i, j]
+
+
+@njit(cache=True)
+def _odd(hz, i, j):
+    """hz continued beyond the grid by odd reflection, rows first, then columns (as
+    ``np.pad(mode="reflect", reflect_type="odd")`` pads): a plane stays a plane."""
+    nx = hz.shape[1]
+    if j < 0:
+        return 2.0 * _odd_row(hz, i, 0) - _odd_row(hz, i, -j)
+    if j > nx - 1:
+        return 2.0 * _odd_row(hz, i, nx - 1) - _odd_row(hz, i, 2 * (nx - 1) - j)
+    return _odd_row(hz, i, j)
+
+
+@njit(cache=True)
+def rough_nodes(hz, k, limit, floor, out):
+    """Mark the wet nodes (above ``floor``) of a height field whose height departs from the
+    mean over the (2k+1) x (2k+1) nodes around them by more than ``limit`` m (out: (ny, nx)
+    bool); beyond the grid the field is continued by odd reflection (:func:`_odd`). The box
+    means come from a summed-area table of the continued field."""
+    ny, nx = hz.shape
+    m = 2 * k + 1
+    sat = np.zeros((ny + 2 * k + 1, nx + 2 * k + 1))
+    for a in range(ny + 2 * k):
+        row = 0.0
+        for b in range(nx + 2 * k):
+            row += _odd(hz, a - k, b - k)
+            sat[a + 1, b + 1] = sat[a, b + 1] + row
+    for i in range(ny):
+        for j in range(nx):
+            box = sat[i + m, j + m] - sat[i, j + m] - sat[i + m, j] + sat[i, j]
+            out[i, j] = hz[i, j] > floor and abs(hz[i, j] - box / (m * m)) > limit

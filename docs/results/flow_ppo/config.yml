@@ -83,9 +83,9 @@ args:
   experiment: all
   pours: null
   workers: 2
-  out: runs/g_flow_ppo
+  out: runs/h_flow_ppo
   liquid_model: flow
   resume: false
   backend: local
 agent_sha1: 6f510e677c075ffdfdab0d584a1710dc635024b8
-wall_s: 127.1
+wall_s: 104.9

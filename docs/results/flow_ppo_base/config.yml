@@ -83,9 +83,9 @@ args:
   experiment: all
   pours: null
   workers: 2
-  out: runs/g_flow_ppo_base
+  out: runs/h_flow_ppo_base
   liquid_model: flow
   resume: false
   backend: local
 agent_sha1: 6b0ca73299250b6ae81257cc7ab11f46841e7a75
-wall_s: 110.8
+wall_s: 102.1
