@@ -19,7 +19,7 @@ from pour_gym.world.catalog import (
 )
 from pour_gym.world.geometry import Container
 
-__version__ = "0.3.0"
+__version__ = "0.4.0"
 
 gym.register(
     id="Pour-v0",

@@ -5,17 +5,22 @@ from __future__ import annotations
 import warnings
 from collections import deque
 from contextlib import contextmanager
+from dataclasses import replace
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from pour_gym import randomize as rnd
+from pour_gym.liquid.flow import FlowConfig
 from pour_gym.liquid.particles import PBFConfig
+from pour_gym.sensing.camera import CameraConfig, DeviceError
 from pour_gym.sensing.height import HeightReading, HeightSensing
 from pour_gym.sim.view import SideView
 from pour_gym.sim.world import PourWorld, WorldConfig
 from pour_gym.task import REWARD_TERMS, TASK_KEYS, PourScore, Scoring, Task, sample_task
+from pour_gym.world.catalog import get_cup, get_liquid
 from pour_gym.world.scene import WristConfig
 
 #: (name, unit, low, high) of each observation entry.
@@ -134,6 +139,18 @@ class PourEnv(gym.Env):
       one core) or ``"flow"`` (reduced-order tank-and-stream liquid fitted to the particles,
       ~1000 env steps/s, for fast training; see :mod:`pour_gym.liquid.flow`).
 
+    * ``randomize``: ``False`` (default: the nominal plant, every episode alike), ``True``
+      (every parameter of the liquid model drawn per reset over its default range) or
+      ``{name: [low, high], ...}`` (those drawn, the others nominal): the liquid (discharge,
+      viscosity, wall shear, the bottle's actual volume), the robot (latencies and a per-step
+      jitter, the wrist's acceleration limit), the sensor (camera pose, depth bias and scale,
+      noise level, frame dropout) and the cup (depth and flare, the floor kept). The names,
+      units and ranges are tabled in ``docs/env.md`` (:data:`pour_gym.randomize.PARAMS`); a
+      drawn latency or dropout replaces its argument. Draws come from the env's ``np_random``
+      (the same seed, the same plant); ``info["physics"]`` holds the episode's values (empty
+      without randomisation). An unknown name, a name the liquid model lacks, low > high or a
+      range outside the physical limits is a ``ValueError`` naming the valid values.
+
     ``reset(seed=..., options={...})`` accepts the task keys (liquid, bottle, cup,
     initial_volume_ml, target_height_mm, initial_cup_height_mm) for one episode.
 
@@ -146,6 +163,8 @@ class PourEnv(gym.Env):
       surface, the flow liquid's crater, the stream down into the cup, splashes and spill),
       never the scored height; the filter and the loop delay refitted to it
       (``sensing_latency_s`` 0.6 s).
+    * v0 (pour_gym 0.4.0): ``randomize`` (randomised physics and perception per episode) and
+      ``info["physics"]``; without it, the episodes of 0.3.0 step for step.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
@@ -171,6 +190,7 @@ class PourEnv(gym.Env):
         sensing_latency_s: float = SENSING_LATENCY_S,
         actuation_latency_s: float = ACTUATION_LATENCY_S,
         render_view: str = "side",
+        randomize: bool | dict = False,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
@@ -222,6 +242,10 @@ class PourEnv(gym.Env):
             liquid_model=liquid_model,
         )
         self.liquid_model = liquid_model
+        #: The ranges drawn per reset (None: no randomisation), see :mod:`pour_gym.randomize`.
+        self.randomize = rnd.parse(randomize, liquid_model)
+        self._flow_nominal = FlowConfig.fitted() if liquid_model == "flow" else None
+        self.physics: dict[str, float] = {}
         dt = self._world_config.control_dt
         self._sense_lag = int(round(self.sensing_latency_s / dt))
         self._act_lag = int(round(self.actuation_latency_s / dt))
@@ -262,7 +286,13 @@ class PourEnv(gym.Env):
     def _reset_parts(self) -> HeightReading:
         t = self.task
         key = (t.liquid, t.bottle, t.cup)
-        if key != self._world_key:
+        volume_ml = t.initial_volume_ml
+        self._act_lag = int(round(self.actuation_latency_s / self._world_config.control_dt))
+        if self.randomize is not None:
+            self.physics = rnd.draw(self.randomize, self.np_random)
+            volume_ml *= self.physics.get("bottle_volume_scale", 1.0)
+            self._build_randomized()
+        elif key != self._world_key:
             # A world per liquid, bottle and cup (30 at most), built once: reset() puts every
             # part of it back (wrist, liquid, filter, latency queues), so a world carries
             # nothing from one episode to the next (tests/test_env.py runs a seed after others).
@@ -275,7 +305,7 @@ class PourEnv(gym.Env):
                 self._worlds[key] = (world, sensing)
             self.world, self.sensing = self._worlds[key]
             self._world_key = key
-        self.world.reset(t.initial_volume_ml, t.initial_cup_height_mm)
+        self.world.reset(volume_ml, t.initial_cup_height_mm)
         self._actions = deque([0.0] * self._act_lag)
         reading = self.sensing.reset(self.np_random)
         if not self.sensing.cup_found:
@@ -286,6 +316,60 @@ class PourEnv(gym.Env):
                 stacklevel=3,
             )
         return reading
+
+    def _build_randomized(self) -> None:
+        """This episode's world and sensing from the drawn :attr:`physics` (the world of the
+        last randomised episode closed: every draw builds its own)."""
+        t, ph, cfg = self.task, self.physics, self._world_config
+        dt = cfg.control_dt
+        self._close_randomized()
+        if self._flow_nominal is not None:
+            f = self._flow_nominal
+            cd = f.discharge * ph.get("discharge_scale", 1.0)
+            cfg = replace(cfg, flow=replace(f, discharge=cd))
+        pbf = cfg.pbf
+        cfg = replace(
+            cfg,
+            pbf=replace(pbf, wall_shear_scale=pbf.wall_shear_scale * ph.get("wall_shear_scale", 1)),
+            wrist=replace(cfg.wrist, max_accel=ph.get("max_accel", cfg.wrist.max_accel)),
+        )
+        world = PourWorld(
+            rnd.vary_liquid(get_liquid(t.liquid), ph.get("viscosity_scale", 1.0)),
+            t.bottle,
+            rnd.vary_cup(
+                get_cup(t.cup), ph.get("cup_depth_scale", 1.0), ph.get("cup_flare_scale", 1.0)
+            ),
+            cfg,
+        )
+        camera = rnd.vary_camera(
+            CameraConfig(),
+            ph.get("camera_pitch_deg", 0.0),
+            ph.get("camera_yaw_deg", 0.0),
+            tuple(ph.get(f"camera_{a}_mm", 0.0) for a in "xyz"),
+        )
+        latency = ph.get("sensing_latency_s", self.sensing_latency_s)
+        sensing = HeightSensing(
+            world,
+            camera=camera,
+            dropout=ph.get("frame_dropout", self.sensor_dropout),
+            latency_steps=int(round(latency / dt)),
+            latency_jitter=ph.get("latency_jitter", 0.0),
+        )
+        sensing.sensor.error = DeviceError(
+            1e-3 * ph.get("depth_bias_mm", 0.0),
+            ph.get("depth_scale", 1.0),
+            ph.get("noise_scale", 1.0),
+        )
+        sensing.whole_crop = self.observe_depth
+        sensing.sensor.cast_full_frames = True
+        self._act_lag = int(round(ph.get("actuation_latency_s", self.actuation_latency_s) / dt))
+        self.world, self.sensing = world, sensing
+        self._world_key = None  # the catalog's worlds are not this one
+
+    def _close_randomized(self) -> None:
+        if self.world is not None and all(self.world is not w for w, _ in self._worlds.values()):
+            self.world.close()
+        self.world = None
 
     def _where(self) -> str:
         return f"task {self.task}, reset seed {self.np_random_seed}, step {self._steps}"
@@ -335,6 +419,7 @@ class PourEnv(gym.Env):
         return frame.rgb
 
     def close(self) -> None:
+        self._close_randomized()
         for world, _ in self._worlds.values():
             world.close()
         self._worlds.clear()
@@ -388,5 +473,6 @@ class PourEnv(gym.Env):
             "initial_volume_ml": float(t.initial_volume_ml),
             "initial_cup_height_mm": float(t.initial_cup_height_mm),
             **{k: float(terms[k]) for k in REWARD_TERMS},
+            "physics": dict(self.physics),
             "is_success": success,
         }

@@ -500,6 +500,49 @@ BREAKS = [
         "    return float((a.sum() + b.sum()) / np.minimum(a, b).sum())",
         "tests/test_bench.py -k lockstep",
     ),
+    (
+        "a randomised discharge coefficient sets the flow model's",
+        "pour_gym/env.py",
+        '            cd = f.discharge * ph.get("discharge_scale", 1.0)',
+        "            cd = f.discharge",
+        "tests/test_randomize.py -k higher_discharge",
+    ),
+    (
+        "a randomised camera pitch turns the camera",
+        "pour_gym/randomize.py",
+        "    fwd = _turn(fwd, rot[:, 0], math.radians(pitch_deg))",
+        "    fwd = _turn(fwd, rot[:, 0], 0.0)",
+        "tests/test_randomize.py -k camera_tilt",
+    ),
+    (
+        "the device's depth bias is added to its depths",
+        "pour_gym/sensing/camera.py",
+        "            raycast.systematic_error(depth, self.depth_scale, self.depth_bias)",
+        "            raycast.systematic_error(depth, self.depth_scale, 0.0)",
+        "tests/test_randomize.py -k depth_bias",
+    ),
+    (
+        "a randomised sensing latency delays the readings",
+        "pour_gym/env.py",
+        "            latency_steps=int(round(latency / dt)),",
+        "            latency_steps=self._sense_lag,",
+        "tests/test_randomize.py -k longer_sensing_latency",
+    ),
+    (
+        "a late frame's reading reaches the agent a step later",
+        "pour_gym/sensing/height.py",
+        "            lag += 1",
+        "            lag += 0",
+        "tests/test_randomize.py -k jitter",
+    ),
+    (
+        "a randomised evaluation draws the physics of the pour's seed",
+        "pour_gym/commands/evaluate/runner.py",
+        '    env_kwargs = {"randomize": {k: tuple(v) for k, v in ranges.items()}}'
+        " if ranges else None",
+        "    env_kwargs = None",
+        "tests/test_randomize.py -k same_draws_and_resumes",
+    ),
 ]
 
 

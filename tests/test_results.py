@@ -39,10 +39,13 @@ def _rerun(run: Path, tmp_path: Path) -> None:
     args = _args(run)
     liquid_model = args.get("liquid_model", "particles")
     committed = _sample(read_pours_csv(run / "pours.csv"), SAMPLE[liquid_model])
+    # A randomised run's physics: drawn from each pour's seed over the ranges it recorded.
+    ranges = yaml.safe_load((run / "config.yml").read_text()).get("randomize")
+    env_kwargs = {"randomize": {k: tuple(v) for k, v in ranges.items()}} if ranges else None
     fresh = []
     for row in committed:
         spec = PourSpec(*(row[c] for c in SPEC_COLUMNS))
-        fresh.append(run_pour(spec, args["agent"], liquid_model))
+        fresh.append(run_pour(spec, args["agent"], liquid_model, env_kwargs))
     # Through the CSV as the run wrote it: the same rounding on both sides.
     write_rows(tmp_path / "pours.csv", fresh)
     assert read_pours_csv(tmp_path / "pours.csv") == committed

@@ -453,3 +453,54 @@ def test_rl_zoo3_trains_a_residual_policy_and_our_loader_replays_it(tmp_path):
     )
     action, _ = agent.predict(np.zeros(9, np.float32))
     assert action.shape == (1,)
+
+
+@pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason="needs ray (the [ray] extra)")
+def test_train_on_ray_writes_the_local_runs_files_and_rolls_out_alike(tmp_path):
+    """``pour-gym train --backend ray`` (a local Ray, two actors): the run folder holds what
+    the local backend's does, and the same seed gives the same first rollout."""
+    from pour_gym.commands.cli import main as cli_main
+
+    cfg = _small_config(tmp_path, plain=True)
+    runs = {}
+    for backend in ("local", "ray"):
+        out = tmp_path / backend
+        argv = ["train", "--config", str(cfg), "--timesteps", "512", "--workers", "2"]
+        argv += ["--seed", "4", "--out", str(out), "--backend", backend, "--eval-tasks", "1"]
+        assert cli_main(argv) == 0
+        runs[backend] = out
+    files = {b: sorted(p.relative_to(o).as_posix() for p in o.rglob("*") if p.is_file())
+             for b, o in runs.items()}  # fmt: skip
+    assert files["ray"] == files["local"] and "model.zip" in files["ray"]
+    used = yaml.safe_load((runs["ray"] / "config.yml").read_text())
+    assert used["args"]["backend"] == "ray" and used["args"]["workers"] == 2
+
+    from agents.training.tasks import make_env
+
+    rollouts, dones = [], []
+    script = ([1.0] * 25 + [-1.0] * 35) * 3  # pour, back upright: episodes end and reset
+    for backend in ("local", "ray"):
+        venv = make_env("flow", 2, 9, {}, None, backend)
+        obs, done = [venv.reset()], []
+        for a in script:
+            o, _, d, infos = venv.step(np.full((2, 1), a, np.float32))
+            obs.append(o)
+            done.append(d)
+            obs += [i["terminal_observation"][None] for i in infos if "terminal_observation" in i]
+        venv.close()
+        rollouts.append(np.concatenate([np.atleast_2d(o) for o in obs]))
+        dones.append(np.array(done))
+    assert dones[0].any()  # the auto-reset was crossed
+    np.testing.assert_array_equal(dones[0], dones[1])
+    np.testing.assert_array_equal(rollouts[0], rollouts[1])
+
+
+def test_train_rejects_a_bad_backend(tmp_path, capsys):
+    from pour_gym.commands.cli import main as cli_main
+
+    with pytest.raises(SystemExit) as ex:
+        cli_main(["train", "--backend", "slurm", "--out", str(tmp_path / "x")])
+    assert ex.value.code == 2
+    assert "valid: local, ray" in capsys.readouterr().err
+    with pytest.raises(ValueError, match="--address is for --backend ray"):
+        train(_small_config(tmp_path), tmp_path / "y", timesteps=256, address="127.0.0.1:6379")

@@ -30,6 +30,7 @@ def _used(spec: RunSpec) -> dict:
         "args": {
             "timesteps": spec.total,
             "workers": spec.n_envs,
+            "backend": spec.backend,
             "seed": spec.seed,
             "liquid_model": spec.liquid_model,
             "eval_freq": spec.eval_freq,
@@ -100,6 +101,8 @@ def train(
     init: str | Path | None = None,
     critic_warmup: int = 0,
     keep_obs_stats: bool = False,
+    backend: str = "local",
+    address: str | None = None,
 ):
     """Train (or resume) a policy; returns the model. See :mod:`agents.training` for the
     outputs.
@@ -132,6 +135,10 @@ def train(
             (the ``VecNormalize`` is not updated): a policy's inputs otherwise move under it
             while it trains (with its weights frozen, the shipped policy's held-out error moved
             from 0.58 to 0.66 mm in the first 30k steps of a run from it).
+        backend: ``local`` (env processes) or ``ray`` (one Ray actor per worker, the learner
+            here: :class:`agents.training.ray_vec_env.RayVecEnv`); the same seed, the same run.
+        address: The Ray cluster to join (``host:port`` or ``auto``; ``ray`` only; default: a
+            local Ray with ``workers`` CPUs).
 
     Raises:
         ValueError: on an unknown algorithm, a bad config, or bad numbers.
@@ -140,9 +147,18 @@ def train(
     spec = run_spec(
         config, out, timesteps, workers, seed, liquid_model, resume, algo, tensorboard,
         eval_freq, eval_tasks, pretrain, pretrain_episodes, init, critic_warmup, keep_obs_stats,
+        backend, address,
     )  # fmt: skip
     spec.out.mkdir(parents=True, exist_ok=True)
-    raw_venv = make_env(spec.liquid_model, spec.n_envs, spec.seed, spec.env_kwargs, spec.residual)
+    raw_venv = make_env(
+        spec.liquid_model,
+        spec.n_envs,
+        spec.seed,
+        spec.env_kwargs,
+        spec.residual,
+        spec.backend,
+        spec.address,
+    )
     if spec.resume:
         model, venv, t_offset = _resumed_model(spec, raw_venv)
     else:

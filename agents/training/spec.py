@@ -13,6 +13,9 @@ from agents.training.config import ALGOS, load_config, parse_value
 from agents.training.folder import latest_checkpoint
 from agents.training.tasks import EVAL_TASKS
 
+#: Where a run's env workers can run.
+BACKENDS = ("local", "ray")
+
 
 @dataclass(frozen=True)
 class RunSpec:
@@ -54,6 +57,10 @@ class RunSpec:
     """The kwargs of the config's :class:`agents.residual.ResidualAction`, or None."""
     normalize: bool | dict
     """The config's ``normalize`` (VecNormalize's kwargs when a dict)."""
+    backend: str = "local"
+    """Where the env workers run: ``local`` (processes) or ``ray`` (Ray actors)."""
+    address: str | None = None
+    """The Ray cluster joined (``ray`` only; None: a local Ray)."""
 
 
 def _resumed(out: Path, resume: bool, eval_tasks) -> tuple[dict, tuple]:
@@ -138,6 +145,8 @@ def run_spec(
     init=None,
     critic_warmup=0,
     keep_obs_stats=False,
+    backend="local",
+    address=None,
 ) -> RunSpec:
     """Check :func:`agents.training.train`'s arguments and resolve them into a spec.
 
@@ -150,6 +159,10 @@ def run_spec(
 
     if algo not in ALGOS:
         raise ValueError(f"unknown algo {algo!r}; valid: {', '.join(ALGOS)}")
+    if backend not in BACKENDS:
+        raise ValueError(f"unknown backend {backend!r}; valid: {', '.join(BACKENDS)}")
+    if address and backend != "ray":
+        raise ValueError("--address is for --backend ray")
     cfg = load_config(config)
     env_kwargs = dict(cfg.get("env_kwargs") or {})
     liquid_model = liquid_model or env_kwargs.pop("liquid_model", "flow")
@@ -196,4 +209,6 @@ def run_spec(
         keep_obs_stats=keep_obs_stats,
         residual=_residual(cfg, init, teacher, start_actions),
         normalize=parse_value(cfg.get("normalize", False)),
+        backend=backend,
+        address=address,
     )

@@ -92,20 +92,28 @@ def make_env(
     seed: int,
     env_kwargs: dict | None = None,
     residual: dict | None = None,
+    backend: str = "local",
+    address: str | None = None,
 ):
-    """The vector env: subprocesses for several workers, in-process for one (deterministic);
-    each env wrapped in :class:`agents.residual.ResidualAction` when ``residual`` (its kwargs)
-    is given."""
+    """The vector env: subprocesses for several workers, in-process for one (deterministic),
+    or with ``backend="ray"`` one Ray actor per worker (:class:`~.ray_vec_env.RayVecEnv`, on a
+    local Ray or the cluster at ``address``); each env wrapped in
+    :class:`agents.residual.ResidualAction` when ``residual`` (its kwargs) is given."""
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     kwargs = {**(env_kwargs or {}), "liquid_model": liquid_model}
-    cls = SubprocVecEnv if n_envs > 1 else DummyVecEnv
+    cls, cls_kwargs = (SubprocVecEnv if n_envs > 1 else DummyVecEnv), None
+    if backend == "ray":
+        from agents.training.ray_vec_env import RayVecEnv
+
+        cls, cls_kwargs = RayVecEnv, {"address": address}
     return make_vec_env(
         f"pour_gym:{ENV_ID}",
         n_envs=n_envs,
         seed=seed,
         vec_env_cls=cls,
+        vec_env_kwargs=cls_kwargs,
         env_kwargs=kwargs,
         wrapper_class=None if residual is None else residual_wrapper,
         wrapper_kwargs=residual,

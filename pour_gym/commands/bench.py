@@ -233,6 +233,102 @@ def bench_env(
     }
 
 
+def bench_randomize(episodes: int = 10, seed: int = 0) -> dict:
+    """Flow env steps/s with ``randomize=True`` against the nominal env, the P-controller on the
+    same seeds, episodes alternated (nominal, randomised, ...) so that the machine's drifts fall
+    on both alike; resets timed apart."""
+    import gymnasium as gym
+
+    import pour_gym  # noqa: F401
+
+    envs = {
+        "nominal": gym.make("Pour-v0", liquid_model="flow"),
+        "randomized": gym.make("Pour-v0", liquid_model="flow", randomize=True),
+    }
+    tot = {k: [0, 0.0, []] for k in envs}  # steps, step time, reset times
+    for env in envs.values():  # load the kernels and caches outside the timing
+        env.reset(seed=seed + 10_000)
+        for _ in range(30):
+            env.step(np.array([1.0], np.float32))
+    for ep in range(episodes):
+        for name, env in envs.items():
+            steps, step_time, resets, _ = _episodes(env, 1, seed + ep, "p-controller")
+            tot[name][0] += steps
+            tot[name][1] += step_time
+            tot[name][2] += resets
+    for env in envs.values():
+        env.close()
+    rate = {k: v[0] / v[1] for k, v in tot.items()}
+    return {
+        "episodes": episodes,
+        "nominal_steps_per_s": rate["nominal"],
+        "randomized_steps_per_s": rate["randomized"],
+        "cost_percent": 100.0 * (1.0 - rate["randomized"] / rate["nominal"]),
+        "nominal_reset_ms": 1e3 * float(np.mean(tot["nominal"][2])),
+        "randomized_reset_ms": 1e3 * float(np.mean(tot["randomized"][2])),
+    }
+
+
+def print_randomize(r: dict) -> None:
+    print(f"randomize: Pour-v0 flow, P-controller, {r['episodes']} episodes each, alternated")
+    print(
+        f"  env steps/s nominal / randomize=True   {r['nominal_steps_per_s']:.2f} / "
+        f"{r['randomized_steps_per_s']:.2f}  (cost {r['cost_percent']:+.1f} %)"
+    )
+    print(
+        f"  reset ms nominal / randomize=True      {r['nominal_reset_ms']:.1f} / "
+        f"{r['randomized_reset_ms']:.1f}  (a world and a camera built per draw)"
+    )
+
+
+#: (backend, workers) of :func:`bench_train`, the first the baseline.
+TRAIN_SETUPS = (("local", 1), ("ray", 1), ("ray", 2))
+
+
+def bench_train(liquid_model: str = "particles", steps_per_env: int = 64, seed: int = 0) -> dict:
+    """Training's env steps/s (PPO, ``pour-gym train``'s vector env) with one local worker and
+    on a local Ray with 1 and 2 actors: per setup, one rollout of ``steps_per_env`` per env to
+    start the workers (compiled kernels loaded, the first resets), then two rollouts and their
+    updates timed."""
+    from stable_baselines3 import PPO
+
+    from agents.training.tasks import make_env
+
+    out = {"liquid_model": liquid_model, "steps_per_env": steps_per_env, "setups": []}
+    for backend, workers in TRAIN_SETUPS:
+        venv = make_env(liquid_model, workers, seed, {}, None, backend)
+        try:
+            n = steps_per_env * workers
+            kw = {"n_steps": steps_per_env, "batch_size": min(64, n), "n_epochs": 1}
+            model = PPO("MlpPolicy", venv, seed=seed, device="cpu", verbose=0, **kw)
+            model.learn(n)
+            t0 = time.perf_counter()
+            model.learn(2 * n, reset_num_timesteps=False)
+            wall = time.perf_counter() - t0
+        finally:
+            venv.close()
+        out["setups"].append(
+            {"backend": backend, "workers": workers, "steps": 2 * n, "steps_per_s": 2 * n / wall}
+        )
+    base = out["setups"][0]["steps_per_s"]
+    for r in out["setups"]:
+        r["speedup"] = r["steps_per_s"] / base
+    out["ray2_speedup"] = out["setups"][-1]["speedup"]
+    return out
+
+
+def print_train(r: dict) -> None:
+    print(
+        f"train: PPO's rollouts on Pour-v0 liquid_model={r['liquid_model']}, "
+        f"{r['steps_per_env']} steps per env and rollout, two rollouts timed"
+    )
+    for s in r["setups"]:
+        print(
+            f"  {s['backend']:<5} {s['workers']} worker(s)            {s['steps_per_s']:8.2f} "
+            f"env steps/s  ({s['speedup']:.2f}x one local worker)"
+        )
+
+
 def bench_replay(
     targets_mm: tuple[float, ...] = (40.0, 50.0, 40.0),
     cups: tuple[str, ...] = ("blue", "blue", "text"),
@@ -440,6 +536,8 @@ TARGETS = (
     ("reset, particles, ms (mean, settle cached)", "reset_particles", "mean_ms", 300, False),
     ("particle liquid, control steps/s", "physics_particles", "control_steps_per_s", 13.5, True),
     ("2-process vector env / 1 process", "vec", "scaling", 1.8, True),
+    ("randomize=True, cost in flow env steps/s, %", "randomize", "cost_percent", 5.0, False),
+    ("train, particles: ray 2 workers / 1 local", "train", "ray2_speedup", 1.7, True),
 )
 
 

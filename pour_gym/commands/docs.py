@@ -27,8 +27,33 @@ def env_page() -> str:
         "# Pour-v0\n\n"
         "The env's specification: the docstring of `pour_gym.env.PourEnv` "
         "(`help(pour_gym.env.PourEnv)`), written here by `python -m pour_gym.commands.docs`.\n\n"
-        f"{summary}\n{body}\n"
+        f"{summary}\n{body}\n\n{randomize_table()}"
     )
+
+
+def randomize_table() -> str:
+    """The parameters of ``Pour-v0(randomize=...)`` (:data:`pour_gym.randomize.PARAMS`)."""
+    from pour_gym.randomize import PARAMS
+
+    lines = [
+        "## Randomised parameters",
+        "",
+        "`randomize=True` draws each parameter of the env's liquid model uniformly over its "
+        "default range per reset; `pour-gym evaluate --randomize heldout` draws over the "
+        "held-out set's wider ranges (`pour_gym/data/physics_heldout.yml`). Nominal: the value "
+        'without randomisation ("argument": the env\'s own argument of that name).',
+        "",
+        "| name | unit | nominal | default range | physical limits | liquid models | changes |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for p in PARAMS:
+        nominal = "argument" if p.nominal is None else f"{p.nominal:g}"
+        lines.append(
+            f"| `{p.name}` | {p.unit or '-'} | {nominal} | {p.default[0]:g} .. "
+            f"{p.default[1]:g} | {p.limits[0]:g} .. {p.limits[1]:g} | {', '.join(p.models)} | "
+            f"{p.doc} |"
+        )
+    return "\n".join(lines) + "\n"
 
 
 def _subparsers(parser: argparse.ArgumentParser) -> dict[str, argparse.ArgumentParser]:

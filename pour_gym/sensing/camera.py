@@ -117,6 +117,28 @@ class CameraConfig:
 
 
 @dataclass(frozen=True)
+class DeviceError:
+    """The device's systematic depth error and noise level (one per episode under
+    ``Pour-v0(randomize=...)``; the default is none).
+
+    Attributes:
+        depth_bias: Added to every valid depth, m.
+        depth_scale: Multiplies every valid depth (before the bias).
+        noise_scale: Multiplies the axial disparity noise (the correlated and the white part).
+    """
+
+    depth_bias: float = 0.0
+    depth_scale: float = 1.0
+    noise_scale: float = 1.0
+
+    def apply(self, depth: np.ndarray) -> np.ndarray:
+        """``depth`` (m, 0 = invalid) with the systematic error, in place."""
+        if self.depth_bias or self.depth_scale != 1.0:
+            raycast.systematic_error(depth, self.depth_scale, self.depth_bias)
+        return depth
+
+
+@dataclass(frozen=True)
 class Window:
     """A pixel window of the full image: columns u0..u0+width-1, rows v0..v0+height-1."""
 
@@ -225,6 +247,11 @@ class RGBDSensor(NumpyReference):
         self.liquid = liquid
         self.config = config or CameraConfig()
         self.near, self.far = near, far
+        #: The device's systematic error and noise level (none by default).
+        self.error = DeviceError()
+        #: Full frames by the ray caster too (a sensor placed once per episode, whose full
+        #: frames no render of another episode can serve: ``Pour-v0(randomize=...)``).
+        self.cast_full_frames = False
         cfg = self.config
         self.R = cfg.rotation()
         self.C = np.asarray(cfg.position, float)
@@ -355,7 +382,9 @@ class RGBDSensor(NumpyReference):
             win = Window(win.u0, win.v0, self.crop.u0 + self.crop.width - win.u0, win.height)
         rays = self._rays_of(win)  # forward component 1: point = C + z * ray
         # 1. The rigid scene: the crop ray cast (or rendered), full frames rendered.
-        if full:
+        if full and self.cast_full_frames:
+            rgb, z, normal = self._cast_window(win, rays)
+        elif full:
             # The rigid scene moves only with the wrist: at rest (every reset: the bottle
             # upright) the full frame's render and normals are reused; the noise is drawn afresh.
             key = self._render_key(win)
@@ -379,7 +408,7 @@ class RGBDSensor(NumpyReference):
         )
         return DepthFrame(
             np.ascontiguousarray(rgb[:, : asked.width]),
-            depth.astype(np.float32),
+            self.error.apply(depth.astype(np.float32)),
             asked,
             cfg.focal_px,
             cfg.cx,
@@ -553,9 +582,15 @@ class RGBDSensor(NumpyReference):
         pixel-centre rays the rest of the capture uses with either renderer's depths.
         """
         static = self._static.get(win)
-        if static is None and win != self.crop:
+        c = self.crop
+        inside = (
+            c.u0 <= win.u0
+            and c.v0 <= win.v0
+            and win.u0 + win.width <= c.u0 + c.width
+            and win.v0 + win.height <= c.v0 + c.height
+        )
+        if static is None and win != c and inside:
             # A window inside the crop: the crop's table and cup, sliced.
-            c = self.crop
             self._cast(c, self._rays_of(c, *_TINY_SAMPLE), self._rays_of(c))
             v, u = win.v0 - c.v0, win.u0 - c.u0
             sl = (slice(v, v + win.height), slice(u, u + win.width))
@@ -694,6 +729,10 @@ class RGBDSensor(NumpyReference):
             return np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1), np.uint64)
         block = rng.standard_normal(((h + b - 1) // b, (w + b - 1) // b))
         white = rng.standard_normal((h, w))
+        k = self.error.noise_scale
+        if k != 1.0:
+            block *= k
+            white *= k
         bits = rng.bit_generator.random_raw((h, w))
         return block, white, bits
 
@@ -763,5 +802,12 @@ class RGBDSensor(NumpyReference):
             for a, b in zip(geo, saved, strict=True):
                 a[rows] = b
         return DepthFrame(
-            rgb, depth.astype(np.float32), full, cfg.focal_px, cfg.cx, cfg.cy, self.R, self.C
+            rgb,
+            self.error.apply(depth.astype(np.float32)),
+            full,
+            cfg.focal_px,
+            cfg.cx,
+            cfg.cy,
+            self.R,
+            self.C,
         )

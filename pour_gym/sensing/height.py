@@ -57,6 +57,9 @@ class HeightSensing:
             agent (camera, point cloud processing, filter; 0 = none).
         detect_tries: Full frames (fresh noise each) tried at reset before giving up on the
             cup, as a robot would look again.
+        latency_jitter: Probability per control step that the reading reaching the agent is one
+            step older than ``latency_steps`` (a frame late: the agent sees the previous
+            reading again, or skips one); 0 = none.
     """
 
     def __init__(
@@ -68,9 +71,12 @@ class HeightSensing:
         dropout: float = 0.0,
         latency_steps: int = 0,
         detect_tries: int = 5,
+        latency_jitter: float = 0.0,
     ) -> None:
         if not 0.0 <= dropout < 1.0:
             raise ValueError(f"dropout must be in [0, 1), got {dropout}")
+        if not 0.0 <= latency_jitter < 1.0:
+            raise ValueError(f"latency_jitter must be in [0, 1), got {latency_jitter}")
         if latency_steps < 0 or detect_tries < 1:
             raise ValueError("latency_steps must be >= 0 and detect_tries >= 1")
         self.world = world
@@ -82,6 +88,7 @@ class HeightSensing:
         self.filter = HeightFilter(kalman or load_params(liq.transparent), world.control_dt)
         self.dropout = float(dropout)
         self.latency_steps = int(latency_steps)
+        self.latency_jitter = float(latency_jitter)
         self.detect_tries = int(detect_tries)
         self.last_frame: DepthFrame | None = None
         self.cup_found = False
@@ -116,7 +123,7 @@ class HeightSensing:
         self._window = self._measure_window()
         # The first height from the crop around the cup of this full frame (the pipeline's
         # region lies inside it), as every later frame is measured.
-        return self._read(self.estimator.measure(frame.window_of(self.sensor.crop)), frame)
+        return self._read(self.estimator.measure(frame.window_of(self.sensor.crop)), frame, rng)
 
     def step(self, rng: np.random.Generator) -> HeightReading:
         """Capture the crop around the cup, measure, filter; returns the reading that reaches
@@ -126,7 +133,7 @@ class HeightSensing:
         m = self.estimator.measure(frame)
         if self.dropout and rng.random() < self.dropout:
             m = Measurement(None, None, m.alpha_rad, 0)
-        return self._read(m, frame)
+        return self._read(m, frame, rng)
 
     def _measure_window(self) -> Window:
         """The part of the crop the measurement reads: the liquid region's pixels, with the
@@ -144,7 +151,7 @@ class HeightSensing:
         v1 = max(min(crop.v0 + crop.height, int(np.ceil(v_hi)) + m + 1), v0 + 1)
         return Window(u0, v0, u1 - u0, v1 - v0)
 
-    def _read(self, m: Measurement, frame: DepthFrame) -> HeightReading:
+    def _read(self, m: Measurement, frame: DepthFrame, rng: np.random.Generator) -> HeightReading:
         self.last_frame = frame
         h, rate = self.filter.step(m.height_mm)
         if m.detected:
@@ -152,13 +159,23 @@ class HeightSensing:
         else:
             self.age_s += self.world.control_dt
         self._pending.append(HeightReading(m.raw_mm, m.height_mm, h, rate, m.detected, self.age_s))
-        if len(self._pending) > self.latency_steps:
-            r = self._pending.popleft()
+        lag = self.latency_steps
+        # The draw only under jitter, so that a run without it draws what it always drew.
+        if self.latency_jitter and rng.random() < self.latency_jitter:
+            lag += 1
+        while len(self._pending) > self.latency_steps + 2:
+            self._pending.popleft()  # older than any lag can reach
+        if len(self._pending) > lag:
+            r = self._pending[-1 - lag]
         else:
             # Nothing has arrived yet: no measurement, nothing estimated.
             r = HeightReading(None, None, 0.0, 0.0, False, 0.0)
         # The age the agent sees counts from the capture of the last valid frame.
-        lag = self.latency_steps * self.world.control_dt
         return HeightReading(
-            r.raw_mm, r.measured_mm, r.estimated_mm, r.rate_mm_s, r.valid, r.age_s + lag
+            r.raw_mm,
+            r.measured_mm,
+            r.estimated_mm,
+            r.rate_mm_s,
+            r.valid,
+            r.age_s + lag * self.world.control_dt,
         )

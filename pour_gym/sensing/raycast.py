@@ -511,3 +511,16 @@ def device_report(
                 out[i, j] = 0.0
                 out[i + one, j] = 0.0
     return out
+
+
+@njit(cache=True, _nrt=False)
+def systematic_error(depth, scale, bias):
+    """The device's systematic error on a reported frame, in place: every valid depth (> 0, m)
+    becomes ``depth * scale + bias`` (one pass; the numpy masked update of a crop costs ~30 us,
+    a few % of a flow env step)."""
+    h, w = depth.shape
+    for i in range(h):
+        for j in range(w):
+            d = depth[i, j]
+            if d > 0.0:
+                depth[i, j] = d * scale + bias

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-PARTS = ("physics", "sensing", "env", "reset", "replay", "vec")
+PARTS = ("physics", "sensing", "env", "randomize", "reset", "replay", "vec", "train")
 
 
 def add_parser(sub) -> None:
@@ -12,8 +12,10 @@ def add_parser(sub) -> None:
         "bench",
         help="measure the speed of the simulation",
         description="Steps/s and the split of a step. replay: two particle pours of one fill, "
-        "the second replaying the first's shared steps; vec: a 2-process vector env against a "
-        "1-process one, two independent envs, and what lockstep allows those two envs' steps.",
+        "the second replaying the first's shared steps; randomize: the flow env with "
+        "randomize=True against the nominal one; vec: a 2-process vector env against a "
+        "1-process one, two independent envs, and what lockstep allows those two envs' steps; "
+        "train: PPO's rollouts with one local worker and on a local Ray with 1 and 2 actors.",
     )
     b.add_argument("--part", choices=["all", *PARTS], default="all")
     b.add_argument("--episodes", type=int, default=5, help="env episodes to time")
@@ -49,6 +51,9 @@ def run(args: argparse.Namespace) -> int:
                 r = bench.bench_env(episodes=eps, liquid_model=m, policy=policy)
                 res[f"env_{m}_{policy}"] = r
                 bench.print_env(r)
+    if "randomize" in parts:
+        r = res["randomize"] = bench.bench_randomize()
+        bench.print_randomize(r)
     if "reset" in parts:
         for m in models:
             r = res[f"reset_{m}"] = bench.bench_reset(20 if m == "flow" else 6, liquid_model=m)
@@ -58,5 +63,10 @@ def run(args: argparse.Namespace) -> int:
     if "vec" in parts:
         r = res["vec"] = bench.bench_vec(liquid_model="flow")
         bench.print_vec(r)
+    if "train" in parts:
+        # The particle liquid's steps are what a cluster is for; --liquid-model picks another.
+        lm = "particles" if args.part == "all" else args.liquid_model
+        r = res["train"] = bench.bench_train(liquid_model=lm)
+        bench.print_train(r)
     bench.print_targets(res)
     return 0

@@ -45,6 +45,16 @@ def add_parser(sub) -> None:
         help="Ray cluster to join, host:port or auto (--backend ray; default: a "
         "local Ray with --workers CPUs)",
     )
+    e.add_argument(
+        "--randomize",
+        nargs="?",
+        const="default",
+        default=None,
+        metavar="SET",
+        help="draw the physics per pour from its seed (the same draws for every agent): "
+        "default (Pour-v0's randomize=True ranges), heldout (the packaged held-out set, wider) "
+        "or a YAML file of {name: [low, high]}",
+    )
     e.set_defaults(func=run)
 
 
@@ -62,5 +72,6 @@ def run(args: argparse.Namespace) -> int:
         args.liquid_model,
         args.backend,
         args.address,
+        args.randomize,
     )
     return 0

@@ -69,12 +69,26 @@ def add_parser(sub) -> None:
         help="with --init: keep the start policy's observation statistics fixed (not updated "
         "by the run)",
     )
+    tr.add_argument(
+        "--backend",
+        default="local",
+        help="where the env workers run: local (processes) or ray (one Ray actor each, the "
+        "learner in this process)",
+    )
+    tr.add_argument(
+        "--address",
+        default=None,
+        help="Ray cluster to join, host:port or auto (--backend ray; default: a local Ray "
+        "with --workers CPUs)",
+    )
     tr.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from agents.training import heldout_tasks, train
+    from pour_gym.commands.evaluate.runner import check_backend
 
+    check_backend(args.backend, args.address)  # ray installed, the cluster answering
     extra = {} if args.eval_tasks is None else {"eval_tasks": heldout_tasks(args.eval_tasks)}
     train(
         args.config,
@@ -91,6 +105,8 @@ def run(args: argparse.Namespace) -> int:
         init=args.init,
         critic_warmup=args.critic_warmup,
         keep_obs_stats=args.keep_obs_stats,
+        backend=args.backend,
+        address=args.address,
         **extra,
     )
     print(f"wrote {args.out}/model.zip")

@@ -57,6 +57,7 @@ def main(
     liquid_model: str = "particles",
     backend: str = "local",
     address: str | None = None,
+    randomize: str | None = None,
 ) -> list[dict]:
     """Run an evaluation and write its outputs into ``out`` (see the module docstring).
 
@@ -71,8 +72,12 @@ def main(
         liquid_model: ``"particles"`` or ``"flow"``.
         backend: ``local`` (process pool) or ``ray`` (each pour a Ray task).
         address: A Ray cluster to join (``ray`` only; default: a local Ray).
+        randomize: Randomised physics per pour (:func:`pour_gym.randomize.load_ranges`: a set's
+            name, ``default`` or ``heldout``, or a YAML file of ranges), drawn from each pour's
+            seed; None: the nominal physics.
     """
     from agents.loader import agent_sha1, load_agent
+    from pour_gym.randomize import load_ranges
     from pour_gym.sim.world import LIQUID_MODELS
 
     if liquid_model not in LIQUID_MODELS:
@@ -82,6 +87,7 @@ def main(
     check_backend(backend, address)
     if workers < 1:
         raise ValueError(f"--workers must be >= 1, got {workers}")
+    ranges = None if randomize is None else load_ranges(randomize, liquid_model)
     grid = load_grid(grid_path)
     exps = None if experiment == "all" else [e.strip() for e in experiment.split(",")]
     specs = expand(grid, exps, pours)
@@ -93,7 +99,7 @@ def main(
             "or choose another --out"
         )
     t0 = time.perf_counter()
-    info = run_info(agent, liquid_model, grid, agent_sha1(agent))
+    info = run_info(agent, liquid_model, grid, agent_sha1(agent), ranges)
     rows = run_grid(specs, agent, workers, partial, liquid_model, info, backend, address)
     wall = time.perf_counter() - t0
     command = " ".join(["pour-gym", *sys.argv[1:]]) if sys.argv[1:] else "pour-gym evaluate"
@@ -108,9 +114,12 @@ def main(
             "liquid_model": liquid_model,
             "resume": resume,
             "backend": backend,
+            "randomize": randomize,
         },
         "agent_sha1": info["agent_sha1"],
     }
+    if ranges:
+        config["randomize"] = info["randomize"]
     text = write_outputs(Path(out), rows, config, command, wall)
     partial.unlink()
     partial.with_name(partial.name + ".json").unlink(missing_ok=True)

@@ -16,6 +16,7 @@ import numpy as np
 import yaml
 
 from pour_gym.commands.evaluate.runner import read_pours_csv
+from pour_gym.commands.evaluate.stats import CLEAR_EFFECT_SE, physics_effects
 
 #: The page's first lines: what it is and the command that writes it.
 HEADER = """# Results
@@ -75,6 +76,60 @@ def _evaluations(folders: list[Path]) -> list[str]:
     return [*lines, "", "The commands that made them:", "", *commands]
 
 
+def _args(folder: Path) -> dict:
+    path = folder / "config.yml"
+    cfg = yaml.safe_load(path.read_text()) if path.exists() else {}
+    return (cfg or {}).get("args", {})
+
+
+def _randomized(folders: list[Path]) -> list[str]:
+    """Each randomised run beside the nominal run of its agent and liquid model: the errors,
+    and the parameter whose thirds differ most (:func:`~.stats.physics_effects`)."""
+    runs = [(d, _args(d)) for d in folders]
+    nominal = {
+        (a.get("agent"), a.get("liquid_model")): d for d, a in runs if not a.get("randomize")
+    }
+    lines = []
+    for d, a in runs:
+        base = nominal.get((a.get("agent"), a.get("liquid_model")))
+        if not a.get("randomize") or base is None:
+            continue
+        rows = read_pours_csv(d / "pours.csv")
+        s, s0 = run_summary(rows), run_summary(read_pours_csv(base / "pours.csv"))
+        top = physics_effects(rows)[0]
+        clear = top["effect_mm"] > CLEAR_EFFECT_SE * top["effect_se_mm"]
+        hurt = (
+            f"{top['name']} ({top['worst']} third, +{top['effect_mm']:.2f} +- "
+            f"{top['effect_se_mm']:.2f} mm)"
+            if clear
+            else f"none beyond the scatter (largest: {top['name']}, {top['effect_mm']:.2f} +- "
+            f"{top['effect_se_mm']:.2f} mm)"
+        )
+        lines.append(
+            f"| `{a.get('agent')}` | {a.get('liquid_model')} | {a['randomize']} | "
+            f"[{s0['mean_abs_mm']:.2f}](results/{base.name}/summary.md) | "
+            f"[{s['mean_abs_mm']:.2f}](results/{d.name}/summary.md) | "
+            f"{100 * s0['success']:.1f} % / {100 * s['success']:.1f} % | {hurt} |"
+        )
+    if not lines:
+        return []
+    return [
+        "## Nominal and randomised physics",
+        "",
+        "The same grid with the physics drawn per pour from its seed (`pour-gym evaluate "
+        "--randomize SET`: the same draws for every agent). The parameter that hurts most: the "
+        "one whose two outer thirds of draws differ most in mean abs error, told from the scatter "
+        "when the difference exceeds three standard errors (`pour-gym report RUN --compare "
+        "NOMINAL` lists every parameter).",
+        "",
+        "| agent | liquid | physics | nominal mean abs mm | randomised mean abs mm | "
+        "success nominal / randomised | hurts most |",
+        "|---|---|---|---|---|---|---|",
+        *lines,
+        "",
+    ]
+
+
 def _command(folder: Path) -> str:
     path = folder / "command.txt"
     return path.read_text().strip() if path.exists() else "unknown"
@@ -130,7 +185,8 @@ def results_page(root: str | Path, page: str | Path) -> str:
         "",
         *pages,
     ]
-    parts = [HEADER, *_evaluations(evals), "", *_trainings(trains), "", *tables]
+    parts = [HEADER, *_evaluations(evals), "", *_randomized(evals)]
+    parts += [*_trainings(trains), "", *tables]
     text = "\n".join(parts) + "\n"
     # Links are written as seen from docs/; rebase them where the page lies elsewhere.
     rel = Path(os.path.relpath(root, Path(page).parent)).as_posix()

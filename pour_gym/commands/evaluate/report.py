@@ -10,7 +10,7 @@ import yaml
 
 from pour_gym.commands.evaluate.findings import findings_table
 from pour_gym.commands.evaluate.runner import read_pours_csv, write_rows
-from pour_gym.commands.evaluate.stats import SCHENCK_FOX_ML, summarize
+from pour_gym.commands.evaluate.stats import SCHENCK_FOX_ML, physics_effects, summarize
 
 
 def write_outputs(out: Path, rows, config: dict, command: str, wall_s: float) -> str:
@@ -167,7 +167,29 @@ def compare(a: str | Path, b: str | Path) -> str:
             f"B {eb.mean():.2f} mm; mean signed A {sa.mean():+.2f}, B {sb.mean():+.2f} mm; "
             f"correlation of the per-condition mean abs errors {corr:.2f}.",
         ]
+    for label, d in (("A", a), ("B", b)):
+        effects = physics_effects(read_pours_csv(Path(d) / "pours.csv"))
+        if effects:
+            lines += ["", *effects_table(effects, f"{label}'s randomised physics")]
     return "\n".join(lines)
+
+
+def effects_table(effects: list[dict], title: str) -> list[str]:
+    """The lines of a Markdown table of :func:`~.stats.physics_effects`."""
+    lines = [
+        f"{title}: mean abs error (mm, +- its standard error) by thirds of each parameter's "
+        "draws; effect: the outer thirds' difference, largest first",
+        "",
+        "| parameter | low third | mid third | high third | effect mm | worst |",
+        "|---|---|---|---|---|---|",
+    ]
+    for e in effects:
+        cells = [f"{lo:.3g}..{hi:.3g}: {m:.2f} +- {se:.2f}" for lo, hi, m, se in e["thirds"]]
+        lines.append(
+            f"| {e['name']} | {' | '.join(cells)} | {e['effect_mm']:.2f} +- "
+            f"{e['effect_se_mm']:.2f} | {e['worst']} |"
+        )
+    return lines
 
 
 def _bars(ax, rows: list[dict], exp: str) -> None:

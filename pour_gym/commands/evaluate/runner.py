@@ -19,7 +19,6 @@ import numpy as np
 
 from pour_gym.commands.evaluate.grid import PourSpec
 from pour_gym.task import TASK_KEYS
-from pour_gym.world.catalog import get_cup
 
 CSV_COLUMNS = (
     "experiment",
@@ -37,6 +36,14 @@ CSV_COLUMNS = (
     "steps",
     "terminated",
 )
+#: Prefix of a randomised run's columns of the drawn physics (``physics_discharge_scale``, ...).
+PHYSICS_PREFIX = "physics_"
+
+
+def columns(ranges: dict | None = None) -> tuple[str, ...]:
+    """The columns of ``pours.csv``: :data:`CSV_COLUMNS`, then the drawn physics of a
+    randomised run (one per parameter of ``ranges``)."""
+    return CSV_COLUMNS + tuple(PHYSICS_PREFIX + k for k in (ranges or {}))
 
 
 def run_pour(
@@ -52,7 +59,9 @@ def run_pour(
         agent: An agent spec (:func:`agents.loader.load_agent`).
         liquid_model: ``"particles"`` or ``"flow"`` (see
             :class:`~pour_gym.sim.world.WorldConfig`).
-        env_kwargs: Further ``Pour-v0`` arguments (e.g. the latencies).
+        env_kwargs: Further ``Pour-v0`` arguments (e.g. the latencies, ``randomize``: the
+            physics is then drawn from the pour's seed, the same for every agent, and the row
+            holds the draws as ``physics_*`` columns).
     """
     import gymnasium as gym
 
@@ -80,8 +89,8 @@ def run_pour(
         obs, _, terminated, truncated, info = env.step(action)
         steps += 1
     dt = env.unwrapped.world.control_dt
+    cup = env.unwrapped.world.cup  # the pour's own (a randomised cup's shape is drawn)
     env.close()
-    cup = get_cup(spec.cup)
     final = info["true_height_mm"]
     err = final - spec.target_height_mm
     err_ml = float(cup.volume_ml(final) - cup.volume_ml(spec.target_height_mm))
@@ -97,6 +106,7 @@ def run_pour(
         "success": bool(info["is_success"]),
         "steps": steps,
         "terminated": bool(terminated),
+        **{PHYSICS_PREFIX + k: round(v, 6) for k, v in info["physics"].items()},
     }
 
 
@@ -108,10 +118,16 @@ def _spec_key(row) -> tuple:
     return tuple(str(row[k]) for k in ("experiment", "condition", "liquid", "seed"))
 
 
-def run_info(agent: str, liquid_model: str, grid: dict, agent_sha1: str | None = None) -> dict:
+def run_info(
+    agent: str,
+    liquid_model: str,
+    grid: dict,
+    agent_sha1: str | None = None,
+    randomize: dict | None = None,
+) -> dict:
     """What makes a run's rows: the agent (its spec and, given, the hash of the files it is
-    loaded from: :func:`agents.loader.agent_sha1`), the liquid model and the grid (by its
-    hash)."""
+    loaded from: :func:`agents.loader.agent_sha1`), the liquid model, the grid (by its hash)
+    and, for a randomised run, the ranges its physics is drawn from."""
     text = json.dumps(grid, sort_keys=True, default=str)
     info = {
         "agent": agent,
@@ -120,6 +136,8 @@ def run_info(agent: str, liquid_model: str, grid: dict, agent_sha1: str | None =
     }
     if agent_sha1 is not None:
         info["agent_sha1"] = agent_sha1
+    if randomize:
+        info["randomize"] = {k: list(v) for k, v in randomize.items()}
     return info
 
 
@@ -151,12 +169,19 @@ def read_pours_csv(path: Path) -> list[dict]:
     return rows
 
 
-def write_rows(path: Path, rows: list[dict]) -> None:
+def row_columns(rows: list[dict]) -> tuple[str, ...]:
+    """The columns of ``rows``: :data:`CSV_COLUMNS` and their ``physics_*`` columns, if any."""
+    extra = [k for k in (rows[0] if rows else {}) if k.startswith(PHYSICS_PREFIX)]
+    return CSV_COLUMNS + tuple(extra)
+
+
+def write_rows(path: Path, rows: list[dict], cols: tuple[str, ...] | None = None) -> None:
+    cols = row_columns(rows) if cols is None else cols
     with open(path, "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=CSV_COLUMNS)
+        w = csv.DictWriter(fh, fieldnames=cols)
         w.writeheader()
         for r in rows:
-            w.writerow({k: r[k] for k in CSV_COLUMNS})
+            w.writerow({k: r[k] for k in cols})
 
 
 BACKENDS = ("local", "ray")
@@ -307,6 +332,9 @@ def run_grid(
     from tqdm import tqdm
 
     info = info if info is not None else {"agent": agent, "liquid_model": liquid_model}
+    ranges = info.get("randomize")
+    cols = columns(ranges)
+    env_kwargs = {"randomize": {k: tuple(v) for k, v in ranges.items()}} if ranges else None
     done = {}
     if partial is not None:
         partial.parent.mkdir(parents=True, exist_ok=True)
@@ -322,17 +350,17 @@ def run_grid(
                 )
             done = {_spec_key(r): r for r in read_pours_csv(partial)}
         # Rewrite what survived, so a row cut short by a kill is not continued.
-        write_rows(partial, list(done.values()))
+        write_rows(partial, list(done.values()), cols)
         meta.write_text(json.dumps(info, indent=1) + "\n")
-    jobs = [(s, agent, liquid_model) for s in specs if _spec_key(asdict(s)) not in done]
+    jobs = [(s, agent, liquid_model, env_kwargs) for s in specs if _spec_key(asdict(s)) not in done]
     fh = open(partial, "a", newline="") if partial is not None else None  # closed below
-    writer = csv.DictWriter(fh, fieldnames=CSV_COLUMNS) if fh is not None else None
+    writer = csv.DictWriter(fh, fieldnames=cols) if fh is not None else None
     bar = tqdm(total=len(specs), initial=len(specs) - len(jobs), desc="pours", unit="pour")
     try:
         for row in _results(jobs, workers, backend, address):
             done[_spec_key(row)] = row
             if writer is not None:
-                writer.writerow({k: row[k] for k in CSV_COLUMNS})
+                writer.writerow({k: row[k] for k in cols})
                 fh.flush()
             bar.update()
     finally:

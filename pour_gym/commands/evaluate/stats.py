@@ -50,3 +50,47 @@ def summarize(rows: list[dict]) -> tuple[list[dict], list[dict]]:
                 }
             )
     return table, worst
+
+
+#: Standard errors an effect of :func:`physics_effects` must exceed to be told from the scatter
+#: (about a 5 % chance that any of ~20 parameters passes by chance).
+CLEAR_EFFECT_SE = 3.0
+
+
+def physics_effects(rows: list[dict], prefix: str = "physics_") -> list[dict]:
+    """How each randomised parameter of a run bears on its error, largest effect first.
+
+    The pours are split into thirds by the parameter's drawn value; for each third the mean
+    abs error (mm) and its standard error. The effect is the difference between the two outer
+    thirds' means (the worse end's minus the other's), with its standard error: the parameters
+    are drawn independently, so each third holds the others' spread alike. With many
+    parameters tested, an effect within about three standard errors of 0 is the pours' scatter
+    (:data:`CLEAR_EFFECT_SE`).
+
+    Returns:
+        One dict per ``physics_*`` column: ``name``, ``thirds`` (low, mid, high: (lo value,
+        hi value, mean abs mm, standard error mm)), ``effect_mm``, ``effect_se_mm``,
+        ``worst`` ("low" or "high"). Empty without such columns.
+    """
+    names = [k[len(prefix) :] for k in (rows[0] if rows else {}) if k.startswith(prefix)]
+    err = np.array([r["abs_error_mm"] for r in rows])
+    out = []
+    for name in names:
+        x = np.array([r[prefix + name] for r in rows])
+        order = np.argsort(x, kind="stable")
+        thirds = []
+        for part in np.array_split(order, 3):
+            e = err[part]
+            se = float(e.std(ddof=1) / np.sqrt(len(e))) if len(e) > 1 else float("nan")
+            thirds.append((float(x[part].min()), float(x[part].max()), float(e.mean()), se))
+        low, high = thirds[0], thirds[2]
+        out.append(
+            {
+                "name": name,
+                "thirds": thirds,
+                "effect_mm": abs(high[2] - low[2]),
+                "effect_se_mm": float(np.hypot(low[3], high[3])),
+                "worst": "high" if high[2] >= low[2] else "low",
+            }
+        )
+    return sorted(out, key=lambda d: -d["effect_mm"])
