@@ -3,8 +3,9 @@
 import os
 
 # The one place the numba thread count is set (before numba is imported anywhere): one thread
-# per process; scale with vector environments and worker processes.
-os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+# per process by default, scaled with vector environments and worker processes;
+# POUR_GYM_THREADS=N gives the particle liquid's solver N threads (PBFConfig.threads).
+os.environ.setdefault("NUMBA_NUM_THREADS", os.environ.get("POUR_GYM_THREADS", "1"))
 
 import gymnasium as gym
 

@@ -137,7 +137,9 @@ class PourEnv(gym.Env):
     * ``particle_spacing``: liquid resolution, m (default 0.005).
     * ``liquid_model``: ``"particles"`` (default: Position Based Fluids, ~10 env steps/s on
       one core) or ``"flow"`` (reduced-order tank-and-stream liquid fitted to the particles,
-      ~1000 env steps/s, for fast training; see :mod:`pour_gym.liquid.flow`).
+      ~1000 env steps/s, for fast training; see :mod:`pour_gym.liquid.flow`). With
+      ``POUR_GYM_THREADS=2`` in the environment before pour_gym is imported, the particle
+      liquid's solver runs on 2 threads (1.2-1.4x on 2 cores; other bits, the same physics).
 
     * ``randomize``: ``False`` (default: the nominal plant, every episode alike), ``True``
       (every parameter of the liquid model drawn per reset over its default range) or

@@ -323,8 +323,8 @@ BREAKS = [
     (
         "a particle's own share of its pairs' density reaches it",
         "pour_gym/liquid/pbf_kernels.py",
-        "                        rho_i += wpoly",
-        "                        rho_i += 0.0 * wpoly",
+        "                    rho_i += wpoly",
+        "                    rho_i += 0.0 * wpoly",
         "tests/test_liquid.py",
     ),
     (
@@ -542,6 +542,20 @@ BREAKS = [
         " if ranges else None",
         "    env_kwargs = None",
         "tests/test_randomize.py -k same_draws_and_resumes",
+    ),
+    (
+        "every chunk of the solver's order holds its share of the particles",
+        "pour_gym/liquid/pbf_kernels.py",
+        "    bounds[k] = n_act",
+        "    bounds[k] = bounds[k - 1]",
+        "tests/test_liquid.py -k two_threads",
+    ),
+    (
+        "POUR_GYM_THREADS sets the solver's threads",
+        "pour_gym/liquid/particles.py",
+        "    return int(text)",
+        "    return 1",
+        "tests/test_liquid.py -k two_threads",
     ),
 ]
 

@@ -325,3 +325,59 @@ def test_volumes_and_height_kept_per_step_follow_every_step_and_reset(model):
     assert v == liq._volumes() and v.bottle_ml == pytest.approx(300.0, abs=1.0)
     assert liq.true_cup_height_mm() == pytest.approx(20.0, abs=1.0)
     world.close()
+
+
+#: One pour's cup volume per control step, printed as JSON (run in a fresh process, where
+#: POUR_GYM_THREADS takes effect before numba starts).
+_CURVE = """
+import json, numpy as np
+from pour_gym.commands.pours import tilt_hold_back
+from pour_gym.liquid import replay
+from pour_gym.sim.world import PourWorld, WorldConfig
+w = PourWorld("water", "small_opening", "blue", WorldConfig(liquid_model="particles"))
+w.reset(400.0)
+with replay.CACHE.off():
+    recs = tilt_hold_back(w, np.radians(100), 2.5)
+print(json.dumps([w.liquid.config.threads] + [r.volumes.cup_ml for r in recs]))
+"""
+
+
+def _curve(threads: str) -> list[float]:
+    import json
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_NUM_THREADS"}
+    env["POUR_GYM_THREADS"] = threads
+    out = subprocess.run(
+        [sys.executable, "-c", _CURVE], env=env, capture_output=True, text=True, check=True
+    )
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def test_the_solver_on_two_threads_pours_the_one_threads_cup_volume_curve():
+    """``POUR_GYM_THREADS=2`` sums the solver's pairs in two chunks at once, in another order:
+    the pour's bits differ, its cup volume stays within 2 ml (under 1 % of the ~245 ml poured)
+    of the one-thread pour's at every control step of a 100 deg tilt, hold and back."""
+    one, two = _curve("1"), _curve("2")
+    assert one[0] == 1 and two[0] == 2  # the variable reached the solver
+    a, b = np.array(one[1:]), np.array(two[1:])
+    assert len(a) == len(b) and a[-1] > 200.0
+    assert not np.array_equal(a, b)  # two chunks did run (other bits)
+    assert np.max(np.abs(a - b)) < 2.0
+
+
+def test_bad_solver_threads_are_one_clear_error(monkeypatch):
+    with pytest.raises(ValueError, match="threads must be >= 1"):
+        PBFConfig(threads=0)
+    monkeypatch.setenv("POUR_GYM_THREADS", "two")
+    with pytest.raises(ValueError, match="POUR_GYM_THREADS must be a whole number"):
+        PBFConfig()
+    monkeypatch.delenv("POUR_GYM_THREADS")
+    # This process's numba started with one thread (pour_gym's default).
+    with pytest.raises(ValueError, match="set NUMBA_NUM_THREADS=2 before importing"):
+        ParticleLiquid(
+            get_liquid("water"), get_bottle("small_opening"), get_cup("blue"), Pose.identity(),
+            PBFConfig(threads=2),
+        )  # fmt: skip

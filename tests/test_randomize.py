@@ -250,3 +250,17 @@ def test_a_randomised_env_passes_the_env_checkers():
     check_env(env.unwrapped, skip_render_check=True)
     sb3_check_env(env.unwrapped, warn=False)
     env.close()
+
+
+def test_the_particle_liquid_takes_its_own_parameters():
+    """The particles' viscosity and wall shear reach the solver's coefficients."""
+    kw = dict(TASK, liquid_model="particles")
+    envs = {}
+    for k in (1.0, 2.0):
+        env = gym.make("Pour-v0", **kw, **_fixed(viscosity_scale=k, wall_shear_scale=k))
+        _, info = env.reset(seed=1)
+        assert info["physics"] == {"viscosity_scale": k, "wall_shear_scale": k}
+        env.step(np.array([0.5], np.float32))
+        envs[k] = env.unwrapped.world.liquid
+        env.close()
+    assert envs[2.0]._visc > envs[1.0]._visc and envs[2.0]._wall_visc > envs[1.0]._wall_visc

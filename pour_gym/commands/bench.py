@@ -64,6 +64,46 @@ def bench_physics(
     }
 
 
+#: Run in a fresh process by :func:`bench_threads`: the physics bench's figures as JSON.
+_PHYSICS_CHILD = (
+    "import json; from pour_gym.commands.bench import bench_physics; "
+    "print(json.dumps(bench_physics()))"
+)
+
+
+def bench_threads(threads: int = 2, rounds: int = 2) -> dict:
+    """The particle liquid's control steps/s (:func:`bench_physics`) on one solver thread and on
+    ``threads`` (``POUR_GYM_THREADS``, which takes effect when numba starts: each run in its
+    own process), alternated ``rounds`` times so that the machine's drifts fall on both."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_NUM_THREADS",)}
+    rates: dict[int, list[float]] = {1: [], threads: []}
+    for _ in range(rounds):
+        for n in rates:
+            out = subprocess.run(
+                [sys.executable, "-c", _PHYSICS_CHILD],
+                env={**env, "POUR_GYM_THREADS": str(n)},
+                capture_output=True,
+                text=True,
+                check=True,
+            )
+            rates[n].append(json.loads(out.stdout.strip().splitlines()[-1])["control_steps_per_s"])
+    one, many = float(np.mean(rates[1])), float(np.mean(rates[threads]))
+    return {"threads": threads, "rates": rates, "one": one, "many": many, "speedup": many / one}
+
+
+def print_threads(r: dict) -> None:
+    n = r["threads"]
+    print(f"threads: the particle liquid's solver on 1 and {n} threads (physics bench, alternated)")
+    for k, v in r["rates"].items():
+        print(f"  {k} thread(s)  control steps/s  {', '.join(f'{x:.2f}' for x in v)}")
+    print(f"  {n} threads / 1               {r['speedup']:.2f}x")
+
+
 def print_physics(r: dict) -> None:
     print(
         f"physics ({r['liquid_model']}): {r['volume_ml']:.0f} ml water, small_opening bottle "
@@ -538,6 +578,7 @@ TARGETS = (
     ("2-process vector env / 1 process", "vec", "scaling", 1.8, True),
     ("randomize=True, cost in flow env steps/s, %", "randomize", "cost_percent", 5.0, False),
     ("train, particles: ray 2 workers / 1 local", "train", "ray2_speedup", 1.7, True),
+    ("particle liquid, 2 solver threads / 1", "threads", "speedup", 2.0, True),
 )
 
 

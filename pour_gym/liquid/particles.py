@@ -6,8 +6,9 @@ walls; the kernels live in :mod:`pour_gym.liquid.pbf_kernels`.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -19,6 +20,14 @@ from pour_gym.liquid.surface import ParticleSurface
 from pour_gym.world.catalog import CUPS, Liquid
 from pour_gym.world.geometry import Container
 from pour_gym.world.transforms import Pose, pose_arrays
+
+
+def default_threads() -> int:
+    """``POUR_GYM_THREADS`` (the solver's threads, see :class:`PBFConfig`), 1 when unset."""
+    text = os.environ.get("POUR_GYM_THREADS", "1")
+    if not text.isdigit() or int(text) < 1:
+        raise ValueError(f"POUR_GYM_THREADS must be a whole number >= 1, got {text!r}")
+    return int(text)
 
 
 @dataclass(frozen=True)
@@ -59,6 +68,11 @@ class PBFConfig:
         surface_offset: Height of the liquid's surface above its top particles' centres, in
             spacings (:class:`~pour_gym.liquid.surface.ParticleSurface`); calibrated with
             ``rest_volume``.
+        threads: Threads of a step's solver (its pair sums in this many chunks of the
+            particles, one per thread); default ``POUR_GYM_THREADS``, else 1. 1 is the same to
+            the bit as ever; 2 or more sum the same terms in another order (the same physics,
+            other bits) and need numba started with that many threads (``POUR_GYM_THREADS``
+            set before pour_gym is imported sets ``NUMBA_NUM_THREADS`` too).
         wall_skip_margin: A particle found farther than its wall reach plus this margin (in
             particle radii, spacing / 2) from both containers skips the solver iterations' wall
             tests while it moves less than the margin: their outcome is then known, so the
@@ -79,6 +93,7 @@ class PBFConfig:
     wall_shear_scale: float = 3.0
     settle_time: float = 0.4
     wall_skip_margin: float = 1.0
+    threads: int = field(default_factory=default_threads)
     rest_volume: float = 0.9628
     surface_offset: float = 0.4911
 
@@ -99,6 +114,8 @@ class PBFConfig:
             raise ValueError(f"omega must be in (0, 1.5], got {self.omega}")
         if self.cohesion > 0:
             raise ValueError(f"cohesion must be <= 0, got {self.cohesion}")
+        if self.threads < 1:
+            raise ValueError(f"threads must be >= 1, got {self.threads}")
         if self.wall_skip_margin < 0:
             raise ValueError(f"wall_skip_margin must be >= 0, got {self.wall_skip_margin}")
 
@@ -229,6 +246,15 @@ class ParticleLiquid(LiquidModel):
     ) -> None:
         super().__init__(liquid, bottle, cup, cup_pose)
         self.config = config or PBFConfig()
+        if self.config.threads > 1:
+            import numba
+
+            if numba.config.NUMBA_NUM_THREADS < self.config.threads:
+                raise ValueError(
+                    f"PBFConfig.threads={self.config.threads} needs numba started with as many "
+                    f"threads: set NUMBA_NUM_THREADS={self.config.threads} before importing "
+                    f"pour_gym (it has {numba.config.NUMBA_NUM_THREADS})"
+                )
         self._geo = _pack_containers(bottle, cup)
         self._gravity = np.array([0.0, 0.0, -9.81])
         self._domain = 1.0
@@ -436,6 +462,7 @@ class ParticleLiquid(LiquidModel):
             cfg.wall_skip_margin,
             self._geo,
             self._probe,
+            cfg.threads,
             *self._scratch,
         )
 

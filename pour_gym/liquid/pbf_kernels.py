@@ -70,7 +70,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 REGION_BOTTLE, REGION_FLIGHT, REGION_CUP, REGION_SPILLED = 0, 1, 2, 3
 MAX_NEIGHBOURS = 64
@@ -429,11 +429,11 @@ def _collide_predicted(p, act_idx, n_act, side, pose, rp, g, wall, tmp, far, p0,
 
 
 @njit(cache=True, _nrt=False)
-def _collide_solver(ps, n_act, sides, pose, rp, g, wall, tmp, fars, p0s, margin2, probe):
-    """An iteration's wall tests (the solver's order): a container found beyond reach in the
-    prediction is skipped while the particle stays within the margin (``margin2``, m^2) of
-    where it was found."""
-    for i in range(n_act):
+def _collide_solver(ps, lo, hi, sides, pose, rp, g, wall, tmp, fars, p0s, margin2, probe):
+    """An iteration's wall tests of positions ``lo..hi-1`` (the solver's order): a container
+    found beyond reach in the prediction is skipped while the particle stays within the margin
+    (``margin2``, m^2) of where it was found."""
+    for i in range(lo, hi):
         skip = 0
         if fars[i]:
             ex = ps[i, 0] - p0s[i, 0]
@@ -744,6 +744,282 @@ def _classify(x, active, region, pose, g, rp, domain, probe):
 
 
 @njit(cache=True)
+def _balance(poff, n_act, bounds):
+    """Chunk boundaries of the solver's order (``bounds[0] = 0 <= ... <= bounds[-1] = n_act``)
+    holding about equal numbers of pairs."""
+    k = bounds.shape[0] - 1
+    total = poff[n_act]
+    s = 0
+    for t in range(1, k):
+        want = total * t // k
+        while s < n_act and poff[s] < want:
+            s += 1
+        bounds[t] = s
+    bounds[0] = 0
+    bounds[k] = n_act
+
+
+@njit(cache=True)
+def _density_chunk(
+    lo, hi, ps, poff, pj, blk, h, h2, poly6, spiky, rho0, inv_wq, scorr_k,
+    rho_acc, g_acc, g2_acc, pterm, x_rho, x_g, x_g2,
+):  # fmt: skip
+    """An iteration's density sums over the pairs of positions ``lo..hi-1`` of the solver's
+    order, and each pair's kept terms (``pterm``). A partner at or past ``hi`` (another chunk's)
+    gets its share in ``x_rho``/``x_g``/``x_g2``, added by :func:`_merge_cross`.
+
+    A particle's pairs are contiguous and its partners come later in the order, so all of
+    their terms within the chunk reach it before its own pairs start: its own sums are kept in
+    registers (the same additions in the same order as one pair at a time). The pairs' kernel
+    terms are computed a block of particles at a time: first each pair's separation gathered,
+    then the terms of the block in one loop that the compiler vectorises (see _pair_terms),
+    then summed pair by pair.
+    """
+    i0 = lo
+    while i0 < hi:
+        i1 = i0 + 1
+        while i1 < hi and poff[i1 + 1] - poff[i0] <= _PAIR_BLOCK:
+            i1 += 1
+        q0 = poff[i0]
+        for i in range(i0, i1):
+            pix = ps[i, 0]
+            piy = ps[i, 1]
+            piz = ps[i, 2]
+            for q in range(poff[i], poff[i + 1]):
+                j = pj[q]
+                k = q - q0
+                dx = pix - ps[j, 0]
+                dy = piy - ps[j, 1]
+                dz = piz - ps[j, 2]
+                blk[0, k] = dx
+                blk[1, k] = dy
+                blk[2, k] = dz
+                blk[3, k] = dx * dx + dy * dy + dz * dz
+        _pair_terms(blk, poff[i1] - q0, h, h2, poly6, spiky, rho0, inv_wq, scorr_k)
+        for i in range(i0, i1):
+            rho_i = rho_acc[i]
+            gxi = g_acc[i, 0]
+            gyi = g_acc[i, 1]
+            gzi = g_acc[i, 2]
+            g2i = g2_acc[i]
+            for q in range(poff[i], poff[i + 1]):
+                j = pj[q]
+                k = q - q0
+                r2 = blk[3, k]
+                if r2 < h2:
+                    wpoly = blk[4, k]
+                    rho_i += wpoly
+                    if j < hi:
+                        rho_acc[j] += wpoly
+                    else:
+                        x_rho[j] += wpoly
+                    if r2 >= 1e-24:
+                        wx = blk[6, k]
+                        wy = blk[7, k]
+                        wz = blk[8, k]
+                        gxi += wx
+                        gyi += wy
+                        gzi += wz
+                        g2 = blk[5, k]
+                        g2i += g2
+                        if j < hi:
+                            _give(g_acc, j, wx, wy, wz)
+                            g2_acc[j] += g2
+                        else:
+                            _give(x_g, j, wx, wy, wz)
+                            x_g2[j] += g2
+                pterm[q, 0] = blk[9, k]
+                pterm[q, 1] = blk[6, k]
+                pterm[q, 2] = blk[7, k]
+                pterm[q, 3] = blk[8, k]
+            rho_acc[i] = rho_i
+            g_acc[i, 0] = gxi
+            g_acc[i, 1] = gyi
+            g_acc[i, 2] = gzi
+            g2_acc[i] = g2i
+        i0 = i1
+
+
+@njit(cache=True, parallel=True)
+def _density_chunks(
+    bounds, ps, poff, pj, blk3, h, h2, poly6, spiky, rho0, inv_wq, scorr_k,
+    rho_acc, g_acc, g2_acc, pterm, x_rho, x_g, x_g2,
+):  # fmt: skip
+    """:func:`_density_chunk` of every chunk, the chunks in parallel (one thread each)."""
+    for t in prange(bounds.shape[0] - 1):
+        _density_chunk(
+            bounds[t], bounds[t + 1], ps, poff, pj, blk3[t], h, h2, poly6, spiky, rho0, inv_wq,
+            scorr_k, rho_acc, g_acc, g2_acc, pterm, x_rho[t], x_g[t], x_g2[t],
+        )  # fmt: skip
+
+
+@njit(cache=True)
+def _merge_cross(bounds, n_act, a1, a3, b1, x1, x3, y1, which=0):
+    """Add the chunks' shares for later chunks' particles and clear them: ``x1``, ``x3``, ``y1``
+    into ``a1``, ``a3``, ``b1`` (``which`` 0), or ``x3`` into ``a3`` alone (``which`` 2)."""
+    for t in range(bounds.shape[0] - 2):
+        for j in range(bounds[t + 1], n_act):
+            a3[j, 0] += x3[t, j, 0]
+            a3[j, 1] += x3[t, j, 1]
+            a3[j, 2] += x3[t, j, 2]
+            x3[t, j, 0] = 0.0
+            x3[t, j, 1] = 0.0
+            x3[t, j, 2] = 0.0
+            if which == 0:
+                a1[j] += x1[t, j]
+                b1[j] += y1[t, j]
+                x1[t, j] = 0.0
+                y1[t, j] = 0.0
+
+
+@njit(cache=True)
+def _correction_chunk(lo, hi, lam, pterm, poff, pj, dp, x_dp):
+    """An iteration's position corrections over the pairs of positions ``lo..hi-1`` (a partner
+    in a later chunk gets its share in ``x_dp``)."""
+    for i in range(lo, hi):
+        li = lam[i]
+        dxi = dp[i, 0]
+        dyi = dp[i, 1]
+        dzi = dp[i, 2]
+        for q in range(poff[i], poff[i + 1]):
+            j = pj[q]
+            c = li + lam[j] + pterm[q, 0]
+            ux = c * pterm[q, 1]
+            uy = c * pterm[q, 2]
+            uz = c * pterm[q, 3]
+            dxi += ux
+            dyi += uy
+            dzi += uz
+            if j < hi:
+                _give(dp, j, ux, uy, uz)
+            else:
+                _give(x_dp, j, ux, uy, uz)
+        dp[i, 0] = dxi
+        dp[i, 1] = dyi
+        dp[i, 2] = dzi
+
+
+@njit(cache=True, parallel=True)
+def _correction_chunks(bounds, lam, pterm, poff, pj, dp, x_dp):
+    """:func:`_correction_chunk` of every chunk, in parallel."""
+    for t in prange(bounds.shape[0] - 1):
+        _correction_chunk(bounds[t], bounds[t + 1], lam, pterm, poff, pj, dp, x_dp[t])
+
+
+@njit(cache=True)
+def _viscosity_chunk(lo, hi, ps, vel, poff, pj, h2, poly6, rho0, acc, x_acc):
+    """XSPH smoothing over the pairs of positions ``lo..hi-1``, each pair once (equal and
+    opposite; a partner in a later chunk gets its share in ``x_acc``)."""
+    for i in range(lo, hi):
+        axi = acc[i, 0]
+        ayi = acc[i, 1]
+        azi = acc[i, 2]
+        for q in range(poff[i], poff[i + 1]):
+            j = pj[q]
+            _, _, _, r2 = _pair(ps, i, j)
+            if r2 >= h2:
+                continue
+            w = poly6 * (h2 - r2) ** 3 / rho0
+            ux = w * (vel[j, 0] - vel[i, 0])
+            uy = w * (vel[j, 1] - vel[i, 1])
+            uz = w * (vel[j, 2] - vel[i, 2])
+            axi += ux
+            ayi += uy
+            azi += uz
+            if j < hi:
+                _give(acc, j, ux, uy, uz)
+            else:
+                _give(x_acc, j, ux, uy, uz)
+        acc[i, 0] = axi
+        acc[i, 1] = ayi
+        acc[i, 2] = azi
+
+
+@njit(cache=True, parallel=True)
+def _viscosity_chunks(bounds, ps, vel, poff, pj, h2, poly6, rho0, acc, x_acc):
+    """:func:`_viscosity_chunk` of every chunk, in parallel."""
+    for t in prange(bounds.shape[0] - 1):
+        _viscosity_chunk(
+            bounds[t], bounds[t + 1], ps, vel, poff, pj, h2, poly6, rho0, acc, x_acc[t]
+        )
+
+
+@njit(cache=True)
+def _lambda_range(
+    lo, hi, rho_acc, g_acc, g2_acc, wall_s, h, wall_w, rho0, cmin, eps, dp, wall_dval, lam
+):
+    """The constraint's multiplier of positions ``lo..hi-1`` from their sums and their wall
+    (the walls' density and gradient joined), and their corrections cleared."""
+    for i in range(lo, hi):
+        rho = rho_acc[i]
+        gx = g_acc[i, 0]
+        gy = g_acc[i, 1]
+        gz = g_acc[i, 2]
+        dp[i, 0] = 0.0
+        dp[i, 1] = 0.0
+        dp[i, 2] = 0.0
+        if wall_s[i, _W_D] < h:
+            val, dval = _wall_density(wall_s[i, _W_D], h)
+            val *= wall_w
+            dval *= wall_w
+            wall_dval[i] = dval
+            rho += rho0 * val
+            # d(rho_wall)/dp = dval * n; its constraint gradient joins the particle's own.
+            gx += dval * wall_s[i, 1]
+            gy += dval * wall_s[i, 2]
+            gz += dval * wall_s[i, 3]
+        C = rho / rho0 - 1.0
+        if C < cmin:
+            C = cmin  # bounded pull at the free surface (cohesion), none below cmin
+        lam[i] = -C / (g2_acc[i] + gx * gx + gy * gy + gz * gz + eps)
+
+
+@njit(cache=True, parallel=True)
+def _lambda_chunks(
+    bounds, rho_acc, g_acc, g2_acc, wall_s, h, wall_w, rho0, cmin, eps, dp, wall_dval, lam
+):
+    """:func:`_lambda_range` of every chunk, in parallel."""
+    for t in prange(bounds.shape[0] - 1):
+        _lambda_range(
+            bounds[t], bounds[t + 1], rho_acc, g_acc, g2_acc, wall_s, h, wall_w, rho0, cmin,
+            eps, dp, wall_dval, lam,
+        )  # fmt: skip
+
+
+@njit(cache=True)
+def _move_range(
+    lo, hi, lam, wall_dval, dp, h, omega, ps, sides, pose, rp, g, wall_s, tmp, fars, p0s,
+    margin2, probe,
+):  # fmt: skip
+    """Positions ``lo..hi-1`` moved by their corrections (the wall's share joined, under-relaxed
+    by ``omega``), then out of the walls (:func:`_collide_solver`)."""
+    for i in range(lo, hi):
+        if wall_s[i, _W_D] < h:
+            li = lam[i] * wall_dval[i]
+            dp[i, 0] += li * wall_s[i, 1]
+            dp[i, 1] += li * wall_s[i, 2]
+            dp[i, 2] += li * wall_s[i, 3]
+        ps[i, 0] += omega * dp[i, 0]
+        ps[i, 1] += omega * dp[i, 1]
+        ps[i, 2] += omega * dp[i, 2]
+    _collide_solver(ps, lo, hi, sides, pose, rp, g, wall_s, tmp, fars, p0s, margin2, probe)
+
+
+@njit(cache=True, parallel=True)
+def _move_chunks(
+    bounds, lam, wall_dval, dp, h, omega, ps, sides, pose, rp, g, wall_s, tmp4, fars, p0s,
+    margin2, probes,
+):  # fmt: skip
+    """:func:`_move_range` of every chunk, in parallel, each with its own scratch and its own
+    count of the cup's probe (``probes[t, 3]``, summed by the caller)."""
+    for t in prange(bounds.shape[0] - 1):
+        _move_range(
+            bounds[t], bounds[t + 1], lam, wall_dval, dp, h, omega, ps, sides, pose, rp, g,
+            wall_s, tmp4[t], fars, p0s, margin2, probes[t],
+        )  # fmt: skip
+
+
+@njit(cache=True)
 def advance(
     x,
     v,
@@ -768,6 +1044,7 @@ def advance(
     skip_margin,
     geo,
     probe,
+    chunks,
     p,
     nb,
     nbc,
@@ -789,6 +1066,9 @@ def advance(
         vmax: speed limit, m/s. domain: half-size of the scene box, m.
         geo: the containers, see the module docstring.
         probe: the cup's probe, see the module docstring; ``probe[3]`` is added to.
+        chunks: the solver's pair sums in this many chunks of the solver's order, one per
+            thread (1: one pass, the same to the bit as ever; more: run in parallel, each sum
+            the same terms added in another order).
         The remaining arrays are scratch space sized by the caller.
     """
     n = x.shape[0]
@@ -826,7 +1106,17 @@ def advance(
     pj = np.empty(max_pairs + 1, np.uint32)
     # A pair's kept terms side by side: its s_corr and its kernel gradient.
     pterm = np.empty((max_pairs, 4))
-    blk = np.empty((10, _PAIR_BLOCK + nb.shape[1]))
+    # Per chunk of the solver's order (one per thread, see _density_chunks): the block's
+    # scratch, and the shares of pairs whose partner lies in a later chunk.
+    blk3 = np.empty((chunks, 10, _PAIR_BLOCK + nb.shape[1]))
+    x_rho = np.zeros((chunks, n))
+    x_g = np.zeros((chunks, n, 3))
+    x_g2 = np.zeros((chunks, n))
+    bounds = np.zeros(chunks + 1, np.int64)
+    tmp4 = np.empty((chunks, 4))
+    probes = np.zeros((chunks, 4))
+    for t in range(chunks):
+        probes[t, :3] = probe[:3]
     rho_acc = np.empty(n)
     g_acc = np.empty((n, 3))
     g2_acc = np.empty(n)
@@ -895,6 +1185,7 @@ def advance(
             wall_s[s, _W_D] = wall[i, _W_D]
             wall_s[s, _W_ID] = wall[i, _W_ID]
             fars[s] = far[i]
+        _balance(poff, n_act, bounds)
         # Density constraint iterations, over each neighbour pair once: a pair's kernel terms
         # are the same for both particles (its gradient with the opposite sign), and the
         # gradient and s_corr of the first sum are kept for the second (positions move only
@@ -906,120 +1197,47 @@ def advance(
                 g_acc[i, 1] = 0.0
                 g_acc[i, 2] = 0.0
                 g2_acc[i] = 0.0
-            # A particle's pairs are contiguous and its partners come later in the order, so
-            # all of their terms reach it before its own pairs start: its own sums are kept in
-            # registers (the same additions in the same order as one pair at a time).
-            # The pairs' kernel terms, a block of particles at a time: first each pair's
-            # separation gathered, then the terms of the block computed in one loop that the
-            # compiler vectorises (see _pair_terms), then summed pair by pair as before.
-            i0 = 0
-            while i0 < n_act:
-                i1 = i0 + 1
-                while i1 < n_act and poff[i1 + 1] - poff[i0] <= _PAIR_BLOCK:
-                    i1 += 1
-                q0 = poff[i0]
-                for i in range(i0, i1):
-                    pix = ps[i, 0]
-                    piy = ps[i, 1]
-                    piz = ps[i, 2]
-                    for q in range(poff[i], poff[i + 1]):
-                        j = pj[q]
-                        k = q - q0
-                        dx = pix - ps[j, 0]
-                        dy = piy - ps[j, 1]
-                        dz = piz - ps[j, 2]
-                        blk[0, k] = dx
-                        blk[1, k] = dy
-                        blk[2, k] = dz
-                        blk[3, k] = dx * dx + dy * dy + dz * dz
-                _pair_terms(blk, poff[i1] - q0, h, h2, poly6, spiky, rho0, inv_wq, scorr_k)
-                for i in range(i0, i1):
-                    rho_i = rho_acc[i]
-                    gxi = g_acc[i, 0]
-                    gyi = g_acc[i, 1]
-                    gzi = g_acc[i, 2]
-                    g2i = g2_acc[i]
-                    for q in range(poff[i], poff[i + 1]):
-                        j = pj[q]
-                        k = q - q0
-                        r2 = blk[3, k]
-                        if r2 < h2:
-                            wpoly = blk[4, k]
-                            rho_i += wpoly
-                            rho_acc[j] += wpoly
-                            if r2 >= 1e-24:
-                                wx = blk[6, k]
-                                wy = blk[7, k]
-                                wz = blk[8, k]
-                                gxi += wx
-                                gyi += wy
-                                gzi += wz
-                                _give(g_acc, j, wx, wy, wz)
-                                g2 = blk[5, k]
-                                g2i += g2
-                                g2_acc[j] += g2
-                        pterm[q, 0] = blk[9, k]
-                        pterm[q, 1] = blk[6, k]
-                        pterm[q, 2] = blk[7, k]
-                        pterm[q, 3] = blk[8, k]
-                    rho_acc[i] = rho_i
-                    g_acc[i, 0] = gxi
-                    g_acc[i, 1] = gyi
-                    g_acc[i, 2] = gzi
-                    g2_acc[i] = g2i
-                i0 = i1
-            for i in range(n_act):
-                rho = rho_acc[i]
-                gx = g_acc[i, 0]
-                gy = g_acc[i, 1]
-                gz = g_acc[i, 2]
-                dp[i, 0] = 0.0
-                dp[i, 1] = 0.0
-                dp[i, 2] = 0.0
-                if wall_s[i, _W_D] < h:
-                    val, dval = _wall_density(wall_s[i, _W_D], h)
-                    val *= wall_w
-                    dval *= wall_w
-                    wall_dval[i] = dval
-                    rho += rho0 * val
-                    # d(rho_wall)/dp = dval * n; its constraint gradient joins the particle's own.
-                    gx += dval * wall_s[i, 1]
-                    gy += dval * wall_s[i, 2]
-                    gz += dval * wall_s[i, 3]
-                C = rho / rho0 - 1.0
-                if C < cmin:
-                    C = cmin  # bounded pull at the free surface (cohesion), none below cmin
-                lam[i] = -C / (g2_acc[i] + gx * gx + gy * gy + gz * gz + eps)
-            for i in range(n_act):
-                li = lam[i]
-                dxi = dp[i, 0]
-                dyi = dp[i, 1]
-                dzi = dp[i, 2]
-                for q in range(poff[i], poff[i + 1]):
-                    j = pj[q]
-                    c = li + lam[j] + pterm[q, 0]
-                    ux = c * pterm[q, 1]
-                    uy = c * pterm[q, 2]
-                    uz = c * pterm[q, 3]
-                    dxi += ux
-                    dyi += uy
-                    dzi += uz
-                    _give(dp, j, ux, uy, uz)
-                dp[i, 0] = dxi
-                dp[i, 1] = dyi
-                dp[i, 2] = dzi
-            for i in range(n_act):
-                if wall_s[i, _W_D] < h:
-                    li = lam[i] * wall_dval[i]
-                    dp[i, 0] += li * wall_s[i, 1]
-                    dp[i, 1] += li * wall_s[i, 2]
-                    dp[i, 2] += li * wall_s[i, 3]
-                ps[i, 0] += omega * dp[i, 0]
-                ps[i, 1] += omega * dp[i, 1]
-                ps[i, 2] += omega * dp[i, 2]
-            _collide_solver(
-                ps, n_act, sides, pose1, rp, geo, wall_s, tmp, fars, p0s, far_margin2, probe
+            if chunks == 1:
+                _density_chunk(
+                    0, n_act, ps, poff, pj, blk3[0], h, h2, poly6, spiky, rho0, inv_wq,
+                    scorr_k, rho_acc, g_acc, g2_acc, pterm, x_rho[0], x_g[0], x_g2[0],
+                )  # fmt: skip
+            else:
+                _density_chunks(
+                    bounds, ps, poff, pj, blk3, h, h2, poly6, spiky, rho0, inv_wq, scorr_k,
+                    rho_acc, g_acc, g2_acc, pterm, x_rho, x_g, x_g2,
+                )  # fmt: skip
+                _merge_cross(bounds, n_act, rho_acc, g_acc, g2_acc, x_rho, x_g, x_g2)
+            lam_args = (
+                rho_acc,
+                g_acc,
+                g2_acc,
+                wall_s,
+                h,
+                wall_w,
+                rho0,
+                cmin,
+                eps,
+                dp,
+                wall_dval,
+                lam,
             )
+            if chunks == 1:
+                _lambda_range(0, n_act, *lam_args)
+            else:
+                _lambda_chunks(bounds, *lam_args)
+            if chunks == 1:
+                _correction_chunk(0, n_act, lam, pterm, poff, pj, dp, x_g[0])
+            else:
+                _correction_chunks(bounds, lam, pterm, poff, pj, dp, x_g)
+                _merge_cross(bounds, n_act, rho_acc, dp, g2_acc, x_rho, x_g, x_g2, 2)
+            move = (lam, wall_dval, dp, h, omega, ps, sides, pose1, rp, geo, wall_s)
+            if chunks == 1:
+                _move_range(0, n_act, *move, tmp, fars, p0s, far_margin2, probe)
+            else:
+                _move_chunks(bounds, *move, tmp4, fars, p0s, far_margin2, probes)
+                probe[3] += probes[:, 3].sum()
+                probes[:, 3] = 0.0
         # Velocity from positions.
         inv_dt = 1.0 / dt
         for i in range(n_act):
@@ -1030,26 +1248,11 @@ def advance(
             g_acc[i, 2] = 0.0
         # Viscosity: XSPH smoothing among neighbours (each pair once, equal and opposite), and
         # the same coupling to the wall's velocity.
-        for i in range(n_act):
-            axi = g_acc[i, 0]
-            ayi = g_acc[i, 1]
-            azi = g_acc[i, 2]
-            for q in range(poff[i], poff[i + 1]):
-                j = pj[q]
-                _, _, _, r2 = _pair(ps, i, j)
-                if r2 >= h2:
-                    continue
-                w = poly6 * (h2 - r2) ** 3 / rho0
-                ux = w * (dp[j, 0] - dp[i, 0])
-                uy = w * (dp[j, 1] - dp[i, 1])
-                uz = w * (dp[j, 2] - dp[i, 2])
-                axi += ux
-                ayi += uy
-                azi += uz
-                _give(g_acc, j, ux, uy, uz)
-            g_acc[i, 0] = axi
-            g_acc[i, 1] = ayi
-            g_acc[i, 2] = azi
+        if chunks == 1:
+            _viscosity_chunk(0, n_act, ps, dp, poff, pj, h2, poly6, rho0, g_acc, x_g[0])
+        else:
+            _viscosity_chunks(bounds, ps, dp, poff, pj, h2, poly6, rho0, g_acc, x_g)
+            _merge_cross(bounds, n_act, rho_acc, g_acc, g2_acc, x_rho, x_g, x_g2, 2)
         for i in range(n_act):
             ax = g_acc[i, 0]
             ay = g_acc[i, 1]

@@ -4,14 +4,16 @@ from __future__ import annotations
 
 import argparse
 
-PARTS = ("physics", "sensing", "env", "randomize", "reset", "replay", "vec", "train")
+PARTS = ("physics", "threads", "sensing", "env", "randomize", "reset", "replay", "vec", "train")
 
 
 def add_parser(sub) -> None:
     b = sub.add_parser(
         "bench",
         help="measure the speed of the simulation",
-        description="Steps/s and the split of a step. replay: two particle pours of one fill, "
+        description="Steps/s and the split of a step. threads: the particle liquid's solver on 1 "
+        "and 2 threads (POUR_GYM_THREADS), each in its own process. replay: two particle pours "
+        "of one fill, "
         "the second replaying the first's shared steps; randomize: the flow env with "
         "randomize=True against the nominal one; vec: a 2-process vector env against a "
         "1-process one, two independent envs, and what lockstep allows those two envs' steps; "
@@ -40,6 +42,9 @@ def run(args: argparse.Namespace) -> int:
         for m in models:
             r = res[f"physics_{m}"] = bench.bench_physics(volume_ml=args.volume, liquid_model=m)
             bench.print_physics(r)
+    if "threads" in parts:
+        r = res["threads"] = bench.bench_threads()
+        bench.print_threads(r)
     if "sensing" in parts:
         bench.print_sensing(bench.bench_sensing())
     if "env" in parts:
