@@ -538,9 +538,8 @@ BREAKS = [
     (
         "a randomised evaluation draws the physics of the pour's seed",
         "pour_gym/commands/evaluate/runner.py",
-        '    env_kwargs = {"randomize": {k: tuple(v) for k, v in ranges.items()}}'
-        " if ranges else None",
-        "    env_kwargs = None",
+        "    obs, info = env.reset(seed=spec.seed)",
+        "    obs, info = env.reset()",
         "tests/test_randomize.py -k same_draws_and_resumes",
     ),
     (
