@@ -103,8 +103,10 @@ class PourEnv(gym.Env):
     ## Starting State
     The bottle upright and at rest holding ``initial_volume_ml``; the cup holding
     ``initial_cup_height_mm``. Unset task arguments are drawn per reset from the paper's ranges
-    (volume 200-500 ml, target 20-70 mm, volume >= target volume + 100 ml; liquid, bottle and cup
-    uniform over the catalogs) with the env's ``np_random``.
+    with the env's ``np_random``: volume uniform in 200-500 ml (1 ml steps) and target in
+    20-70 mm (0.1 mm steps) with volume >= target volume + 100 ml, never a pair of the paper's
+    grid values (50 ml and 10 mm steps: the evaluation grid stays held out from training);
+    liquid, bottle and cup uniform over the catalogs.
 
     ## Episode End
     Terminated when the pour is over (the bottle has poured, is back upright and no liquid is
@@ -166,7 +168,8 @@ class PourEnv(gym.Env):
       never the scored height; the filter and the loop delay refitted to it
       (``sensing_latency_s`` 0.6 s).
     * v0 (pour_gym 0.4.0): ``randomize`` (randomised physics and perception per episode) and
-      ``info["physics"]``; without it, the episodes of 0.3.0 step for step.
+      ``info["physics"]``; without it, the episodes of 0.3.0 step for step. Unset volumes and
+      targets are drawn continuously, off the grid's pairs (0.3.0 drew the grid's values).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}

@@ -169,12 +169,27 @@ def draw_pair(rng: np.random.Generator, cup: Container, volumes, targets, pre_mm
     return pairs[int(rng.integers(len(pairs)))]
 
 
+#: A drawn task's volume and target: continuous over the paper's ranges (rounded to 1 ml and
+#: 0.1 mm), never a pair of the grid's own values (:data:`PAPER_VOLUMES_ML` with
+#: :data:`PAPER_TARGETS_MM`), so that the paper's grid is held out from what an agent trains on.
+VOLUME_RANGE_ML = (200.0, 500.0)
+TARGET_RANGE_MM = (20.0, 70.0)
+_DRAWS = 200  # tries of a feasible off-grid pair before the rules are reported
+
+
+def is_grid_pair(volume_ml: float, target_mm: float) -> bool:
+    """Whether a volume and target are a pair of the paper's grid values."""
+    return float(volume_ml) in PAPER_VOLUMES_ML and float(target_mm) in PAPER_TARGETS_MM
+
+
 def sample_task(rng: np.random.Generator, fixed: dict) -> Task:
     """Draw the unset parts of a task from the paper's ranges.
 
     Liquid, bottle and cup are uniform over the catalogs; an unset pre-fill (None) is empty with
-    probability 1 - :data:`PREFILL_PROBABILITY`, else uniform in the paper's 10-30 mm; volume
-    and target are drawn from the paper's values under the paper's rules (:func:`feasible`).
+    probability 1 - :data:`PREFILL_PROBABILITY`, else uniform in the paper's 10-30 mm; an unset
+    volume and target are uniform in :data:`VOLUME_RANGE_ML` and :data:`TARGET_RANGE_MM` (1 ml
+    and 0.1 mm steps) under the paper's rules (:func:`feasible`), redrawn when they make a pair
+    of the grid's own values (:func:`is_grid_pair`).
     """
     liquid = fixed.get("liquid") or str(rng.choice(sorted(LIQUIDS)))
     bottle = fixed.get("bottle") or str(rng.choice(sorted(BOTTLES)))
@@ -185,9 +200,17 @@ def sample_task(rng: np.random.Generator, fixed: dict) -> Task:
     pre = float(pre)
     vol = fixed.get("initial_volume_ml")
     tgt = fixed.get("target_height_mm")
-    vols = [vol] if vol is not None else PAPER_VOLUMES_ML
-    tgts = [tgt] if tgt is not None else PAPER_TARGETS_MM
-    pair = draw_pair(rng, get_cup(cup), vols, tgts, pre)
+    pair = None
+    if vol is not None and tgt is not None:
+        pair = (vol, tgt)
+    else:
+        c = get_cup(cup)
+        for _ in range(_DRAWS):
+            v = vol if vol is not None else float(np.round(rng.uniform(*VOLUME_RANGE_ML)))
+            t = tgt if tgt is not None else round(float(rng.uniform(*TARGET_RANGE_MM)), 1)
+            if feasible(c, float(v), float(t), pre) and not is_grid_pair(v, t):
+                pair = (v, t)
+                break
     if pair is None:
         # Nothing in the paper's ranges fits the fixed values; validate() says why.
         pair = (

@@ -489,3 +489,22 @@ def test_a_custom_cup_and_liquid_pour_and_are_seen():
     # Opaque: the camera sees the surface, so the measurement follows the truth.
     assert info["measured_height_mm"] == pytest.approx(info["true_height_mm"], abs=3.0)
     env.close()
+
+
+def test_drawn_tasks_are_never_a_pair_of_the_grids_values():
+    """The paper's grid is held out from training: on a sample of resets the drawn volume and
+    target are never one of the grid's pairs, and they spread over the paper's ranges."""
+    from pour_gym.commands.evaluate import expand, load_grid
+    from pour_gym.task import is_grid_pair
+
+    grid = {(s.initial_volume_ml, s.target_height_mm) for s in expand(load_grid())}
+    env = gym.make("Pour-v0", liquid_model="flow", initial_cup_height_mm=None)
+    drawn = []
+    for seed in range(40):
+        _, info = env.reset(seed=seed)
+        drawn.append((info["initial_volume_ml"], info["target_height_mm"]))
+    env.close()
+    assert not set(drawn) & grid and not any(is_grid_pair(v, t) for v, t in drawn)
+    vols, tgts = np.array(drawn).T
+    assert vols.min() < 300 and vols.max() > 400 and tgts.min() < 35 and tgts.max() > 55
+    assert len(set(drawn)) == len(drawn)  # continuous

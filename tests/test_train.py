@@ -304,8 +304,9 @@ def test_pretraining_clones_the_teacher(tmp_path):
     )
     used = yaml.safe_load((out / "config.yml").read_text())["pretrain"]
     assert used["teacher"] == "p-controller" and used["episodes"] == 2 + 2 * 1
-    # The teacher pours (the paper's controller: 3.8 mm on the flow grid, more for water).
-    assert used["steps"] > 200 and used["teacher_mean_abs_error_mm"] < 8.0
+    # The teacher pours: the paper's controller has 3.8 mm on the flow grid, more for water, and
+    # 4 drawn tasks can be hard ones; one that does not pour misses by the target, >= 20 mm.
+    assert used["steps"] > 200 and used["teacher_mean_abs_error_mm"] < 15.0
     rows = (out / "progress.csv").read_text().splitlines()
     assert rows[1].startswith("0,") and len(rows) == 3  # the cloned policy's row, then PPO's
     assert model.policy.log_std.item() == pytest.approx(bc.LOG_STD, abs=0.05)
