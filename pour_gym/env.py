@@ -292,7 +292,6 @@ class PourEnv(gym.Env):
         t = self.task
         key = (t.liquid, t.bottle, t.cup)
         volume_ml = t.initial_volume_ml
-        self._act_lag = int(round(self.actuation_latency_s / self._world_config.control_dt))
         if self.randomize is not None:
             self.physics = rnd.draw(self.randomize, self.np_random)
             volume_ml *= self.physics.get("bottle_volume_scale", 1.0)

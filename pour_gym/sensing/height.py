@@ -93,7 +93,8 @@ class HeightSensing:
         self.last_frame: DepthFrame | None = None
         self.cup_found = False
         self.age_s = 0.0
-        self._pending: deque[HeightReading] = deque()
+        # The readings a lag can reach (the jitter's one step more included).
+        self._pending: deque[HeightReading] = deque(maxlen=self.latency_steps + 2)
         #: Capture the whole crop every step (the depth observation, recordings); otherwise
         #: only the part the measurement reads (:meth:`_measure_window`).
         self.whole_crop = False
@@ -163,8 +164,6 @@ class HeightSensing:
         # The draw only under jitter, so that a run without it draws what it always drew.
         if self.latency_jitter and rng.random() < self.latency_jitter:
             lag += 1
-        while len(self._pending) > self.latency_steps + 2:
-            self._pending.popleft()  # older than any lag can reach
         if len(self._pending) > lag:
             r = self._pending[-1 - lag]
         else:
