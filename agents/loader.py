@@ -9,8 +9,12 @@ Specs:
 * ``p-controller-lead[:key=value,...]``: our anticipating rate cascade
   (:class:`~agents.p_controller.LeadController`);
 * ``ppo``: the shipped PPO policy (``agents/ppo/Pour-v0.zip`` with its normalisation statistics);
+* ``ppo-particles``: the shipped policy fine-tuned on the particle liquid
+  (``agents/ppo_particles/Pour-v0.zip``, ``configs/ppo_particles.yml``);
 * ``ppo:PATH``: any stable-baselines3 PPO zip, or an rl-zoo3 log folder (its ``Pour-v0.zip`` or
-  ``best_model.zip`` and ``Pour-v0/vecnormalize.pkl``).
+  ``best_model.zip`` and ``Pour-v0/vecnormalize.pkl``);
+* ``sac:PATH``, ``td3:PATH``, ``tqc:PATH``, ``recurrent_ppo:PATH``: a policy of that algorithm
+  (``pour-gym train --algo``; the last two need sb3-contrib), found as for ``ppo:PATH``.
 
 Every agent has the call shape of a stable-baselines3 model:
 ``action, state = agent.predict(obs, state=None, episode_start=None, deterministic=True)``.
@@ -26,7 +30,20 @@ import numpy as np
 from pour_gym.env import OBS_SPEC
 
 SHIPPED_PPO = Path(__file__).resolve().parent / "ppo" / "Pour-v0.zip"
-AGENTS = ("p-controller", "p-controller-rate", "p-controller-lead", "ppo", "ppo:PATH")
+#: The shipped policies by name.
+SHIPPED = {
+    "ppo": SHIPPED_PPO,
+    "ppo-particles": Path(__file__).resolve().parent / "ppo_particles" / "Pour-v0.zip",
+}
+#: The algorithms whose policies load by ``ALGO:PATH`` (:data:`agents.training.config.ALGOS`).
+POLICY_ALGOS = ("ppo", "sac", "td3", "tqc", "recurrent_ppo")
+AGENTS = (
+    "p-controller",
+    "p-controller-rate",
+    "p-controller-lead",
+    *SHIPPED,
+    *(f"{a}:PATH" for a in POLICY_ALGOS),
+)
 
 
 class SB3Agent:
@@ -73,6 +90,7 @@ def _numpy_actor(model):
         and isinstance(model.observation_space, spaces.Box)
         and not pol.squash_output
         and isinstance(pol.action_net, nn.Linear)
+        and not hasattr(pol, "lstm_actor")  # a recurrent policy's action needs its memory
     ):
         return None
     acts = {nn.Tanh: np.tanh, nn.ReLU: lambda x: np.maximum(x, 0.0)}
@@ -121,21 +139,25 @@ def _find_model(path: Path) -> tuple[Path, Path | None]:
     return model, next((s for s in stats if s.is_file()), None)
 
 
-def load_model(path: str | Path):
-    """The stable-baselines3 PPO model of a zip (or a run folder holding one), its
-    ``VecNormalize`` statistics (not updating; None if there are none) and the zip's path.
+def load_model(path: str | Path, algo: str = "ppo"):
+    """The stable-baselines3 model of a zip (or a run folder holding one) of algorithm ``algo``
+    (:data:`POLICY_ALGOS`), its ``VecNormalize`` statistics (not updating; None if there are
+    none) and the zip's path.
 
     Raises:
         FileNotFoundError: if there is no such file or no zip in the folder.
-        ValueError: if the file is not a stable-baselines3 model.
+        ValueError: if the file is not a stable-baselines3 model of ``algo``.
     """
-    from stable_baselines3 import PPO
+    from agents.training.config import algo_class
 
+    cls = algo_class(algo)
     model_path, stats_path = _find_model(Path(path))
     try:
-        model = PPO.load(model_path, device="cpu")
+        model = cls.load(model_path, device="cpu")
     except Exception as err:  # SB3 raises several kinds on a file that is no model zip
-        raise ValueError(f"{model_path} is not a stable-baselines3 PPO zip ({err})") from None
+        raise ValueError(
+            f"{model_path} is not a stable-baselines3 {cls.__name__} zip ({err})"
+        ) from None
     vecnorm = None
     if stats_path is not None:
         with open(stats_path, "rb") as fh:
@@ -144,8 +166,9 @@ def load_model(path: str | Path):
     return model, vecnorm, model_path
 
 
-def load_sb3(path: str | Path, whole: bool = False) -> SB3Agent:
-    """Load a stable-baselines3 PPO zip (or a run folder holding one) with its statistics.
+def load_sb3(path: str | Path, whole: bool = False, algo: str = "ppo") -> SB3Agent:
+    """Load a stable-baselines3 zip of ``algo`` (or a run folder holding one) with its
+    statistics.
 
     A policy trained with the asymmetric critic (:mod:`agents.asymmetric`) loads as its actor
     alone, on the policy's own observation; with ``whole`` as the trained model (its critic
@@ -155,7 +178,7 @@ def load_sb3(path: str | Path, whole: bool = False) -> SB3Agent:
         FileNotFoundError: if there is no such file or no zip in the folder.
         ValueError: if the file is not a stable-baselines3 model.
     """
-    model, vecnorm, model_path = load_model(path)
+    model, vecnorm, model_path = load_model(path, algo)
     n_in = getattr(model.policy, "actor_inputs", None)
     if n_in is not None and not whole:
         from agents.asymmetric import export_actor
@@ -242,8 +265,10 @@ def load_agent(spec: str):
     name, _, opts = spec.partition(":")
     if name in CONTROLLERS:
         return controller(spec)
-    if name == "ppo":
-        return load_sb3(opts if opts else SHIPPED_PPO)
+    if name in SHIPPED and not opts:
+        return load_sb3(SHIPPED[name])
+    if name in POLICY_ALGOS and opts:
+        return load_sb3(opts, algo=name)
     raise ValueError(f"unknown agent {spec!r}; valid: {', '.join(AGENTS)}")
 
 
@@ -261,9 +286,9 @@ def agent_files(spec: str) -> list[Path]:
     name, _, opts = spec.partition(":")
     if name in CONTROLLERS:
         return [TUNED_FILE] if TUNED_FILE.exists() else []
-    if name != "ppo":
+    if not ((name in SHIPPED and not opts) or (name in POLICY_ALGOS and opts)):
         raise ValueError(f"unknown agent {spec!r}; valid: {', '.join(AGENTS)}")
-    model, stats = _find_model(Path(opts) if opts else SHIPPED_PPO)
+    model, stats = _find_model(Path(opts) if opts else SHIPPED[name])
     files = [model, *([stats] if stats is not None else []), *filter(None, [_residual_file(model)])]
     # A residual policy's base is a controller: its tuned gains belong to the agent too.
     return [*files, *agent_files("p-controller")]

@@ -257,7 +257,7 @@ from agents.loader import AGENTS, agent_files, load_agent
 
 assert "site-packages" in pour_gym.__file__, pour_gym.__file__
 for spec in AGENTS:
-    if spec != "ppo:PATH":
+    if not spec.endswith(":PATH"):
         agent = load_agent(spec)
         assert all(f.is_file() for f in agent_files(spec)), spec
         print(spec, type(agent).__name__)
@@ -275,7 +275,7 @@ def test_wheel_installs_and_runs_every_shipped_agent_outside_the_repo(tmp_path):
     sys.path.insert(0, str(REPO))
     from agents.loader import AGENTS
 
-    shipped = [a for a in AGENTS if a != "ppo:PATH"]
+    shipped = [a for a in AGENTS if not a.endswith(":PATH")]
     bin_ = _wheel_venv(tmp_path)
     work = tmp_path / "elsewhere"
     work.mkdir()

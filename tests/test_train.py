@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import yaml
 
-from agents.training import EVAL_TASKS, load_config, ppo_kwargs, train
+from agents.training import EVAL_TASKS, algo_kwargs, load_config, train
 
 REPO = Path(__file__).resolve().parent.parent
 CONFIG = REPO / "configs" / "ppo.yml"
@@ -37,7 +37,7 @@ def _small_config(tmp_path, plain: bool = False, source: Path = OFFSET) -> Path:
 def test_config_is_zoo_format_and_parses():
     cfg = load_config(CONFIG)
     assert cfg["env_kwargs"]["liquid_model"] == "flow"
-    kw = ppo_kwargs(cfg)
+    kw = algo_kwargs(cfg)
     assert "n_envs" not in kw and "normalize" not in kw
     assert kw["policy_kwargs"]["net_arch"] == [128, 128]
     from agents.asymmetric import AsymmetricPolicy

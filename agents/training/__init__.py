@@ -1,5 +1,7 @@
-"""``pour-gym train``: PPO (stable-baselines3) on Pour-v0, with the hyperparameters of
-``configs/ppo.yml`` (rl-baselines3-zoo's format, the one source for both).
+"""``pour-gym train``: PPO, SAC, TD3 (stable-baselines3), TQC or RecurrentPPO (sb3-contrib) on
+Pour-v0, with the hyperparameters of an rl-baselines3-zoo file (``configs/ppo.yml``, the
+shipped policy's; ``configs/benchmark/ALGO.yml``, each algorithm on the wrist from scratch),
+the one source for ``pour-gym train`` and rl-zoo3 both.
 
 The run folder gets ``model.zip`` (and ``vecnormalize.pkl`` when the config normalises),
 ``config.yml`` (the hyperparameters and arguments used), ``command.txt``, ``progress.csv`` (per
@@ -22,22 +24,23 @@ env, the evaluation), :mod:`~agents.training.start` (``--init`` and ``--pretrain
 :mod:`~agents.training.folder` (the run folder) and :mod:`~agents.training.run` (``train()``)."""
 
 from agents.training.callbacks import actor_parameters
-from agents.training.config import ENV_ID, load_config, policy_of, ppo_kwargs
+from agents.training.config import ALGOS, ENV_ID, algo_kwargs, load_config, policy_of
 from agents.training.folder import RESIDUAL_FILE, best_checkpoint
 from agents.training.run import train
 from agents.training.tasks import EVAL_TASKS, evaluate_policy_on_tasks, heldout_tasks, make_env
 
 __all__ = [
+    "ALGOS",
     "ENV_ID",
     "EVAL_TASKS",
     "RESIDUAL_FILE",
     "actor_parameters",
+    "algo_kwargs",
     "best_checkpoint",
     "evaluate_policy_on_tasks",
     "heldout_tasks",
     "load_config",
     "make_env",
     "policy_of",
-    "ppo_kwargs",
     "train",
 ]

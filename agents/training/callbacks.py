@@ -21,6 +21,7 @@ def progress_callback(
     t_offset: float,
     eval_tasks,
     residual: dict | None = None,
+    progress: bool = True,
 ):
     from stable_baselines3.common.callbacks import BaseCallback
     from tqdm import tqdm
@@ -30,10 +31,17 @@ def progress_callback(
 
         def _on_training_start(self) -> None:
             self.t0 = time.perf_counter() - t_offset
-            # PPO collects whole rollouts: the run ends at the next multiple of one.
-            chunk = self.model.n_steps * self.training_env.num_envs
+            # PPO collects whole rollouts: the run ends at the next multiple of one (an
+            # off-policy algorithm at the next step of all its envs).
+            chunk = getattr(self.model, "n_steps", 1) * self.training_env.num_envs
             end = -(-total // chunk) * chunk
-            self.bar = tqdm(total=end, initial=self.num_timesteps, unit="step", desc="train")
+            self.bar = tqdm(
+                total=end,
+                initial=self.num_timesteps,
+                unit="step",
+                desc="train",
+                disable=not progress,
+            )
             self.recent: list[tuple[float, float]] = []
             self.last_eval = self.num_timesteps
 

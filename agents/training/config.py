@@ -7,11 +7,53 @@ from pathlib import Path
 
 import yaml
 
-ALGOS = ("ppo",)
+#: The algorithms ``pour-gym train --algo`` runs, by rl-zoo3's names: (module, class). TQC and
+#: RecurrentPPO are sb3-contrib's (the ``contrib`` extra).
+ALGO_CLASSES = {
+    "ppo": ("stable_baselines3", "PPO"),
+    "sac": ("stable_baselines3", "SAC"),
+    "td3": ("stable_baselines3", "TD3"),
+    "tqc": ("sb3_contrib", "TQC"),
+    "recurrent_ppo": ("sb3_contrib", "RecurrentPPO"),
+}
+ALGOS = tuple(ALGO_CLASSES)
+#: Algorithms that learn from a replay buffer (saved with each checkpoint, so a resumed run
+#: keeps its experience).
+OFF_POLICY = ("sac", "td3", "tqc")
 CONFIG_KEYS = ("policy", "n_timesteps", "n_envs")
-#: rl-zoo3's own keys, not PPO's arguments.
-ZOO_KEYS = ("n_envs", "n_timesteps", "normalize", "env_kwargs", "policy", "env_wrapper")
+#: rl-zoo3's own keys, not the algorithm's arguments (``noise_type`` and ``noise_std`` become
+#: its ``action_noise``, as rl-zoo3 builds it).
+ZOO_KEYS = (
+    "n_envs",
+    "n_timesteps",
+    "normalize",
+    "env_kwargs",
+    "policy",
+    "env_wrapper",
+    "noise_type",
+    "noise_std",
+)
 ENV_ID = "Pour-v0"
+
+
+def algo_class(algo: str):
+    """The stable-baselines3 (or sb3-contrib) class of an algorithm of :data:`ALGOS`.
+
+    Raises:
+        ValueError: on an unknown algorithm, naming the valid ones, or one of sb3-contrib's
+            where it is not installed.
+    """
+    import importlib
+
+    if algo not in ALGO_CLASSES:
+        raise ValueError(f"unknown algo {algo!r}; valid: {', '.join(ALGOS)}")
+    module, name = ALGO_CLASSES[algo]
+    try:
+        return getattr(importlib.import_module(module), name)
+    except ImportError:
+        raise ValueError(
+            f"--algo {algo} needs {module.replace('_', '-')}: pip install 'pour_gym[contrib]'"
+        ) from None
 
 
 def load_config(path: str | Path) -> dict:
@@ -44,9 +86,25 @@ def parse_value(value):
     return value
 
 
-def ppo_kwargs(cfg: dict) -> dict:
-    """PPO's own keyword arguments from a config entry (the zoo's keys removed)."""
-    return {k: parse_value(v) for k, v in cfg.items() if k not in ZOO_KEYS}
+def algo_kwargs(cfg: dict, n_actions: int = 1) -> dict:
+    """The algorithm's own keyword arguments from a config entry: the zoo's keys removed, and
+    its ``noise_type: normal`` / ``noise_std`` turned into a Gaussian ``action_noise`` of that
+    standard deviation on each of ``n_actions`` entries (rl-zoo3's own reading).
+
+    Raises:
+        ValueError: on a ``noise_type`` other than ``normal``.
+    """
+    kwargs = {k: parse_value(v) for k, v in cfg.items() if k not in ZOO_KEYS}
+    noise = cfg.get("noise_type")
+    if noise is not None:
+        if noise != "normal":
+            raise ValueError(f"noise_type {noise!r}; valid: normal")
+        import numpy as np
+        from stable_baselines3.common.noise import NormalActionNoise
+
+        std = float(cfg.get("noise_std", 0.1))
+        kwargs["action_noise"] = NormalActionNoise(np.zeros(n_actions), std * np.ones(n_actions))
+    return kwargs
 
 
 def policy_of(cfg: dict):

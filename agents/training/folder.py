@@ -19,15 +19,21 @@ PROGRESS_COLUMNS = (
     "eval_mean_abs_error_mm",
     "eval_spill_ml",
     "eval_success_rate",
+    "eval_pour_time_s",
 )
 
 
 def write_progress(out: Path, row: dict) -> None:
-    """Append one evaluation row to ``progress.csv`` (header first)."""
+    """Append one evaluation row to ``progress.csv`` (header first; a file begun with fewer
+    columns keeps its own)."""
     path = out / "progress.csv"
     fresh = not path.exists()
+    columns = PROGRESS_COLUMNS
+    if not fresh:
+        with open(path, newline="") as fh:
+            columns = next(csv.reader(fh), None) or PROGRESS_COLUMNS
     with open(path, "a", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=PROGRESS_COLUMNS)
+        w = csv.DictWriter(fh, fieldnames=columns, extrasaction="ignore")
         if fresh:
             w.writeheader()
         w.writerow(row)
@@ -65,9 +71,16 @@ def best_checkpoint(out: Path) -> int | None:
 
 
 def save_checkpoint(model, out: Path, timesteps: int, wall_s: float) -> None:
+    """The model, its statistics and, for an off-policy algorithm, its replay buffer (the
+    latest only: it is the run's size, not the model's) as checkpoint ``timesteps``."""
     ck = out / "checkpoints"
     ck.mkdir(exist_ok=True)
     model.save(ck / f"model_{timesteps}.zip")
+    if hasattr(model, "save_replay_buffer"):
+        model.save_replay_buffer(ck / f"model_{timesteps}.replay_buffer.pkl")
+        for old in ck.glob("model_*.replay_buffer.pkl"):
+            if old.name != f"model_{timesteps}.replay_buffer.pkl":
+                old.unlink()
     vecnorm = model.get_vec_normalize_env()
     if vecnorm is not None:
         vecnorm.save(str(ck / f"model_{timesteps}.vecnormalize.pkl"))
@@ -94,7 +107,9 @@ def plot_learning_curve(out: Path) -> None:
     ax2.plot(t, [100 * float(r["eval_success_rate"]) for r in rows], "s--", color="C1")
     ax2.set_ylabel("success [%]", color="C1")
     ax2.set_ylim(-5, 105)
-    ax.set_title("PPO on Pour-v0: deterministic policy on the held-out tasks")
+    used = out / "config.yml"
+    algo = (yaml.safe_load(used.read_text()) or {}).get("algo", "ppo") if used.is_file() else "ppo"
+    ax.set_title(f"{algo.upper()} on Pour-v0: deterministic policy on the held-out tasks")
     fig.tight_layout()
     fig.savefig(out / "learning_curve.png", dpi=110)
     plt.close(fig)

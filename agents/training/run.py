@@ -8,7 +8,7 @@ import yaml
 
 from agents.training.callbacks import critic_warmup as warmup_callback
 from agents.training.callbacks import progress_callback
-from agents.training.config import ENV_ID, policy_of, ppo_kwargs
+from agents.training.config import ENV_ID, OFF_POLICY, algo_class, algo_kwargs, policy_of
 from agents.training.folder import (
     append_command,
     latest_checkpoint,
@@ -42,35 +42,38 @@ def _used(spec: RunSpec) -> dict:
 
 
 def _resumed_model(spec: RunSpec, venv):
-    """The latest checkpoint's model and statistics on ``venv``, and its wall time, s."""
-    from stable_baselines3 import PPO
+    """The latest checkpoint's model (with its replay buffer, off-policy) and statistics on
+    ``venv``, and its wall time, s."""
     from stable_baselines3.common.vec_env import VecNormalize
 
     ck, wall_s = latest_checkpoint(spec.out)
     if spec.normalize:
         venv = VecNormalize.load(str(ck) + ".vecnormalize.pkl", venv)
         venv.training = not spec.saved.get("args", {}).get("keep_obs_stats", False)
-    return PPO.load(str(ck) + ".zip", env=venv, device="cpu"), venv, wall_s
+    model = algo_class(spec.algo).load(str(ck) + ".zip", env=venv, device="cpu")
+    buffer = Path(str(ck) + ".replay_buffer.pkl")
+    if spec.algo in OFF_POLICY and buffer.is_file():
+        model.load_replay_buffer(buffer)
+    return model, venv, wall_s
 
 
 def _new_model(spec: RunSpec, raw_venv):
     """A new model (from the ``--init`` policy or a clone of the teacher, when given), its
     env, and the wall time already spent, s; writes ``config.yml`` and row 0."""
-    from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecNormalize
 
     venv, t_offset = raw_venv, 0.0
     if spec.normalize:
         kw = spec.normalize if isinstance(spec.normalize, dict) else {}
         venv = VecNormalize(raw_venv, **kw)
-    model = PPO(
+    model = algo_class(spec.algo)(
         policy_of(spec.cfg),
         venv,
         seed=spec.seed,
         device="cpu",
         verbose=0,
         tensorboard_log=str(spec.out / "tensorboard") if spec.tensorboard else None,
-        **ppo_kwargs(spec.cfg),
+        **algo_kwargs(spec.cfg, venv.action_space.shape[0]),
     )
     used = _used(spec)
     if spec.start is not None:
@@ -103,6 +106,7 @@ def train(
     keep_obs_stats: bool = False,
     backend: str = "local",
     address: str | None = None,
+    progress: bool = True,
 ):
     """Train (or resume) a policy; returns the model. See :mod:`agents.training` for the
     outputs.
@@ -116,7 +120,8 @@ def train(
         seed: Seed of the environments and the policy.
         liquid_model: ``flow`` or ``particles`` (default: the config's ``env_kwargs``).
         resume: Continue the run in ``out`` from its latest checkpoint.
-        algo: Only ``ppo``.
+        algo: One of :data:`~agents.training.config.ALGOS` (``tqc`` and ``recurrent_ppo``
+            need sb3-contrib); ``--init``, ``--pretrain`` and ``--critic-warmup`` are PPO's.
         tensorboard: Also log to ``out/tensorboard``.
         eval_freq: Timesteps between evaluations (default: a tenth of the run, >= 2048).
         eval_tasks: The held-out tasks (:func:`~agents.training.tasks.heldout_tasks`); a
@@ -139,6 +144,7 @@ def train(
             here: :class:`agents.training.ray_vec_env.RayVecEnv`); the same seed, the same run.
         address: The Ray cluster to join (``host:port`` or ``auto``; ``ray`` only; default: a
             local Ray with ``workers`` CPUs).
+        progress: Show the progress bar (off where several runs share a terminal).
 
     Raises:
         ValueError: on an unknown algorithm, a bad config, or bad numbers.
@@ -175,6 +181,7 @@ def train(
         t_offset,
         spec.eval_tasks,
         spec.residual,
+        progress,
     )
     callbacks = [cb] if spec.critic_warmup <= 0 else [warmup_callback(spec.critic_warmup), cb]
     remaining = spec.total - model.num_timesteps

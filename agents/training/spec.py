@@ -9,7 +9,7 @@ from pathlib import Path
 
 import yaml
 
-from agents.training.config import ALGOS, load_config, parse_value
+from agents.training.config import algo_class, load_config, parse_value
 from agents.training.folder import latest_checkpoint
 from agents.training.tasks import EVAL_TASKS
 
@@ -157,8 +157,12 @@ def run_spec(
     """
     from pour_gym.sim.world import LIQUID_MODELS
 
-    if algo not in ALGOS:
-        raise ValueError(f"unknown algo {algo!r}; valid: {', '.join(ALGOS)}")
+    algo_class(algo)  # unknown, or its package missing: one line
+
+    ppo_only = [n for n, v in (("--init", init), ("--pretrain", pretrain)) if v]
+    ppo_only += ["--critic-warmup"] if int(critic_warmup) > 0 else []
+    if algo != "ppo" and ppo_only:
+        raise ValueError(f"{', '.join(ppo_only)}: for --algo ppo only, not {algo}")
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}; valid: {', '.join(BACKENDS)}")
     if address and backend != "ray":
@@ -177,9 +181,13 @@ def run_spec(
         raise ValueError(f"--timesteps and --workers must be >= 1, got {total} and {n_envs}")
     out = Path(out)
     saved, eval_tasks = _resumed(out, resume, eval_tasks)
+    if saved.get("algo", algo) != algo:
+        raise ValueError(f"--resume: {out} was trained with --algo {saved['algo']}, not {algo}")
     start, start_actions, teacher = _start(init, pretrain, resume)
     if keep_obs_stats and init is None and not resume:
         raise ValueError("--keep-obs-stats keeps the statistics of an --init policy: pass --init")
+    if eval_freq is not None and int(eval_freq) < 1:
+        raise ValueError(f"--eval-freq must be >= 1, got {eval_freq}")
     if int(critic_warmup) < 0:
         raise ValueError(f"--critic-warmup must be >= 0, got {critic_warmup}")
     n_demo = int(pretrain_episodes) if pretrain_episodes is not None else None

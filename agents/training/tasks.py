@@ -134,7 +134,8 @@ def evaluate_policy_on_tasks(
     tasks=EVAL_TASKS,
     residual: dict | None = None,
 ) -> dict:
-    """Deterministic episodes on fixed tasks: mean abs height error (mm), spill (ml), success.
+    """Deterministic episodes on fixed tasks: mean abs height error (mm), spill (ml), success
+    (fraction), pour time (s, the episode's length).
 
     ``residual``: the kwargs of :class:`agents.residual.ResidualAction` the model acts in.
     """
@@ -142,7 +143,7 @@ def evaluate_policy_on_tasks(
 
     import pour_gym  # noqa: F401
 
-    errs, spills, succ = [], [], []
+    errs, spills, succ, times = [], [], [], []
     kwargs = {**(env_kwargs or {}), "liquid_model": liquid_model}
     env = gym.make(ENV_ID, **kwargs)
     if residual is not None:
@@ -159,13 +160,17 @@ def evaluate_policy_on_tasks(
                 "initial_cup_height_mm": pre,
             },
         )
-        done, state = False, None
+        done, state, steps = False, None, 0
         while not done:
             o = vecnorm.normalize_obs(obs) if vecnorm is not None else obs
             # The state is what a recurrent policy (or the P-controller's latch) carries.
-            action, state = model.predict(o, state=state, deterministic=True)
+            action, state = model.predict(
+                o, state=state, episode_start=np.array([steps == 0]), deterministic=True
+            )
             obs, _, term, trunc, info = env.step(action)
             done = term or trunc
+            steps += 1
+        times.append(steps * env.unwrapped.world.control_dt)
         errs.append(abs(info["true_height_mm"] - tgt))
         spills.append(info["spilled_ml"])
         succ.append(float(info["is_success"]))
@@ -174,4 +179,5 @@ def evaluate_policy_on_tasks(
         "eval_mean_abs_error_mm": float(np.mean(errs)),
         "eval_spill_ml": float(np.mean(spills)),
         "eval_success_rate": float(np.mean(succ)),
+        "eval_pour_time_s": float(np.mean(times)),
     }

@@ -17,6 +17,7 @@ COMMANDS = (
     "evaluate",
     "report",
     "train",
+    "benchmark",
     "record",
     "tune",
 )

@@ -8,15 +8,22 @@ import argparse
 def add_parser(sub) -> None:
     tr = sub.add_parser(
         "train",
-        help="train a PPO policy (stable-baselines3) on Pour-v0",
-        description="PPO on Pour-v0 with an rl-zoo3 config; with the config's env_wrapper a "
+        help="train a policy (PPO, SAC, TD3, TQC, RecurrentPPO) on Pour-v0",
+        description="An algorithm of stable-baselines3 (ppo, sac, td3) or sb3-contrib (tqc, "
+        "recurrent_ppo) on Pour-v0 with an rl-zoo3 config (configs/benchmark/ALGO.yml: each on "
+        "the wrist from scratch; configs/ppo.yml: the shipped policy); with the config's "
+        "env_wrapper a "
         "residual policy on a controller (optionally with a target offset and, with "
         "privileged: true and policy: agents.asymmetric.AsymmetricPolicy, a critic that sees "
         "the simulation's state); optionally from a clone of an agent or from a policy. "
         "Writes model.zip, vecnormalize.pkl, config.yml, command.txt, progress.csv, "
         "learning_curve.png and best_model.zip into OUT.",
     )
-    tr.add_argument("--algo", default="ppo", help="the algorithm (ppo)")
+    tr.add_argument(
+        "--algo",
+        default="ppo",
+        help="ppo, sac, td3, tqc or recurrent_ppo (the last two need sb3-contrib)",
+    )
     tr.add_argument("--config", default="configs/ppo.yml", help="rl-zoo3 hyperparameter file")
     tr.add_argument("--timesteps", type=int, default=None, help="default: the config's")
     tr.add_argument("--workers", type=int, default=None, help="env processes (default: all cores)")
@@ -55,6 +62,13 @@ def add_parser(sub) -> None:
         metavar="N",
         help="held-out tasks per evaluation: the 32 fixed ones, then drawn off-grid ones "
         "(default 32)",
+    )
+    tr.add_argument(
+        "--eval-freq",
+        type=int,
+        default=None,
+        metavar="N",
+        help="timesteps between held-out evaluations (default: a tenth of the run, >= 2048)",
     )
     tr.add_argument(
         "--critic-warmup",
@@ -103,6 +117,7 @@ def run(args: argparse.Namespace) -> int:
         pretrain=args.pretrain,
         pretrain_episodes=args.pretrain_episodes,
         init=args.init,
+        eval_freq=args.eval_freq,
         critic_warmup=args.critic_warmup,
         keep_obs_stats=args.keep_obs_stats,
         backend=args.backend,

@@ -163,6 +163,20 @@ def _trainings(folders: list[Path]) -> list[str]:
     return [*lines, "", "The commands that made them:", "", *commands]
 
 
+def _benchmarks(folders: list[Path]) -> list[str]:
+    """Each ``pour-gym benchmark`` folder's table (its ``benchmark.md``), with its budget."""
+    if not folders:
+        return []
+    lines = ["## Benchmarks", ""]
+    for d in folders:
+        text = (d / "benchmark.md").read_text().splitlines()
+        about = [t.rstrip() for t in text if t.startswith(("Budget:", "Scored:", "Command:"))]
+        lines += [f"[{d.name}](results/{d.name}/benchmark.md):", "", *about, ""]
+        lines += [t for t in text if t.startswith("|")]
+        lines += ["", f"![{d.name} learning curves](results/{d.name}/learning_curves.png)", ""]
+    return lines
+
+
 def results_page(root: str | Path, page: str | Path) -> str:
     """The Markdown page of every run folder directly under ``root``, links relative to
     ``page``'s folder.
@@ -174,8 +188,11 @@ def results_page(root: str | Path, page: str | Path) -> str:
     subs = sorted(p for p in root.iterdir() if p.is_dir()) if root.is_dir() else []
     evals = [d for d in subs if (d / "pours.csv").exists()]
     trains = [d for d in subs if (d / "progress.csv").exists()]
-    if not evals and not trains:
-        raise FileNotFoundError(f"{root} holds no run folder (pours.csv or progress.csv)")
+    benches = [d for d in subs if (d / "benchmark.md").exists()]
+    if not evals and not trains and not benches:
+        raise FileNotFoundError(
+            f"{root} holds no run folder (pours.csv, progress.csv or benchmark.md)"
+        )
     pages = [f"- [{p.stem}](results/{p.name})" for p in sorted(root.glob("*.md")) if p.is_file()]
     tables = [
         "## Tables across runs",
@@ -186,7 +203,7 @@ def results_page(root: str | Path, page: str | Path) -> str:
         *pages,
     ]
     parts = [HEADER, *_evaluations(evals), "", *_randomized(evals)]
-    parts += [*_trainings(trains), "", *tables]
+    parts += [*_trainings(trains), "", *_benchmarks(benches), *tables]
     text = "\n".join(parts) + "\n"
     # Links are written as seen from docs/; rebase them where the page lies elsewhere.
     rel = Path(os.path.relpath(root, Path(page).parent)).as_posix()
