@@ -9,7 +9,7 @@ os.environ.setdefault("NUMBA_NUM_THREADS", os.environ.get("POUR_GYM_THREADS", "1
 
 import gymnasium as gym
 
-from pour_gym import numba_cache
+from pour_gym.numba_cache import install as _lock_numba_cache
 from pour_gym.world.catalog import (
     BOTTLES,
     CUPS,
@@ -25,7 +25,7 @@ __version__ = "0.4.0"
 
 # Before any kernel (pour_gym.liquid, pour_gym.sensing) loads or saves its cache: processes
 # compiling at once must not corrupt it.
-numba_cache.install()
+_lock_numba_cache()
 
 gym.register(
     id="Pour-v0",

@@ -94,7 +94,8 @@ def test_train_rejects_bad_algorithm_arguments(tmp_path, capsys):
         (["--algo", "dqn"], "valid: ppo, sac, td3, tqc, recurrent_ppo"),
         (["--algo", "sac", "--critic-warmup", "100"], "--critic-warmup: for --algo ppo only"),
         (["--algo", "td3", "--init", "agents/ppo/Pour-v0.zip"], "--init: for --algo ppo only"),
-        (["--eval-freq", "0"], "--eval-freq must be >= 1"),
+        (["--algo", "sac", "--eval-freq", "0"], "--eval-freq must be >= 1"),
+        (["--algo", "ppo"], "PPO takes no buffer_size"),  # SAC's config
     ):
         with pytest.raises(SystemExit) as exc:
             main(["train", *argv, "--config", str(CONFIGS / "sac.yml"), "--out", str(tmp_path)])

@@ -352,14 +352,34 @@ def test_train_bad_input(tmp_path):
             "pour_gym.commands.cli",
             "train",
             "--algo",
-            "sac",
+            "dqn",
             "--out",
             str(tmp_path / "f"),
         ],
         capture_output=True,
         text=True,
     )
-    assert r.returncode == 2 and "unknown algo 'sac'" in r.stderr and "Traceback" not in r.stderr
+    assert r.returncode == 2 and "unknown algo 'dqn'" in r.stderr and "Traceback" not in r.stderr
+    # Another algorithm's config: its hyperparameters named, the algorithm's own config shown.
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pour_gym.commands.cli",
+            "train",
+            "--algo",
+            "sac",
+            "--config",
+            str(CONFIG),
+            "--out",
+            str(tmp_path / "f"),
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+    assert "SAC takes no n_epochs" in r.stderr and "configs/benchmark/sac.yml" in r.stderr
+    assert not (tmp_path / "f").exists()
     r = subprocess.run(
         [
             sys.executable,

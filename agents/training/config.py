@@ -56,6 +56,30 @@ def algo_class(algo: str):
         ) from None
 
 
+def default_config(algo: str) -> str:
+    """The config ``pour-gym train --algo ALGO`` reads without ``--config``: the shipped
+    policy's for PPO, the benchmark's for the others."""
+    return "configs/ppo.yml" if algo == "ppo" else f"configs/benchmark/{algo}.yml"
+
+
+def check_hyperparameters(algo: str, cfg: dict, path: str | Path) -> None:
+    """Refuse a config whose hyperparameters the algorithm does not take (another algorithm's
+    config), before anything is written.
+
+    Raises:
+        ValueError: naming the keys and the algorithm's own config.
+    """
+    import inspect
+
+    accepted = inspect.signature(algo_class(algo).__init__).parameters
+    foreign = [k for k in cfg if k not in ZOO_KEYS and k not in accepted]
+    if foreign:
+        raise ValueError(
+            f"config {path}: {ALGO_CLASSES[algo][1]} takes no {', '.join(foreign)} (another "
+            f"algorithm's config?); --algo {algo}'s own: --config {default_config(algo)}"
+        )
+
+
 def load_config(path: str | Path) -> dict:
     """The ``Pour-v0`` entry of an rl-zoo3 hyperparameter file.
 

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import yaml
 
-from agents.training.config import algo_class, load_config, parse_value
+from agents.training.config import algo_class, check_hyperparameters, load_config, parse_value
 from agents.training.folder import latest_checkpoint
 from agents.training.tasks import EVAL_TASKS
 
@@ -188,6 +188,7 @@ def run_spec(
         raise ValueError("--keep-obs-stats keeps the statistics of an --init policy: pass --init")
     if eval_freq is not None and int(eval_freq) < 1:
         raise ValueError(f"--eval-freq must be >= 1, got {eval_freq}")
+    check_hyperparameters(algo, cfg, config)
     if int(critic_warmup) < 0:
         raise ValueError(f"--critic-warmup must be >= 0, got {critic_warmup}")
     n_demo = int(pretrain_episodes) if pretrain_episodes is not None else None

@@ -24,7 +24,12 @@ def add_parser(sub) -> None:
         default="ppo",
         help="ppo, sac, td3, tqc or recurrent_ppo (the last two need sb3-contrib)",
     )
-    tr.add_argument("--config", default="configs/ppo.yml", help="rl-zoo3 hyperparameter file")
+    tr.add_argument(
+        "--config",
+        default=None,
+        help="rl-zoo3 hyperparameter file (default: configs/ppo.yml for ppo, "
+        "configs/benchmark/ALGO.yml for the others)",
+    )
     tr.add_argument("--timesteps", type=int, default=None, help="default: the config's")
     tr.add_argument("--workers", type=int, default=None, help="env processes (default: all cores)")
     tr.add_argument("--seed", type=int, default=0, help="seed of the run")
@@ -100,12 +105,13 @@ def add_parser(sub) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from agents.training import heldout_tasks, train
+    from agents.training.config import default_config
     from pour_gym.commands.evaluate.runner import check_backend
 
     check_backend(args.backend, args.address)  # ray installed, the cluster answering
     extra = {} if args.eval_tasks is None else {"eval_tasks": heldout_tasks(args.eval_tasks)}
     train(
-        args.config,
+        args.config or default_config(args.algo),
         args.out,
         timesteps=args.timesteps,
         workers=args.workers,
