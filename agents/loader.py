@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from agents.training.config import ALGOS as POLICY_ALGOS  # the algorithms of ALGO:PATH
 from pour_gym.env import OBS_SPEC
 
 SHIPPED_PPO = Path(__file__).resolve().parent / "ppo" / "Pour-v0.zip"
@@ -35,8 +36,6 @@ SHIPPED = {
     "ppo": SHIPPED_PPO,
     "ppo-particles": Path(__file__).resolve().parent / "ppo_particles" / "Pour-v0.zip",
 }
-#: The algorithms whose policies load by ``ALGO:PATH`` (:data:`agents.training.config.ALGOS`).
-POLICY_ALGOS = ("ppo", "sac", "td3", "tqc", "recurrent_ppo")
 AGENTS = (
     "p-controller",
     "p-controller-rate",
@@ -253,6 +252,11 @@ def _residual(agent: SB3Agent, model_path: Path):
     )
 
 
+def _is_policy(name: str, opts: str) -> bool:
+    """A spec's name and options name a policy: a shipped one (no options) or ``ALGO:PATH``."""
+    return (name in SHIPPED and not opts) or (name in POLICY_ALGOS and bool(opts))
+
+
 def load_agent(spec: str):
     """An agent from its spec (see the module docstring).
 
@@ -265,10 +269,8 @@ def load_agent(spec: str):
     name, _, opts = spec.partition(":")
     if name in CONTROLLERS:
         return controller(spec)
-    if name in SHIPPED and not opts:
-        return load_sb3(SHIPPED[name])
-    if name in POLICY_ALGOS and opts:
-        return load_sb3(opts, algo=name)
+    if _is_policy(name, opts):
+        return load_sb3(opts or SHIPPED[name], algo=name if opts else "ppo")
     raise ValueError(f"unknown agent {spec!r}; valid: {', '.join(AGENTS)}")
 
 
@@ -286,7 +288,7 @@ def agent_files(spec: str) -> list[Path]:
     name, _, opts = spec.partition(":")
     if name in CONTROLLERS:
         return [TUNED_FILE] if TUNED_FILE.exists() else []
-    if not ((name in SHIPPED and not opts) or (name in POLICY_ALGOS and opts)):
+    if not _is_policy(name, opts):
         raise ValueError(f"unknown agent {spec!r}; valid: {', '.join(AGENTS)}")
     model, stats = _find_model(Path(opts) if opts else SHIPPED[name])
     files = [model, *([stats] if stats is not None else []), *filter(None, [_residual_file(model)])]

@@ -329,6 +329,15 @@ def test_pretraining_clones_the_teacher(tmp_path):
     assert np.allclose(norm.obs_rms.mean, data["obs"].mean(axis=0), atol=1e-4)
 
 
+def _train_cli(*argv: str) -> subprocess.CompletedProcess:
+    """``pour-gym train ARGV`` in a fresh process, its output captured."""
+    return subprocess.run(
+        [sys.executable, "-m", "pour_gym.commands.cli", "train", *argv],
+        capture_output=True,
+        text=True,
+    )
+
+
 def test_train_bad_input(tmp_path):
     with pytest.raises(ValueError, match="unknown algo 'dqn'; valid: ppo"):
         train(CONFIG, tmp_path / "a", algo="dqn")
@@ -345,62 +354,17 @@ def test_train_bad_input(tmp_path):
         train(CONFIG, tmp_path / "d")
     with pytest.raises(FileNotFoundError, match="no checkpoint"):
         train(CONFIG, tmp_path / "e", resume=True)
-    r = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "pour_gym.commands.cli",
-            "train",
-            "--algo",
-            "dqn",
-            "--out",
-            str(tmp_path / "f"),
-        ],
-        capture_output=True,
-        text=True,
-    )
+    r = _train_cli("--algo", "dqn", "--out", str(tmp_path / "f"))
     assert r.returncode == 2 and "unknown algo 'dqn'" in r.stderr and "Traceback" not in r.stderr
     # Another algorithm's config: its hyperparameters named, the algorithm's own config shown.
-    r = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "pour_gym.commands.cli",
-            "train",
-            "--algo",
-            "sac",
-            "--config",
-            str(CONFIG),
-            "--out",
-            str(tmp_path / "f"),
-        ],
-        capture_output=True,
-        text=True,
-    )
+    r = _train_cli("--algo", "sac", "--config", str(CONFIG), "--out", str(tmp_path / "f"))
     assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
     assert "SAC takes no n_epochs" in r.stderr and "configs/benchmark/sac.yml" in r.stderr
     assert not (tmp_path / "f").exists()
-    r = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "pour_gym.commands.cli",
-            "train",
-            "--pretrain",
-            "teacher",
-            "--out",
-            str(tmp_path / "g"),
-        ],
-        capture_output=True,
-        text=True,
-    )
+    r = _train_cli("--pretrain", "teacher", "--out", str(tmp_path / "g"))
     assert r.returncode == 2 and "unknown agent 'teacher'" in r.stderr
     assert not (tmp_path / "g").exists()
-    r = subprocess.run(
-        [sys.executable, "-m", "pour_gym.commands.cli", "train", "--eval-tasks", "0"],
-        capture_output=True,
-        text=True,
-    )
+    r = _train_cli("--eval-tasks", "0")
     assert r.returncode == 2 and "--eval-tasks must be in [1, 1000], got 0" in r.stderr
     with pytest.raises(ValueError, match="--pretrain-episodes must be >= 1"):
         train(CONFIG, tmp_path / "h", pretrain="p-controller", pretrain_episodes=0)

@@ -25,8 +25,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-#: The algorithms, in the table's order (:data:`agents.training.config.ALGOS`).
-ALGOS = ("ppo", "sac", "td3", "tqc", "recurrent_ppo")
+from agents.training.config import ALGOS  # in the table's order
+
 #: The controllers scored on the same held-out tasks: the paper's and the best shipped one.
 REFERENCES = ("p-controller", "p-controller-lead")
 #: The settings a resume must match.
