@@ -8,8 +8,12 @@ Specs:
   (:class:`~agents.p_controller.RateController`);
 * ``p-controller-lead[:key=value,...]``: our anticipating rate cascade
   (:class:`~agents.p_controller.LeadController`);
-* ``ppo``: the shipped PPO policy (``agents/ppo/Pour-v0.zip`` with its normalisation statistics);
-* ``ppo-particles``: the shipped policy fine-tuned on the particle liquid
+* ``ppo``: the shipped end-to-end policy (``agents/ppo/Pour-v0.zip`` with its normalisation
+  statistics): a PPO ``MlpPolicy`` on the last 2 s of observations, acting on the wrist, no
+  controller inside (:mod:`agents.distill`);
+* ``ppo-residual``: the shipped residual policy (``agents/ppo_residual/``): its one action is an
+  offset of the rate cascade's target;
+* ``ppo-particles``: the residual policy fine-tuned on the particle liquid
   (``agents/ppo_particles/Pour-v0.zip``, ``configs/ppo_particles.yml``);
 * ``ppo:PATH``: any stable-baselines3 PPO zip, or an rl-zoo3 log folder (its ``Pour-v0.zip`` or
   ``best_model.zip`` and ``Pour-v0/vecnormalize.pkl``);
@@ -27,13 +31,19 @@ from pathlib import Path
 
 import numpy as np
 
+from agents.memory import HistoryAgent, frames_of
 from agents.training.config import ALGOS as POLICY_ALGOS  # the algorithms of ALGO:PATH
 from pour_gym.env import OBS_SPEC
 
-SHIPPED_PPO = Path(__file__).resolve().parent / "ppo" / "Pour-v0.zip"
+_HERE = Path(__file__).resolve().parent
+#: The shipped end-to-end policy (:mod:`agents.distill`).
+SHIPPED_PPO = _HERE / "ppo" / "Pour-v0.zip"
+#: The shipped residual policy (its one action: an offset of the rate cascade's target).
+SHIPPED_RESIDUAL = _HERE / "ppo_residual" / "Pour-v0.zip"
 #: The shipped policies by name.
 SHIPPED = {
     "ppo": SHIPPED_PPO,
+    "ppo-residual": SHIPPED_RESIDUAL,
     "ppo-particles": Path(__file__).resolve().parent / "ppo_particles" / "Pour-v0.zip",
 }
 AGENTS = (
@@ -188,10 +198,13 @@ def load_sb3(path: str | Path, whole: bool = False, algo: str = "ppo") -> SB3Age
     shape = (n_in,) if n_in is not None else getattr(model.observation_space, "shape", None)
     if shape == (n_obs + 1,):
         return _residual(agent, model_path)
+    frames = frames_of(shape[0]) if shape is not None and len(shape) == 1 else None
+    if frames is not None:
+        return HistoryAgent(agent, frames)
     if shape is not None and shape != (n_obs,):
         raise ValueError(
-            f"{model_path}: observations of shape {shape}; Pour-v0 policies take ({n_obs},) "
-            f"or, residual on a baseline, ({n_obs + 1},)"
+            f"{model_path}: observations of shape {shape}; Pour-v0 policies take ({n_obs},), "
+            f"the last k of them (k x {n_obs},) or, residual on a baseline, ({n_obs + 1},)"
         )
     return agent
 
@@ -291,9 +304,12 @@ def agent_files(spec: str) -> list[Path]:
     if not _is_policy(name, opts):
         raise ValueError(f"unknown agent {spec!r}; valid: {', '.join(AGENTS)}")
     model, stats = _find_model(Path(opts) if opts else SHIPPED[name])
-    files = [model, *([stats] if stats is not None else []), *filter(None, [_residual_file(model)])]
+    residual = _residual_file(model)
+    files = [model, *([stats] if stats is not None else [])]
+    if residual is None:
+        return files
     # A residual policy's base is a controller: its tuned gains belong to the agent too.
-    return [*files, *agent_files("p-controller")]
+    return [*files, residual, *agent_files("p-controller")]
 
 
 def agent_sha1(spec: str) -> str:

@@ -124,7 +124,14 @@ def collect(
     }
 
 
-def clone(model, data: dict, vecnorm=None, epochs: int = EPOCHS, log_std: float = LOG_STD) -> dict:
+def clone(
+    model,
+    data: dict,
+    vecnorm=None,
+    epochs: int = EPOCHS,
+    log_std: float = LOG_STD,
+    anneal: bool = False,
+) -> dict:
     """Fit ``model``'s policy to the demonstrations (in place).
 
     Args:
@@ -134,6 +141,8 @@ def clone(model, data: dict, vecnorm=None, epochs: int = EPOCHS, log_std: float 
             statistics are set from the demonstrations before fitting.
         epochs: Passes over the data.
         log_std: The action noise's log standard deviation afterwards.
+        anneal: Lower the learning rate to 0 over the epochs (cosine): the fit ends at a
+            minimum of the loss, not wherever the last minibatches left it.
 
     Returns:
         ``action_mse`` and ``value_mse`` of the last epoch.
@@ -152,6 +161,7 @@ def clone(model, data: dict, vecnorm=None, epochs: int = EPOCHS, log_std: float 
     ret = th.as_tensor(data["returns"], dtype=th.float32).reshape(-1, 1)
     params = [p for name, p in policy.named_parameters() if name != "log_std"]
     opt = th.optim.Adam(params, lr=LEARNING_RATE)
+    sched = th.optim.lr_scheduler.CosineAnnealingLR(opt, epochs) if anneal else None
     gen = th.Generator().manual_seed(0)
     policy.set_training_mode(True)
     for _ in range(epochs):
@@ -170,6 +180,8 @@ def clone(model, data: dict, vecnorm=None, epochs: int = EPOCHS, log_std: float 
             opt.step()
             a_loss += la.item() * len(idx)
             v_loss += lv.item() * len(idx)
+        if sched is not None:
+            sched.step()
     policy.set_training_mode(False)
     with th.no_grad():
         policy.log_std.fill_(log_std)

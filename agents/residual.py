@@ -13,10 +13,10 @@ The base matters for a correction of the wrist: the paper's controller searches 
 whenever the filtered rate falls below 1 mm/s, so no correction can stall its pour; on the rate
 cascade, which creeps onto the target, exploration held at -0.015 rad/s stalls pours short of
 it until the time limit, and PPO learned to pour faster and less precisely (docs/fidelity.md,
-Limitations). The shipped policy therefore has no correction (``scale`` 0): it is the offset
-alone, on the rate cascade with the paper's slow search
+Limitations). The residual policy (``--agent ppo-residual``) therefore has no correction
+(``scale`` 0): it is the offset alone, on the rate cascade with the paper's slow search
 (``p-controller-rate:kh=0.3,kv=0.02,search_speed=0.08``,
-``agents/ppo/Pour-v0.residual.json``).
+``agents/ppo_residual/Pour-v0.residual.json``).
 
 With ``target_offset_mm`` > 0 the policy has an offset action (after the correction, or alone
 with ``scale`` 0): it moves the baseline's target

@@ -17,7 +17,7 @@
 # bottle's volume, which liquid, bottle and cup) after the policy's 10 entries, and
 # AsymmetricPolicy zeroes those entries before its actor's layers, so only the critic sees
 # them. The policy that ships is the actor alone on the 10 entries
-# (`python -m agents.export RUN/best_model.zip agents/ppo/Pour-v0`).
+# (`python -m agents.export RUN/best_model.zip agents/ppo_residual/Pour-v0`).
 # use_sde: gSDE, a perturbation of the action held for sde_sample_freq steps (~one pour).
 # gamma 1 and gae_lambda 0.99: the outcome (the final error) is at the pour's end, 150-350 steps
 # after the choices that make it. lr 5e-5, one worker with rollouts of 8192 steps.

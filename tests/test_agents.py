@@ -173,42 +173,77 @@ SHIPPED_TASKS = [
     PourSpec("t", "oil/text", "olive_oil", "small_opening", "text", 450.0, 60.0, 0.0, 25),
     PourSpec("t", "water/wide", "water", "wide_opening", "blue", 500.0, 35.0, 0.0, 26),
 ]
-#: The shipped policy's mean abs error on the paper's 290-pour grid (flow liquid), mm, as the
-#: README's and docs/results.md's tables report it (``docs/results/flow_ppo/pours.csv``).
+#: The residual policy's mean abs error on the paper's 290-pour grid (flow liquid), mm, as the
+#: README's and docs/results.md's tables report it (``docs/results/flow_ppo-residual/pours.csv``).
 SHIPPED_GRID_MM = 2.01
 
 
 @pytest.mark.skipif(
-    not __import__("agents.loader").loader.SHIPPED_PPO.exists(),
-    reason="no shipped policy in agents/ppo/",
+    not __import__("agents.loader").loader.SHIPPED_RESIDUAL.exists(),
+    reason="no residual policy in agents/ppo_residual/",
 )
-def test_shipped_policy_loads_and_pours_to_target():
+def test_residual_policy_loads_and_pours_to_target():
     """On six fixed pours (every liquid, both bottles, three cups) the shipped policy is within
     2x of its reported accuracy and better than its base controller alone on the same pours
     (2.69 mm against 2.75 when measured): weights that do not correct the base fail."""
     from stable_baselines3 import PPO
 
-    from agents.loader import SHIPPED_PPO
+    from agents.loader import SHIPPED_RESIDUAL
 
-    model = PPO.load(SHIPPED_PPO, device="cpu")  # a plain SB3 zip
+    model = PPO.load(SHIPPED_RESIDUAL, device="cpu")  # a plain SB3 zip
     # A residual policy: the env's 9 observations and its base's action in; the offset of the
     # base's target out (scale 0: the wrist command is the base's).
     assert model.observation_space.shape == (10,) and model.action_space.shape == (1,)
     # The zip names its checkpoint as the run's record of it does.
     best = (REPO / "docs" / "results" / "ppo_offset_rate" / "best_model.txt").read_text()
     assert best.startswith(f"checkpoint {model.num_timesteps}:"), (model.num_timesteps, best)
-    agent = load_agent("ppo")
+    agent = load_agent("ppo-residual")
     assert agent.base_spec == "p-controller-rate:kh=0.3,kv=0.02,search_speed=0.08"
     assert agent.scale == 0.0 and agent.target_offset_mm == 3.0
     assert agent.predict(np.zeros(9, np.float32))[0].shape == (1,)  # the env's action
     errors, base_errors = [], []
     for spec in SHIPPED_TASKS:
-        row = run_pour(spec, "ppo", "flow")
+        row = run_pour(spec, "ppo-residual", "flow")
         assert row["terminated"] and row["spill_ml"] == 0.0, row
         errors.append(row["abs_error_mm"])
         base_errors.append(run_pour(spec, agent.base_spec, "flow")["abs_error_mm"])
     assert np.mean(errors) <= 2.0 * SHIPPED_GRID_MM, errors
     assert np.mean(errors) < np.mean(base_errors), (errors, base_errors)
+
+
+#: The end-to-end policy's mean abs error on the paper's 290-pour grid (flow liquid), mm, as the
+#: README's and docs/results.md's tables report it (``docs/results/flow_ppo/pours.csv``).
+E2E_GRID_MM = 1.57
+
+
+@pytest.mark.skipif(
+    not __import__("agents.loader").loader.SHIPPED_PPO.exists(),
+    reason="no end-to-end policy in agents/ppo/",
+)
+def test_shipped_policy_is_end_to_end_and_pours_to_target():
+    """``--agent ppo`` is a plain PPO policy on the last observations acting on the wrist, no
+    controller in it; on six fixed held-out tasks (the first of ``EVAL_TASKS``: every liquid,
+    both bottles, all cups) its mean abs error is within 2x of the grid's it is reported with."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.policies import ActorCriticPolicy
+
+    from agents.loader import SB3Agent
+    from agents.memory import HistoryAgent
+    from agents.training.tasks import EVAL_TASKS
+
+    agent = load_agent("ppo")
+    assert isinstance(agent, HistoryAgent) and type(agent.agent) is SB3Agent
+    model = agent.agent.model
+    assert type(model) is PPO and type(model.policy) is ActorCriticPolicy
+    assert model.observation_space.shape == (agent.frames * 9,)
+    assert model.action_space.shape == (1,)  # the wrist velocity itself
+    errors = []
+    for liquid, bottle, cup, vol, tgt, pre, seed in EVAL_TASKS[:6]:
+        spec = PourSpec("t", liquid, liquid, bottle, cup, vol, tgt, pre, seed)
+        row = run_pour(spec, "ppo", "flow")
+        assert row["terminated"] and row["spill_ml"] == 0.0, row
+        errors.append(row["abs_error_mm"])
+    assert np.mean(errors) <= 2.0 * E2E_GRID_MM, errors
 
 
 @pytest.mark.skipif(
@@ -222,7 +257,7 @@ def test_particle_policy_is_the_shipped_one_fine_tuned():
 
     from agents.loader import SHIPPED
 
-    ppo, fine = load_agent("ppo"), load_agent("ppo-particles")
+    ppo, fine = load_agent("ppo-residual"), load_agent("ppo-particles")
     assert (fine.base_spec, fine.scale, fine.target_offset_mm) == (
         ppo.base_spec, ppo.scale, ppo.target_offset_mm
     )  # fmt: skip
@@ -236,7 +271,7 @@ def test_particle_policy_is_the_shipped_one_fine_tuned():
 
 
 def test_numpy_actor_is_the_models_deterministic_action():
-    agent = load_agent("ppo").policy  # the residual policy itself
+    agent = load_agent("ppo-residual").policy  # the residual policy itself
     assert agent._actor is not None
     n_obs = agent.model.observation_space.shape[0]
     obs = np.random.default_rng(0).normal(0.0, 20.0, (200, n_obs)).astype(np.float32)

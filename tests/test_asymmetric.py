@@ -129,7 +129,7 @@ def test_asymmetric_run_starts_from_a_plain_policy(tmp_path):
     """``--init`` from the shipped (plain) policy: the actor keeps the shipped weights and sees
     only the first 10 entries (the rest masked to 0), so the run's first row is the shipped
     policy's score; the critic takes the privileged entries too."""
-    from agents.loader import SHIPPED_PPO, load_agent
+    from agents.loader import SHIPPED_RESIDUAL, load_agent
 
     cfg = yaml.safe_load(_asym_config(tmp_path).read_text())
     cfg["Pour-v0"]["policy_kwargs"] = (
@@ -137,13 +137,13 @@ def test_asymmetric_run_starts_from_a_plain_policy(tmp_path):
     )
     path = tmp_path / "asym128.yml"
     path.write_text(yaml.safe_dump(cfg))
-    shipped = load_agent("ppo").policy
-    residual = json.loads(Path(SHIPPED_PPO).with_suffix(".residual.json").read_text())
+    shipped = load_agent("ppo-residual").policy
+    residual = json.loads(Path(SHIPPED_RESIDUAL).with_suffix(".residual.json").read_text())
     ref = evaluate_policy_on_tasks(
         shipped.model, shipped.vecnormalize, "flow", tasks=ONE_TASK, residual=residual
     )
     out = tmp_path / "ft"
-    model = train(path, out, timesteps=256, workers=1, eval_tasks=ONE_TASK, init=SHIPPED_PPO)
+    model = train(path, out, timesteps=256, workers=1, eval_tasks=ONE_TASK, init=SHIPPED_RESIDUAL)
     first = (out / "progress.csv").read_text().splitlines()[1].split(",")
     # Equal up to rounding, not to the bit: the masked actor's first layer sums 10 + n terms
     # (the zeroed ones add nothing), the plain one 10, and on some CPUs (AVX2: 8 lanes) the

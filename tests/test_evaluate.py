@@ -307,11 +307,11 @@ def test_resume_refuses_another_policy_under_the_same_agent_spec(tmp_path):
     import torch
     from stable_baselines3 import PPO
 
-    from agents.loader import SHIPPED_PPO, agent_files, agent_sha1
+    from agents.loader import SHIPPED_RESIDUAL, agent_files, agent_sha1
     from pour_gym.commands.evaluate.runner import run_info
 
     pol = tmp_path / "pol"
-    shutil.copytree(SHIPPED_PPO.parent, pol)
+    shutil.copytree(SHIPPED_RESIDUAL.parent, pol)
     spec = f"ppo:{pol}"
     assert [f.name for f in agent_files(spec)][:3] == [
         "Pour-v0.zip",
@@ -319,10 +319,12 @@ def test_resume_refuses_another_policy_under_the_same_agent_spec(tmp_path):
         "Pour-v0.residual.json",
     ]
     before = agent_sha1(spec)
-    assert before == agent_sha1("ppo")  # the same files: the same agent
+    assert before == agent_sha1("ppo-residual")  # the same files: the same agent
     out = tmp_path / "run"
     out.mkdir()
-    header = (REPO / "docs" / "results" / "flow_ppo" / "pours.csv").read_text().splitlines()[0]
+    header = (
+        (REPO / "docs" / "results" / "flow_ppo-residual" / "pours.csv").read_text().splitlines()[0]
+    )
     (out / "pours.partial.csv").write_text(header + "\n")
     info = run_info(spec, "flow", load_grid(), before)
     (out / "pours.partial.csv.json").write_text(json.dumps(info))

@@ -136,7 +136,7 @@ def test_train_tensorboard_writes_event_files(tmp_path):
 def test_train_init_starts_from_a_policy(tmp_path):
     """``--init`` starts a new run from a policy's weights and statistics: its row 0 is that
     policy's held-out score, and the run moves on from there."""
-    from agents.loader import SHIPPED_PPO, load_agent
+    from agents.loader import SHIPPED_RESIDUAL, load_agent
     from agents.training import evaluate_policy_on_tasks
 
     # The shipped policy's own config (its base, scale and offset), with a plain critic.
@@ -147,14 +147,16 @@ def test_train_init_starts_from_a_policy(tmp_path):
     entry["env_wrapper"][0]["agents.residual.ResidualAction"].pop("privileged")
     cfg = tmp_path / "shipped_plain.yml"
     cfg.write_text(yaml.safe_dump(plain))
-    shipped = load_agent("ppo")
-    residual = json.loads(Path(SHIPPED_PPO).with_suffix(".residual.json").read_text())
+    shipped = load_agent("ppo-residual")
+    residual = json.loads(Path(SHIPPED_RESIDUAL).with_suffix(".residual.json").read_text())
     pol = shipped.policy
     ref = evaluate_policy_on_tasks(
         pol.model, pol.vecnormalize, "flow", tasks=ONE_TASK, residual=residual
     )
     out = tmp_path / "ft"
-    model = train(cfg, out, timesteps=256, workers=1, seed=3, eval_tasks=ONE_TASK, init=SHIPPED_PPO)
+    model = train(
+        cfg, out, timesteps=256, workers=1, seed=3, eval_tasks=ONE_TASK, init=SHIPPED_RESIDUAL
+    )
     first = (out / "progress.csv").read_text().splitlines()[1].split(",")
     assert first[0] == "0"
     assert float(first[2]) == pytest.approx(ref["eval_mean_abs_error_mm"], abs=1e-9)
@@ -162,7 +164,7 @@ def test_train_init_starts_from_a_policy(tmp_path):
     start = pol.model.policy.state_dict()
     assert any(not np.array_equal(moved[k].numpy(), start[k].numpy()) for k in start)
     with pytest.raises(ValueError, match="not with --pretrain"):
-        train(cfg, tmp_path / "x", timesteps=256, init=SHIPPED_PPO, pretrain="p-controller")
+        train(cfg, tmp_path / "x", timesteps=256, init=SHIPPED_RESIDUAL, pretrain="p-controller")
     with pytest.raises(FileNotFoundError):
         train(cfg, tmp_path / "y", timesteps=256, init=tmp_path / "missing.zip")
 

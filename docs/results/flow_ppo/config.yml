@@ -82,10 +82,11 @@ args:
   agent: ppo
   experiment: all
   pours: null
-  workers: 2
-  out: runs/h_flow_ppo
+  workers: 1
+  out: runs/flow_ppo
   liquid_model: flow
   resume: false
   backend: local
-agent_sha1: 6f510e677c075ffdfdab0d584a1710dc635024b8
-wall_s: 104.9
+  randomize: null
+agent_sha1: d7975e5f1ee18ca0ebc67131645bed5942996ab3
+wall_s: 200.7

@@ -82,13 +82,13 @@ args:
   agent: ppo
   experiment: all
   pours: null
-  workers: 2
+  workers: 1
   out: runs/flow_ppo_heldout
   liquid_model: flow
   resume: false
   backend: local
   randomize: heldout
-agent_sha1: 6f510e677c075ffdfdab0d584a1710dc635024b8
+agent_sha1: d7975e5f1ee18ca0ebc67131645bed5942996ab3
 randomize:
   discharge_scale:
   - 0.85
@@ -144,4 +144,4 @@ randomize:
   cup_flare_scale:
   - 0.25
   - 1.75
-wall_s: 104.5
+wall_s: 209.7

@@ -83,10 +83,10 @@ args:
   experiment: all
   pours: 1
   workers: 1
-  out: runs/particles_all1_ppo
+  out: runs/particles_all1_ppo_e2e
   liquid_model: particles
   resume: false
   backend: local
   randomize: null
-agent_sha1: 6f510e677c075ffdfdab0d584a1710dc635024b8
-wall_s: 1523.4
+agent_sha1: d7975e5f1ee18ca0ebc67131645bed5942996ab3
+wall_s: 1141.6

@@ -18,6 +18,7 @@ COMMANDS = (
     "report",
     "train",
     "benchmark",
+    "distill",
     "record",
     "tune",
 )

@@ -11,7 +11,7 @@ def add_parser(sub) -> None:
         help="train a policy (PPO, SAC, TD3, TQC, RecurrentPPO) on Pour-v0",
         description="An algorithm of stable-baselines3 (ppo, sac, td3) or sb3-contrib (tqc, "
         "recurrent_ppo) on Pour-v0 with an rl-zoo3 config (configs/benchmark/ALGO.yml: each on "
-        "the wrist from scratch; configs/ppo.yml: the shipped policy); with the config's "
+        "the wrist from scratch; configs/ppo.yml: the residual policy); with the config's "
         "env_wrapper a "
         "residual policy on a controller (optionally with a target offset and, with "
         "privileged: true and policy: agents.asymmetric.AsymmetricPolicy, a critic that sees "
@@ -58,7 +58,7 @@ def add_parser(sub) -> None:
         "--init",
         metavar="PATH",
         default=None,
-        help="start from this SB3 PPO zip or run folder (e.g. agents/ppo/Pour-v0.zip)",
+        help="start from this SB3 PPO zip or run folder (e.g. agents/ppo_residual/Pour-v0.zip)",
     )
     tr.add_argument(
         "--eval-tasks",

@@ -1,0 +1,147 @@
+grid:
+  seed: 2024
+  pours_per_condition: 10
+  defaults:
+    bottle: small_opening
+    cup: blue
+    initial_volume_ml:
+    - 200
+    - 250
+    - 300
+    - 350
+    - 400
+    - 450
+    - 500
+    target_height_mm:
+    - 20
+    - 30
+    - 40
+    - 50
+    - 60
+    - 70
+    initial_cup_height_mm: 0
+  experiments:
+    liquids:
+      vary: liquid
+      conditions:
+      - water
+      - carbonated_water
+      - olive_oil
+      - milk
+      - orange_juice
+    initial_volume:
+      liquids:
+      - water
+      - milk
+      vary: initial_volume_ml
+      conditions:
+      - 350
+      - 400
+      - 450
+      - 500
+      fixed:
+        target_height_mm: 40
+    target_height:
+      liquids:
+      - water
+      - milk
+      vary: target_height_mm
+      conditions:
+      - 30
+      - 40
+      - 50
+      - 60
+      fixed:
+        initial_volume_ml: 400
+    bottle_opening:
+      liquids:
+      - water
+      - milk
+      vary: bottle
+      conditions:
+      - wide_opening
+    cups:
+      liquids:
+      - water
+      - milk
+      vary: cup
+      conditions:
+      - text
+      - patterned
+    prefilled:
+      liquids:
+      - water
+      - milk
+      vary: initial_cup_height_mm
+      conditions:
+      - uniform:
+        - 10
+        - 30
+      label: 10-30 mm
+args:
+  agent: ppo-residual
+  experiment: all
+  pours: null
+  workers: 2
+  out: runs/flow_ppo_heldout
+  liquid_model: flow
+  resume: false
+  backend: local
+  randomize: heldout
+agent_sha1: 6f510e677c075ffdfdab0d584a1710dc635024b8
+randomize:
+  discharge_scale:
+  - 0.85
+  - 1.15
+  viscosity_scale:
+  - 0.7
+  - 1.45
+  bottle_volume_scale:
+  - 0.95
+  - 1.05
+  sensing_latency_s:
+  - 0.3
+  - 0.9
+  actuation_latency_s:
+  - 0.0
+  - 0.3
+  latency_jitter:
+  - 0.0
+  - 0.3
+  max_accel:
+  - 2.0
+  - 10.0
+  camera_pitch_deg:
+  - -3.0
+  - 3.0
+  camera_yaw_deg:
+  - -3.0
+  - 3.0
+  camera_x_mm:
+  - -8.0
+  - 8.0
+  camera_y_mm:
+  - -8.0
+  - 8.0
+  camera_z_mm:
+  - -8.0
+  - 8.0
+  depth_bias_mm:
+  - -5.0
+  - 5.0
+  depth_scale:
+  - 0.985
+  - 1.015
+  noise_scale:
+  - 0.7
+  - 2.0
+  frame_dropout:
+  - 0.0
+  - 0.15
+  cup_depth_scale:
+  - 0.85
+  - 1.15
+  cup_flare_scale:
+  - 0.25
+  - 1.75
+wall_s: 104.5

@@ -1,0 +1,147 @@
+grid:
+  seed: 2024
+  pours_per_condition: 10
+  defaults:
+    bottle: small_opening
+    cup: blue
+    initial_volume_ml:
+    - 200
+    - 250
+    - 300
+    - 350
+    - 400
+    - 450
+    - 500
+    target_height_mm:
+    - 20
+    - 30
+    - 40
+    - 50
+    - 60
+    - 70
+    initial_cup_height_mm: 0
+  experiments:
+    liquids:
+      vary: liquid
+      conditions:
+      - water
+      - carbonated_water
+      - olive_oil
+      - milk
+      - orange_juice
+    initial_volume:
+      liquids:
+      - water
+      - milk
+      vary: initial_volume_ml
+      conditions:
+      - 350
+      - 400
+      - 450
+      - 500
+      fixed:
+        target_height_mm: 40
+    target_height:
+      liquids:
+      - water
+      - milk
+      vary: target_height_mm
+      conditions:
+      - 30
+      - 40
+      - 50
+      - 60
+      fixed:
+        initial_volume_ml: 400
+    bottle_opening:
+      liquids:
+      - water
+      - milk
+      vary: bottle
+      conditions:
+      - wide_opening
+    cups:
+      liquids:
+      - water
+      - milk
+      vary: cup
+      conditions:
+      - text
+      - patterned
+    prefilled:
+      liquids:
+      - water
+      - milk
+      vary: initial_cup_height_mm
+      conditions:
+      - uniform:
+        - 10
+        - 30
+      label: 10-30 mm
+args:
+  agent: ppo-residual
+  experiment: all
+  pours: null
+  workers: 2
+  out: runs/flow_ppo_randomized
+  liquid_model: flow
+  resume: false
+  backend: local
+  randomize: default
+agent_sha1: 6f510e677c075ffdfdab0d584a1710dc635024b8
+randomize:
+  discharge_scale:
+  - 0.9
+  - 1.1
+  viscosity_scale:
+  - 0.8
+  - 1.25
+  bottle_volume_scale:
+  - 0.97
+  - 1.03
+  sensing_latency_s:
+  - 0.4
+  - 0.8
+  actuation_latency_s:
+  - 0.0
+  - 0.2
+  latency_jitter:
+  - 0.0
+  - 0.2
+  max_accel:
+  - 3.0
+  - 8.0
+  camera_pitch_deg:
+  - -2.0
+  - 2.0
+  camera_yaw_deg:
+  - -2.0
+  - 2.0
+  camera_x_mm:
+  - -5.0
+  - 5.0
+  camera_y_mm:
+  - -5.0
+  - 5.0
+  camera_z_mm:
+  - -5.0
+  - 5.0
+  depth_bias_mm:
+  - -3.0
+  - 3.0
+  depth_scale:
+  - 0.99
+  - 1.01
+  noise_scale:
+  - 0.8
+  - 1.5
+  frame_dropout:
+  - 0.0
+  - 0.1
+  cup_depth_scale:
+  - 0.9
+  - 1.1
+  cup_flare_scale:
+  - 0.5
+  - 1.5
+wall_s: 110.8

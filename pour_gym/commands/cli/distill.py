@@ -1,0 +1,106 @@
+"""``pour-gym distill``: the end-to-end policy, distilled from the privileged teacher (DAgger)."""
+
+from __future__ import annotations
+
+import argparse
+
+from agents.distill import DistillConfig
+
+_D = DistillConfig()
+
+
+def add_parser(sub) -> None:
+    d = sub.add_parser(
+        "distill",
+        help="train an end-to-end policy with memory from the privileged teacher (DAgger)",
+        description="Distil agents.teacher.PrivilegedTeacher (a rate cascade on the "
+        "simulation's true state) into a PPO MlpPolicy on the last FRAMES observations, "
+        "acting on the wrist with no controller inside (agents/distill.py): the teacher's "
+        "episodes, then DAgger rounds in which the student acts and the teacher labels. "
+        "Writes OUT/best_model.zip (the round chosen on the held-out tasks), progress.csv, "
+        "learning_curve.png, config.yml, command.txt; --resume continues an interrupted run.",
+    )
+    d.add_argument("--frames", type=int, default=_D.frames, help=f"default {_D.frames}")
+    d.add_argument("--rounds", type=int, default=_D.rounds, help=f"default {_D.rounds}")
+    d.add_argument(
+        "--episodes",
+        type=int,
+        default=_D.episodes,
+        help=f"teacher episodes (default {_D.episodes})",
+    )
+    d.add_argument(
+        "--dagger-episodes",
+        type=int,
+        default=_D.dagger_episodes,
+        help=f"student episodes per round (default {_D.dagger_episodes})",
+    )
+    d.add_argument("--epochs", type=int, default=_D.epochs, help=f"default {_D.epochs}")
+    d.add_argument(
+        "--eval-tasks", type=int, default=_D.eval_tasks, metavar="N", help="held-out tasks"
+    )
+    d.add_argument(
+        "--no-anneal",
+        dest="anneal",
+        action="store_false",
+        help="keep each fit's learning rate constant (default: cosine to 0)",
+    )
+    d.add_argument("--seed", type=int, default=_D.seed)
+    d.add_argument(
+        "--liquid-model",
+        default=_D.liquid_model,
+        choices=["flow", "particles"],
+        help="default flow",
+    )
+    d.add_argument(
+        "--teacher",
+        default="",
+        metavar="KEY=VALUE,...",
+        help="agents.teacher.PrivilegedTeacher settings other than its defaults",
+    )
+    d.add_argument(
+        "--randomize",
+        action="store_true",
+        help="train and score under randomised physics (Pour-v0's randomize=True)",
+    )
+    d.add_argument("--out", default="runs/distill", help="output folder")
+    d.add_argument("--resume", action="store_true", help="continue an interrupted run")
+    d.set_defaults(func=run)
+
+
+def _settings(text: str) -> dict:
+    """``key=value,...`` as a dict of floats."""
+    out = {}
+    for item in filter(None, text.split(",")):
+        key, eq, value = item.partition("=")
+        try:
+            out[key.strip()] = float(value)
+        except ValueError:
+            eq = ""
+        if not eq:
+            raise ValueError(f"--teacher takes key=value pairs of numbers, got {item!r}")
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    from agents.distill import distill
+
+    cfg = DistillConfig(
+        frames=args.frames,
+        rounds=args.rounds,
+        episodes=args.episodes,
+        dagger_episodes=args.dagger_episodes,
+        epochs=args.epochs,
+        anneal=args.anneal,
+        eval_tasks=args.eval_tasks,
+        seed=args.seed,
+        liquid_model=args.liquid_model,
+        env_kwargs={"randomize": True} if args.randomize else {},
+        teacher=_settings(args.teacher),
+    )
+    res = distill(cfg, args.out, resume=args.resume)
+    print(
+        f"best round on {cfg.eval_tasks} held-out tasks: {res['eval_mean_abs_error_mm']:.2f} mm, "
+        f"success {100 * res['eval_success_rate']:.0f} %, pour {res['eval_pour_time_s']:.1f} s "
+        f"-> {args.out}/best_model.zip"
+    )
+    return 0

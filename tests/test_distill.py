@@ -1,0 +1,112 @@
+"""The end-to-end policy's parts: the observation history, the privileged teacher, and
+``pour-gym distill`` (a tiny run writes its folder, resumes, and its policy loads as an agent)."""
+
+import csv
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.wrappers import FlattenObservation, FrameStackObservation
+
+import pour_gym  # noqa: F401
+from agents.distill import DistillConfig, distill
+from agents.loader import load_agent
+from agents.memory import HistoryAgent, ObsHistory, frames_of
+from agents.teacher import PrivilegedTeacher
+from agents.training.tasks import EVAL_TASKS
+from pour_gym.commands.cli import main
+
+
+def test_history_is_gymnasiums_frame_stack_flattened():
+    """Training in gymnasium's wrapper and acting through ObsHistory give the policy the same
+    input, step for step, across an episode's start."""
+    stacked = FlattenObservation(FrameStackObservation(gym.make("Pour-v0", liquid_model="flow"), 4))
+    plain = gym.make("Pour-v0", liquid_model="flow")
+    hist = ObsHistory(4)
+    rng = np.random.default_rng(0)
+    for episode in range(2):
+        a, _ = stacked.reset(seed=episode)
+        b = hist.reset(plain.reset(seed=episode)[0])
+        np.testing.assert_array_equal(a, b)
+        for _ in range(15):
+            act = rng.uniform(-0.2, 1.0, 1).astype(np.float32)
+            a = stacked.step(act)[0]
+            b = hist.push(plain.step(act)[0])
+            np.testing.assert_array_equal(a, b)
+    assert frames_of(36) == 4 and frames_of(9) is None and frames_of(10) is None
+
+
+class _Newest:
+    """An agent whose action is its input's newest observation's first entry."""
+
+    def predict(self, x, deterministic=True):
+        return np.asarray(x)[:, -9:-8], None
+
+
+def test_history_agent_restarts_where_an_episode_starts():
+    agent = HistoryAgent(_Newest(), 3)
+    obs = np.arange(18, dtype=np.float32).reshape(2, 9)
+    act, state = agent.predict(obs)  # two envs, fresh histories
+    assert act.tolist() == [[0.0], [9.0]]
+    act, state = agent.predict(obs + 100, state=state, episode_start=np.array([False, True]))
+    assert act.tolist() == [[100.0], [109.0]]
+    # env 1 restarted: its history is that one observation three times.
+    assert state[1].get().tolist() == np.tile(obs[1] + 100, 3).tolist()
+    assert state[0].get()[:9].tolist() == obs[0].tolist()
+
+
+@pytest.mark.parametrize("task", [EVAL_TASKS[16], EVAL_TASKS[25]], ids=["water25", "prefilled"])
+def test_privileged_teacher_pours_where_the_camera_is_blind(task):
+    """The teacher (true volumes, no camera) pours to the target within 1 mm, quickly, on the
+    held-out pours the camera-fed cascades miss by 9-15 mm (shallow water in the text cup)."""
+    liquid, bottle, cup, vol, tgt, pre, seed = task
+    env = gym.make("Pour-v0", liquid_model="flow")
+    _, info = env.reset(
+        seed=seed,
+        options=dict(
+            liquid=liquid,
+            bottle=bottle,
+            cup=cup,
+            initial_volume_ml=vol,
+            target_height_mm=tgt,
+            initial_cup_height_mm=pre,
+        ),
+    )
+    teacher = PrivilegedTeacher()
+    teacher.reset(env.unwrapped.world.cup, env.unwrapped.world.control_dt)
+    done, steps = False, 0
+    while not done:
+        _, _, term, trunc, info = env.step(np.array([teacher.act(info)], np.float32))
+        done, steps = term or trunc, steps + 1
+    assert term and info["is_success"], info
+    assert abs(info["true_height_mm"] - tgt) < 1.0
+    assert steps < 200  # under 20 s
+
+
+def test_distill_writes_its_run_resumes_and_loads_as_an_agent(tmp_path):
+    cfg = DistillConfig(frames=3, rounds=0, episodes=2, dagger_episodes=1, epochs=2, eval_tasks=1)
+    distill(cfg, tmp_path)
+    with pytest.raises(FileExistsError):
+        distill(cfg, tmp_path)
+    distill(DistillConfig(rounds=1), tmp_path, resume=True)  # the saved settings, one more round
+    with open(tmp_path / "progress.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 2 and int(rows[1]["timesteps"]) > int(rows[0]["timesteps"]) > 0
+    for name in ("best_model.zip", "best_model.vecnormalize.pkl", "learning_curve.png"):
+        assert (tmp_path / name).is_file(), name
+    assert len((tmp_path / "command.txt").read_text().splitlines()) == 2
+    agent = load_agent(f"ppo:{tmp_path / 'best_model.zip'}")
+    assert isinstance(agent, HistoryAgent) and agent.frames == 3
+    action, state = agent.predict(np.zeros(9, np.float32))
+    assert action.shape == (1,) and len(state) == 1
+
+
+def test_distill_bad_settings_are_one_line_errors(tmp_path, capsys):
+    with pytest.raises(SystemExit) as err:
+        main(["distill", "--frames", "0", "--out", str(tmp_path)])
+    assert err.value.code == 2
+    assert "frames must be >= 1" in capsys.readouterr().err
+    with pytest.raises(ValueError, match="valid: kh"):
+        DistillConfig(teacher={"gain": 1.0}).validate()
+    with pytest.raises(FileNotFoundError):
+        distill(DistillConfig(), tmp_path / "none", resume=True)
