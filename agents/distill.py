@@ -208,8 +208,8 @@ def distill(cfg: DistillConfig, out: str | Path, resume: bool = False) -> dict:
     import shutil
 
     import yaml
-    from stable_baselines3 import PPO
 
+    from agents.loader import load_model
     from agents.pretrain import clone
     from agents.training.folder import (
         append_command,
@@ -243,8 +243,9 @@ def distill(cfg: DistillConfig, out: str | Path, resume: bool = False) -> dict:
     if resume:
         state = json.loads(state_file.read_text())
         done_rounds, wall0 = int(state["round"]), float(state["wall_s"])
-        model.set_parameters(str(ck / f"model_{state['timesteps']}.zip"), device="cpu")
-        vecnorm.obs_rms = _load_vecnorm(ck / f"model_{state['timesteps']}.vecnormalize.pkl").obs_rms
+        saved, saved_norm, _ = load_model(ck / f"model_{state['timesteps']}.zip")
+        model.set_parameters(saved.get_parameters(), device="cpu")
+        vecnorm.obs_rms = saved_norm.obs_rms
         with np.load(ck / "data.npz") as z:
             data = {k: z[k] for k in ("obs", "actions", "returns")}
     t0 = time.perf_counter() - wall0
@@ -289,14 +290,5 @@ def distill(cfg: DistillConfig, out: str | Path, resume: bool = False) -> dict:
         "held-out success\n"
     )
     plot_learning_curve(out)
-    best_model = PPO.load(out / "best_model.zip", device="cpu")
-    return evaluate(best_model, _load_vecnorm(out / "best_model.vecnormalize.pkl"), cfg, tasks)
-
-
-def _load_vecnorm(path: Path):
-    import pickle
-
-    with open(path, "rb") as fh:
-        vecnorm = pickle.load(fh)
-    vecnorm.training = False
-    return vecnorm
+    best_model, best_norm, _ = load_model(out / "best_model.zip")
+    return evaluate(best_model, best_norm, cfg, tasks)

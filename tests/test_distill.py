@@ -106,6 +106,10 @@ def test_distill_bad_settings_are_one_line_errors(tmp_path, capsys):
         main(["distill", "--frames", "0", "--out", str(tmp_path)])
     assert err.value.code == 2
     assert "frames must be >= 1" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as err:
+        main(["distill", "--teacher", "kh=fast", "--out", str(tmp_path)])
+    assert err.value.code == 2
+    assert "--teacher takes key=value pairs of numbers" in capsys.readouterr().err
     with pytest.raises(ValueError, match="valid: kh"):
         DistillConfig(teacher={"gain": 1.0}).validate()
     with pytest.raises(FileNotFoundError):

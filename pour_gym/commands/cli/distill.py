@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import argparse
 
-from agents.distill import DistillConfig
-
-_D = DistillConfig()
+#: The options that set a field of ``agents.distill.DistillConfig`` (unset: its default; the
+#: module is imported only when the command runs, so that ``pour-gym --help`` stays light).
+_FIELDS = ("frames", "rounds", "episodes", "dagger_episodes", "epochs", "eval_tasks", "seed")
 
 
 def add_parser(sub) -> None:
@@ -18,39 +18,23 @@ def add_parser(sub) -> None:
         "acting on the wrist with no controller inside (agents/distill.py): the teacher's "
         "episodes, then DAgger rounds in which the student acts and the teacher labels. "
         "Writes OUT/best_model.zip (the round chosen on the held-out tasks), progress.csv, "
-        "learning_curve.png, config.yml, command.txt; --resume continues an interrupted run.",
+        "learning_curve.png, config.yml, command.txt; --resume continues an interrupted run. "
+        "Unset options take agents.distill.DistillConfig's defaults (20 frames, 8 rounds).",
     )
-    d.add_argument("--frames", type=int, default=_D.frames, help=f"default {_D.frames}")
-    d.add_argument("--rounds", type=int, default=_D.rounds, help=f"default {_D.rounds}")
-    d.add_argument(
-        "--episodes",
-        type=int,
-        default=_D.episodes,
-        help=f"teacher episodes (default {_D.episodes})",
-    )
-    d.add_argument(
-        "--dagger-episodes",
-        type=int,
-        default=_D.dagger_episodes,
-        help=f"student episodes per round (default {_D.dagger_episodes})",
-    )
-    d.add_argument("--epochs", type=int, default=_D.epochs, help=f"default {_D.epochs}")
-    d.add_argument(
-        "--eval-tasks", type=int, default=_D.eval_tasks, metavar="N", help="held-out tasks"
-    )
+    d.add_argument("--frames", type=int, help="observations the policy takes")
+    d.add_argument("--rounds", type=int, help="DAgger rounds after the teacher's episodes")
+    d.add_argument("--episodes", type=int, help="teacher episodes")
+    d.add_argument("--dagger-episodes", type=int, help="student episodes per round")
+    d.add_argument("--epochs", type=int, help="passes over the data per fit")
+    d.add_argument("--eval-tasks", type=int, metavar="N", help="held-out tasks")
     d.add_argument(
         "--no-anneal",
         dest="anneal",
         action="store_false",
         help="keep each fit's learning rate constant (default: cosine to 0)",
     )
-    d.add_argument("--seed", type=int, default=_D.seed)
-    d.add_argument(
-        "--liquid-model",
-        default=_D.liquid_model,
-        choices=["flow", "particles"],
-        help="default flow",
-    )
+    d.add_argument("--seed", type=int, help="seed of the episodes and the network")
+    d.add_argument("--liquid-model", default="flow", choices=["flow", "particles"])
     d.add_argument(
         "--teacher",
         default="",
@@ -82,17 +66,12 @@ def _settings(text: str) -> dict:
 
 
 def run(args: argparse.Namespace) -> int:
-    from agents.distill import distill
+    from agents.distill import DistillConfig, distill
 
+    given = {k: getattr(args, k) for k in _FIELDS if getattr(args, k) is not None}
     cfg = DistillConfig(
-        frames=args.frames,
-        rounds=args.rounds,
-        episodes=args.episodes,
-        dagger_episodes=args.dagger_episodes,
-        epochs=args.epochs,
+        **given,
         anneal=args.anneal,
-        eval_tasks=args.eval_tasks,
-        seed=args.seed,
         liquid_model=args.liquid_model,
         env_kwargs={"randomize": True} if args.randomize else {},
         teacher=_settings(args.teacher),
