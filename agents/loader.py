@@ -44,7 +44,7 @@ SHIPPED_RESIDUAL = _HERE / "ppo_residual" / "Pour-v0.zip"
 SHIPPED = {
     "ppo": SHIPPED_PPO,
     "ppo-residual": SHIPPED_RESIDUAL,
-    "ppo-particles": Path(__file__).resolve().parent / "ppo_particles" / "Pour-v0.zip",
+    "ppo-particles": _HERE / "ppo_particles" / "Pour-v0.zip",
 }
 AGENTS = (
     "p-controller",
