@@ -197,12 +197,38 @@ def evaluate(model, vecnorm, cfg: DistillConfig, tasks) -> dict:
     return evaluate_policy_on_tasks(agent, None, cfg.liquid_model, cfg.env_kwargs, tasks)
 
 
+def saved_config(out: str | Path) -> DistillConfig:
+    """The settings of the distillation in ``out`` (its ``config.yml``).
+
+    Raises:
+        FileNotFoundError: if ``out`` holds no started distillation; ValueError: if it holds
+            another command's run.
+    """
+    import yaml
+
+    out = Path(out)
+    if not (out / "checkpoints" / "latest.json").is_file() or not (out / "config.yml").is_file():
+        raise FileNotFoundError(f"--resume: no distillation in {out}")
+    saved = yaml.safe_load((out / "config.yml").read_text()) or {}
+    if "distill" not in saved:
+        raise ValueError(
+            f"--resume: {out} holds another command's run (its config.yml has no distill "
+            "settings), not a distillation"
+        )
+    return DistillConfig(**saved["distill"])
+
+
 def distill(cfg: DistillConfig, out: str | Path, resume: bool = False) -> dict:
     """Run (or, with ``resume``, continue) a distillation into ``out``; returns the best
     round's held-out scores.
 
+    A resumed run keeps the settings it was started with (:func:`saved_config`): ``cfg`` may
+    differ from them in ``rounds`` alone (more rounds continue it; as many or fewer only
+    rescore its best round).
+
     Raises:
-        ValueError: on a bad setting; FileExistsError: if ``out`` holds a run and not
+        ValueError: on a bad setting, or on resume a setting other than ``rounds`` that
+            differs from the run's; FileExistsError: if ``out`` holds a run and not
             ``resume``; FileNotFoundError: if ``resume`` finds no run.
     """
     import shutil
@@ -224,10 +250,15 @@ def distill(cfg: DistillConfig, out: str | Path, resume: bool = False) -> dict:
     ck = out / "checkpoints"
     state_file = ck / "latest.json"
     if resume:
-        if not state_file.is_file():
-            raise FileNotFoundError(f"--resume: no distillation in {out}")
-        saved = yaml.safe_load((out / "config.yml").read_text())["distill"]
-        cfg = DistillConfig(**{**saved, "rounds": max(cfg.rounds, saved["rounds"])})
+        saved = saved_config(out)
+        changed = [k for k, v in asdict(saved).items() if k != "rounds" and asdict(cfg)[k] != v]
+        if changed:
+            raise ValueError(
+                f"--resume: {out} was run with "
+                + ", ".join(f"{k}={getattr(saved, k)!r}" for k in changed)
+                + f" (asked: {', '.join(f'{k}={getattr(cfg, k)!r}' for k in changed)}); "
+                "a resumed run keeps its settings, only --rounds may change"
+            )
     elif (out / "progress.csv").exists():
         raise FileExistsError(f"{out} holds a run: pass --resume or another --out")
     tasks = heldout_tasks(cfg.eval_tasks)

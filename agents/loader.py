@@ -15,8 +15,10 @@ Specs:
   offset of the rate cascade's target;
 * ``ppo-particles``: the residual policy fine-tuned on the particle liquid
   (``agents/ppo_particles/Pour-v0.zip``, ``configs/ppo_particles.yml``);
-* ``ppo:PATH``: any stable-baselines3 PPO zip, or an rl-zoo3 log folder (its ``Pour-v0.zip`` or
-  ``best_model.zip`` and ``Pour-v0/vecnormalize.pkl``);
+* ``ppo:PATH``: any stable-baselines3 PPO zip, or a run folder: its chosen checkpoint
+  ``best_model.zip`` where there is one (``pour-gym train``, ``distill``, rl-zoo3), else its
+  ``model.zip`` or rl-zoo3's ``Pour-v0.zip``, with the statistics beside it (or rl-zoo3's
+  ``Pour-v0/vecnormalize.pkl``);
 * ``sac:PATH``, ``td3:PATH``, ``tqc:PATH``, ``recurrent_ppo:PATH``: a policy of that algorithm
   (``pour-gym train --algo``; the last two need sb3-contrib), found as for ``ppo:PATH``.
 
@@ -129,11 +131,15 @@ def _numpy_actor(model):
 def _find_model(path: Path) -> tuple[Path, Path | None]:
     """The model zip and its VecNormalize statistics (or None) for a zip or a run folder."""
     if path.is_dir():
-        cands = [path / "model.zip", path / "Pour-v0.zip", path / "best_model.zip"]
+        # The run's chosen checkpoint first (a run folder's best_model.zip), then its last
+        # model (ours, rl-zoo3's), then any zip.
+        cands = [path / "best_model.zip", path / "model.zip", path / "Pour-v0.zip"]
         cands += sorted(path.glob("*.zip"))
         zips = [c for c in cands if c.is_file()]
         if not zips:
-            raise FileNotFoundError(f"no model zip in {path} (looked for model.zip, Pour-v0.zip)")
+            raise FileNotFoundError(
+                f"no model zip in {path} (looked for best_model.zip, model.zip, Pour-v0.zip)"
+            )
         model = zips[0]
     elif path.is_file():
         model = path

@@ -49,6 +49,45 @@ def _tuned(kind: str) -> dict:
     return {}
 
 
+def rate_command(
+    kh: float, kv: float, max_rate_mm_s: float, min_rate_mm_s: float, rate: float, remaining: float
+) -> float:
+    """The rate cascade's law (:class:`RateController`, and the privileged teacher's): the
+    desired rise rate ``kh`` x ``remaining`` (mm) within [``min_rate_mm_s``,
+    ``max_rate_mm_s``], and the wrist speed ``kv`` x (desired - ``rate``), fraction of max
+    speed (unclipped)."""
+    desired = max(min(kh * remaining, max_rate_mm_s), min_rate_mm_s)
+    return kv * (desired - rate)
+
+
+def lead_stop(remaining: float, rate: float, margin_mm: float, lead_s: float) -> bool:
+    """The anticipating stop (:class:`LeadController`, and the privileged teacher's): the
+    remaining height (mm) is at most ``margin_mm`` plus ``lead_s`` of the rise rate (mm/s)."""
+    return remaining <= margin_mm + lead_s * max(rate, 0.0)
+
+
+def parse_options(text: str, fields, what: str) -> dict:
+    """``key=value,...`` as a dict of floats, every key one of ``fields`` (the options of a
+    controller spec, of ``pour-gym distill --teacher``).
+
+    Raises:
+        ValueError: naming the valid keys, or the value that is no number.
+    """
+    out = {}
+    for item in filter(None, text.split(",")):
+        key, eq, value = item.partition("=")
+        key = key.strip()
+        if not eq or key not in fields:
+            raise ValueError(
+                f"bad {what} option {item!r}; valid: key=value with key one of {', '.join(fields)}"
+            )
+        try:
+            out[key] = float(value)
+        except ValueError:
+            raise ValueError(f"{what} option {key} must be a number, got {value!r}") from None
+    return out
+
+
 class _Baseline:
     """The policies around a control law, and the SB3-like ``predict``."""
 
@@ -153,8 +192,9 @@ class RateController(_Baseline):
     hold_timeout_s: float = _tuned("rate").get("hold_timeout_s", 2.0)
 
     def _law(self, est, rate, remaining):
-        desired = max(min(self.kh * remaining, self.max_rate_mm_s), self.min_rate_mm_s)
-        return self.kv * (desired - rate)
+        return rate_command(
+            self.kh, self.kv, self.max_rate_mm_s, self.min_rate_mm_s, rate, remaining
+        )
 
     def _reached(self, rate, remaining):
         return remaining <= 0.0
@@ -179,7 +219,7 @@ class LeadController(RateController):
     lead_s: float = _tuned("lead").get("lead_s", 0.3)
 
     def _reached(self, rate, remaining):
-        return remaining <= self.stop_margin_mm + self.lead_s * max(rate, 0.0)
+        return lead_stop(remaining, rate, self.stop_margin_mm, self.lead_s)
 
 
 #: The controllers by agent spec name (``pour-gym evaluate --agent NAME[:key=value,...]``).
@@ -200,17 +240,4 @@ def controller(spec: str) -> _Baseline:
     if name not in CONTROLLERS:
         raise ValueError(f"unknown controller {spec!r}; valid: {', '.join(CONTROLLERS)}")
     cls = CONTROLLERS[name]
-    fields = [f.name for f in dataclasses.fields(cls)]
-    kw = {}
-    for item in filter(None, opts.split(",")):
-        key, eq, value = item.partition("=")
-        key = key.strip()
-        if not eq or key not in fields:
-            raise ValueError(
-                f"bad {name} option {item!r}; valid: key=value with key one of {', '.join(fields)}"
-            )
-        try:
-            kw[key] = float(value)
-        except ValueError:
-            raise ValueError(f"{name} option {key} must be a number, got {value!r}") from None
-    return cls(**kw)
+    return cls(**parse_options(opts, [f.name for f in dataclasses.fields(cls)], name))

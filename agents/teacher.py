@@ -16,6 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from agents.p_controller import lead_stop, rate_command
+
 
 @dataclass
 class PrivilegedTeacher:
@@ -77,14 +79,15 @@ class PrivilegedTeacher:
         remaining = float(info["target_height_mm"]) - committed
         self._flowing |= info["in_flight_ml"] > 0.5 or rate > 0.5
         stalled = self._flowing and rate < 1.0 and remaining <= self.hover_mm
-        self._stopped |= stalled or remaining <= self.lead_s * max(rate, 0.0)
+        self._stopped |= stalled or lead_stop(remaining, rate, 0.0, self.lead_s)
         if self._stopped:
             return -1.0
         if not self._flowing:
             slow = info["wrist_angle_rad"] >= self.approach_rad
             return self.approach_speed if slow else self.search_speed
-        desired = max(min(self.kh * remaining, self.max_rate_mm_s), self.min_rate_mm_s)
-        act = self.kv * (desired - rate)
+        act = rate_command(
+            self.kh, self.kv, self.max_rate_mm_s, self.min_rate_mm_s, rate, remaining
+        )
         if rate < 1.0:
             act = max(act, self.stall_speed)
         return float(np.clip(act, -1.0, 1.0))

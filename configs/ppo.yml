@@ -1,5 +1,5 @@
-# PPO hyperparameters for Pour-v0 in rl-baselines3-zoo's format (keyed by env id): the shipped
-# policy, trained in one run from scratch. Read by `pour-gym train` and, unmodified, by
+# PPO hyperparameters for Pour-v0 in rl-baselines3-zoo's format (keyed by env id): the residual
+# policy (--agent ppo-residual, agents/ppo_residual/), trained in one run from scratch. Read by `pour-gym train` and, unmodified, by
 #   python -m rl_zoo3.train --algo ppo --env Pour-v0 --gym-packages pour_gym --conf-file configs/ppo.yml
 # Trained on the fast flow liquid; evaluate on either liquid.
 #

@@ -1,4 +1,4 @@
-# PPO hyperparameters for Pour-v0 in rl-baselines3-zoo's format (keyed by env id): the shipped
+# PPO hyperparameters for Pour-v0 in rl-baselines3-zoo's format (keyed by env id): the residual
 # policy's stage 2 (configs/ppo.yml is its stages 3 and 4). Read by `pour-gym train` and,
 # unmodified, by
 #   python -m rl_zoo3.train --algo ppo --env Pour-v0 --gym-packages pour_gym --conf-file configs/ppo_offset.yml
@@ -7,7 +7,7 @@
 # A residual policy (agents/residual.py) on the paper's controller with two actions: a
 # correction of the wrist command, clip(base + scale x action[0], -1, 1), and an offset of the
 # controller's target, target_offset_mm x action[1] lower. SB3's near-zero action layer makes
-# the untrained policy pour as the paper's controller. The shipped policy starts from stage 1
+# the untrained policy pour as the paper's controller. The residual policy of that release started from stage 1
 # (configs/ppo_velocity.yml: the correction alone) with `pour-gym train --init`, which keeps
 # the correction's weights and adds the offset's output near zero (docs/training.md); from
 # scratch (as rl-zoo3 trains this file) it learns both, more slowly.

@@ -1,9 +1,9 @@
-# PPO hyperparameters for fine-tuning the shipped policy (configs/ppo.yml, agents/ppo_residual/) on the
+# PPO hyperparameters for fine-tuning the residual policy (configs/ppo.yml, agents/ppo_residual/) on the
 # particle liquid, in rl-baselines3-zoo's format (keyed by env id). Read by
 #   pour-gym train --config configs/ppo_particles.yml --init agents/ppo_residual/Pour-v0.zip \
 #       --backend ray --workers 2 --critic-warmup 6144 --eval-tasks 6 --eval-freq 12288 \
 #       --out runs/ppo_particles
-# The residual wrapper, the policy and its inputs are the shipped policy's, so the run starts
+# The residual wrapper, the policy and its inputs are the residual policy's, so the run starts
 # by acting exactly as it does (agents/training/start.py). What changes is the liquid: on the
 # particles the after-flow is not the flow model's, and the offset of the stop is refitted.
 # The particle env runs ~10 control steps/s per core, so the rollouts are shorter than the

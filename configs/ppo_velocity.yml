@@ -1,4 +1,4 @@
-# Stage 1 of the shipped policy (configs/ppo_offset.yml is stage 2, configs/ppo.yml stages 3
+# Stage 1 of a residual policy (configs/ppo_offset.yml is stage 2, configs/ppo.yml stages 3
 # and 4): PPO hyperparameters for Pour-v0 in rl-baselines3-zoo's format (keyed by env id),
 # read by `pour-gym train --config` and, unmodified, by rl_zoo3.train --conf-file. Trained on
 # the fast flow liquid.

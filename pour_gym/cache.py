@@ -5,7 +5,20 @@ from __future__ import annotations
 
 from collections import OrderedDict
 from collections.abc import Callable, Hashable
+from dataclasses import dataclass
 from typing import Any
+
+
+@dataclass(frozen=True)
+class KeepEqual:
+    """A :class:`BoundedCache` keep rule: the keys equal to ``value`` (with ``first``: the keys
+    whose first item is). A class, not a closure, so that a cache holding it pickles."""
+
+    value: Hashable
+    first: bool = False
+
+    def __call__(self, key: Hashable) -> bool:
+        return (key[0] if self.first else key) == self.value
 
 
 class BoundedCache:

@@ -164,8 +164,8 @@ class PourEnv(gym.Env):
       ``actuation_latency_s`` 0.1 s), and a cup the camera cannot find runs the episode
       without measurements, with a warning.
     * v0 (pour_gym 0.3.0): the camera sees the simulated liquid (the particles' reconstructed
-      surface, the flow liquid's crater, the stream down into the cup, splashes and spill),
-      never the scored height; the filter and the loop delay refitted to it
+      surface, the flow liquid's level with its crater, the stream down into the cup, splashes
+      and spill), never read from the scored height; the filter and the loop delay refitted to it
       (``sensing_latency_s`` 0.6 s).
     * v0 (pour_gym 0.4.0): ``randomize`` (randomised physics and perception per episode) and
       ``info["physics"]``; without it, the episodes of 0.3.0 step for step. Unset volumes and

@@ -126,7 +126,7 @@ BREAKS = [
     (
         "a bad agent option is one line",
         "agents/p_controller.py",
-        '                f"bad {name} option {item!r}; valid: key=value with key one of '
+        '                f"bad {what} option {item!r}; valid: key=value with key one of '
         "{', '.join(fields)}\"",
         '                f"option {item!r} not understood"',
         "tests/test_agents.py::test_agent_specs_and_bad_ones",
@@ -461,8 +461,8 @@ BREAKS = [
     (
         "the rate cascade's floor on its desired rise rate",
         "agents/p_controller.py",
-        "        desired = max(min(self.kh * remaining, self.max_rate_mm_s), self.min_rate_mm_s)",
-        "        desired = min(self.kh * remaining, self.max_rate_mm_s)",
+        "    desired = max(min(kh * remaining, max_rate_mm_s), min_rate_mm_s)",
+        "    desired = min(kh * remaining, max_rate_mm_s)",
         "tests/test_agents.py::test_rate_floor_keeps_the_cascade_pouring_up_to_the_stop",
     ),
     (
@@ -555,6 +555,142 @@ BREAKS = [
         "    return int(text)",
         "    return 1",
         "tests/test_liquid.py -k two_threads",
+    ),
+    (
+        "a drawn task that lands on a pair of the grid's values is redrawn",
+        "pour_gym/task.py",
+        "            if feasible(c, float(v), float(t), pre) and not is_grid_pair(v, t):",
+        "            if feasible(c, float(v), float(t), pre):",
+        "tests/test_env.py -k grid_pair_is_redrawn",
+    ),
+    (
+        "the anticipating stop leads by its rise rate (the text cup's known bias)",
+        "agents/p_controller.py",
+        "        return lead_stop(remaining, rate, self.stop_margin_mm, self.lead_s)",
+        "        return lead_stop(remaining, rate, self.stop_margin_mm, 0.0)",
+        "tests/test_agents.py -k text_cup",
+    ),
+    (
+        "numba's cache saves under the lock",
+        "pour_gym/numba_cache.py",
+        "        with _locked(self._index_path):",
+        "        with contextlib.nullcontext():",
+        "tests/test_numba_cache.py",
+    ),
+    (
+        "a locked cache load returns what the entry holds",
+        "pour_gym/numba_cache.py",
+        "            return method(self, *args, **kwargs)",
+        "            return None if method.__name__ == 'load' else method(self, *args, **kwargs)",
+        "tests/test_numba_cache.py",
+    ),
+    (
+        "the discharge draw scales the opening's discharge (its sign)",
+        "pour_gym/env.py",
+        '            cd = f.discharge * ph.get("discharge_scale", 1.0)',
+        '            cd = f.discharge / ph.get("discharge_scale", 1.0)',
+        "tests/test_randomize.py -k physics_says",
+    ),
+    (
+        "the wrist acceleration draw is the wrist's limit",
+        "pour_gym/env.py",
+        '            wrist=replace(cfg.wrist, max_accel=ph.get("max_accel", cfg.wrist.max_accel)),',
+        "            wrist=replace(cfg.wrist, max_accel=10.0 - ph.get('max_accel', 5.0) + 5.0),",
+        "tests/test_randomize.py -k physics_says",
+    ),
+    (
+        "the flow liquid's fitted crater is closer to the particles' surface than a flat one",
+        "pour_gym/liquid/flow.py",
+        '            kw["crater"] = CraterConfig(**{k: float(data["crater"][k]) for k in names})',
+        '            kw["crater"] = CraterConfig(**{k: float(data["crater"][k]) for k in names})'
+        '\n            kw["crater"].__dict__["gain"] *= 3.0',
+        "tests/test_surface.py -k crater_holds",
+    ),
+    (
+        "in a DAgger round the student acts",
+        "agents/distill.py",
+        "            a = label if student is None else float(student(x))",
+        "            a = label",
+        "tests/test_distill.py -k labels_are",
+    ),
+    (
+        "a DAgger label is the teacher's action",
+        "agents/distill.py",
+        "            labels.append(label)",
+        "            labels.append(label if student is None else float(student(x)))",
+        "tests/test_distill.py -k labels_are",
+    ),
+    (
+        "a resumed distillation keeps its settings",
+        "agents/distill.py",
+        "        changed = [k for k, v in asdict(saved).items()"
+        ' if k != "rounds" and asdict(cfg)[k] != v]',
+        "        changed = []",
+        "tests/test_distill.py -k resumes",
+    ),
+    (
+        "the teacher's stop anticipates its rise rate",
+        "agents/teacher.py",
+        "        self._stopped |= stalled or lead_stop(remaining, rate, 0.0, self.lead_s)",
+        "        self._stopped |= stalled or lead_stop(remaining, rate, 0.0, 0.0)",
+        "tests/test_distill.py -k camera_is_blind",
+    ),
+    (
+        "the history agent restarts an env's history where its episode starts",
+        "agents/memory.py",
+        "            starts |= np.asarray(episode_start, bool).reshape(-1)",
+        "            starts |= False",
+        "tests/test_distill.py -k restarts",
+    ),
+    (
+        "a run folder loads its chosen checkpoint first",
+        "agents/loader.py",
+        '        cands = [path / "best_model.zip", path / "model.zip", path / "Pour-v0.zip"]',
+        '        cands = [path / "model.zip", path / "Pour-v0.zip", path / "best_model.zip"]',
+        "tests/test_agents.py -k chosen_checkpoint",
+    ),
+    (
+        "the shipped end-to-end policy is the checkpoint its run names",
+        "agents/loader.py",
+        '    "ppo": SHIPPED_PPO,',
+        '    "ppo": SHIPPED_RESIDUAL,',
+        "tests/test_agents.py -k shipped_policy_is_end_to_end",
+    ),
+    (
+        "a resumed benchmark with other settings is refused",
+        "pour_gym/commands/benchmark.py",
+        "        if diff:",
+        "        if False:",
+        "tests/test_algos.py -k benchmark_on_a_tiny_budget",
+    ),
+    (
+        "a Ray vector env that fails to start shuts its Ray down",
+        "agents/training/ray_vec_env.py",
+        "        except BaseException:\n            self._shutdown()",
+        "        except BaseException:\n            pass",
+        "tests/test_train.py -k failing_to_build",
+    ),
+    (
+        "an unpickled scene takes up the joint's state",
+        "pour_gym/world/scene.py",
+        "        self._set_joint(self._angle, self._velocity)\n        self.set_payload",
+        "        self._set_joint(0.0, 0.0)\n        self.set_payload",
+        "tests/test_gym_generic.py -k pickled_stepped",
+    ),
+    (
+        "a missing fitted-constants file is an error",
+        "pour_gym/liquid/flow.py",
+        "            raise FileNotFoundError(\n                f\"the flow liquid's fitted",
+        "            return cls(**overrides)\n            raise FileNotFoundError(\n"
+        "                f\"the flow liquid's fitted",
+        "tests/test_flow.py -k missing_fitted",
+    ),
+    (
+        "the shipped test grid is its own file",
+        "pour_gym/commands/evaluate/grid.py",
+        'GRIDS = {"paper": GRID_FILE, "test": "test_grid.yml"}',
+        'GRIDS = {"paper": GRID_FILE, "test": GRID_FILE}',
+        "tests/test_evaluate.py -k test_grid",
     ),
 ]
 

@@ -102,16 +102,14 @@ def test_anticipating_controller_pours_to_target_but_in_the_text_cup(baseline_ro
             assert row["abs_error_mm"] <= 5.0, row
 
 
-TEXT_CUP = (
-    "known: in the narrow text cup our anticipating stop comes late for water (mean +6.3 mm, "
-    "seeds 20-27; the camera sees water there late and the level rises fastest per ml)"
-)
+#: The known bias of the anticipating cascade for water in the narrow text cup, mm (the mean of
+#: seeds 20-27; its standard error is ~1 mm): the camera sees water there late and the level
+#: rises fastest per ml. Held in a band on both sides, so a fix and a worse bias both show.
+TEXT_CUP_BIAS_MM = 6.3
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=TEXT_CUP)
-def test_anticipating_controller_unbiased_for_water_in_the_text_cup():
-    """A fix (or a worse bias) shows: the mean of 8 pours is held to +-2 mm (its standard
-    error is ~0.5 mm)."""
+def test_anticipating_controller_bias_for_water_in_the_text_cup_is_the_known_one():
+    """The mean signed error of 8 pours within 2 mm of :data:`TEXT_CUP_BIAS_MM`."""
     errs = [
         run_pour(
             PourSpec("t", "water/text", "water", "small_opening", "text", 400.0, 40.0, 0.0, s),
@@ -120,7 +118,7 @@ def test_anticipating_controller_unbiased_for_water_in_the_text_cup():
         )["error_mm"]
         for s in range(20, 28)
     ]
-    assert abs(np.mean(errs)) <= 2.0, errs
+    assert abs(np.mean(errs) - TEXT_CUP_BIAS_MM) <= 2.0, (np.mean(errs), errs)
 
 
 def test_agent_specs_and_bad_ones(tmp_path):
@@ -211,9 +209,12 @@ def test_residual_policy_loads_and_pours_to_target():
     assert np.mean(errors) < np.mean(base_errors), (errors, base_errors)
 
 
-#: The end-to-end policy's mean abs error on the paper's 290-pour grid (flow liquid), mm, as the
-#: README's and docs/results.md's tables report it (``docs/results/flow_ppo/pours.csv``).
-E2E_GRID_MM = 1.57
+def _run_mean_abs_mm(run: str) -> float:
+    """A committed run's mean abs error, mm, from its ``pours.csv`` (what the tables report)."""
+    import csv
+
+    with open(REPO / "docs" / "results" / run / "pours.csv", newline="") as fh:
+        return float(np.mean([float(r["abs_error_mm"]) for r in csv.DictReader(fh)]))
 
 
 @pytest.mark.skipif(
@@ -221,9 +222,11 @@ E2E_GRID_MM = 1.57
     reason="no end-to-end policy in agents/ppo/",
 )
 def test_shipped_policy_is_end_to_end_and_pours_to_target():
-    """``--agent ppo`` is a plain PPO policy on the last observations acting on the wrist, no
-    controller in it; on six fixed held-out tasks (the first of ``EVAL_TASKS``: every liquid,
-    both bottles, all cups) its mean abs error is within 2x of the grid's it is reported with."""
+    """``--agent ppo`` is a plain PPO-format policy on the last observations acting on the
+    wrist, no controller in it, and the zip is the checkpoint its distillation's record names
+    (with the 0 PPO updates the docs say it had); on six fixed held-out tasks (the first of
+    ``EVAL_TASKS``: every liquid, both bottles, all cups) its mean abs error is within 2x of
+    the test grid's it is reported with (``docs/results/test_flow_ppo``)."""
     from stable_baselines3 import PPO
     from stable_baselines3.common.policies import ActorCriticPolicy
 
@@ -237,13 +240,19 @@ def test_shipped_policy_is_end_to_end_and_pours_to_target():
     assert type(model) is PPO and type(model.policy) is ActorCriticPolicy
     assert model.observation_space.shape == (agent.frames * 9,)
     assert model.action_space.shape == (1,)  # the wrist velocity itself
+    from agents.loader import SHIPPED
+
+    record = (REPO / "docs" / "results" / "ppo_distill" / "best_model.txt").read_text()
+    saved = PPO.load(SHIPPED["ppo"], device="cpu")
+    assert record.startswith(f"checkpoint {saved.num_timesteps}:"), (saved.num_timesteps, record)
+    assert saved._n_updates == 0  # distilled: no PPO update ran on it
     errors = []
     for liquid, bottle, cup, vol, tgt, pre, seed in EVAL_TASKS[:6]:
         spec = PourSpec("t", liquid, liquid, bottle, cup, vol, tgt, pre, seed)
         row = run_pour(spec, "ppo", "flow")
         assert row["terminated"] and row["spill_ml"] == 0.0, row
         errors.append(row["abs_error_mm"])
-    assert np.mean(errors) <= 2.0 * E2E_GRID_MM, errors
+    assert np.mean(errors) <= 2.0 * _run_mean_abs_mm("test_flow_ppo"), errors
 
 
 @pytest.mark.skipif(
@@ -325,3 +334,23 @@ def test_tuning_ranks_slow_gains_after_the_ones_within_the_pour_time(monkeypatch
     best = dict(ranked[0][0])
     assert best == {"kp": 0.002} and mean_time[ranked[0][0]] == 20.0
     assert signed[(ranked[0][0], "opaque", "se")] == 0.0
+
+
+def test_a_run_folder_loads_its_chosen_checkpoint_not_its_last_model(tmp_path):
+    """``ppo:RUN`` on a folder with both ``best_model.zip`` (the chosen round) and
+    ``model.zip`` (the last one) loads the chosen one, with its own statistics."""
+    import shutil
+
+    from agents.loader import SHIPPED, agent_files
+    from agents.memory import HistoryAgent
+    from agents.residual import ResidualAgent
+
+    e2e, residual = SHIPPED["ppo"], SHIPPED["ppo-residual"]
+    shutil.copyfile(e2e, tmp_path / "best_model.zip")
+    shutil.copyfile(e2e.with_suffix(".vecnormalize.pkl"), tmp_path / "best_model.vecnormalize.pkl")
+    shutil.copyfile(residual, tmp_path / "model.zip")
+    shutil.copyfile(residual.with_suffix(".residual.json"), tmp_path / "residual.json")
+    agent = load_agent(f"ppo:{tmp_path}")
+    assert isinstance(agent, HistoryAgent) and not isinstance(agent, ResidualAgent)
+    names = [f.name for f in agent_files(f"ppo:{tmp_path}")]
+    assert names[:2] == ["best_model.zip", "best_model.vecnormalize.pkl"]

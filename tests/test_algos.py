@@ -29,6 +29,7 @@ def _needs(algo: str):
     )
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("algo", [pytest.param(a, marks=_needs(a)) for a in ALGOS])
 def test_each_algorithm_trains_512_steps_with_pour_gym_train(algo, tmp_path):
     from agents.loader import load_agent
@@ -53,6 +54,7 @@ def test_each_algorithm_trains_512_steps_with_pour_gym_train(algo, tmp_path):
     assert np.asarray(action).shape == (1,) and -1 <= float(np.asarray(action)[0]) <= 1
 
 
+@pytest.mark.heavy
 @pytest.mark.skipif(importlib.util.find_spec("rl_zoo3") is None, reason="rl_zoo3 not installed")
 @pytest.mark.parametrize("algo", [pytest.param(a, marks=_needs(a)) for a in ALGOS])
 def test_rl_zoo3_trains_each_benchmark_config_unmodified(algo, tmp_path):
@@ -71,6 +73,7 @@ def test_rl_zoo3_trains_each_benchmark_config_unmodified(algo, tmp_path):
     assert agent.model.num_timesteps >= 512 and agent.model._n_updates > 0
 
 
+@pytest.mark.heavy
 def test_an_off_policy_run_resumes_with_its_replay_buffer(tmp_path, capsys):
     from agents.training import heldout_tasks, train
 
@@ -111,6 +114,7 @@ def _bench(out: Path, *extra: str) -> int:
     )  # fmt: skip
 
 
+@pytest.mark.heavy
 def test_benchmark_on_a_tiny_budget_writes_its_table_and_curves_and_resumes(tmp_path, capsys):
     out = tmp_path / "bench"
     assert _bench(out) == 0

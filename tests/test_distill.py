@@ -2,6 +2,7 @@
 ``pour-gym distill`` (a tiny run writes its folder, resumes, and its policy loads as an agent)."""
 
 import csv
+from dataclasses import replace
 
 import gymnasium as gym
 import numpy as np
@@ -88,7 +89,9 @@ def test_distill_writes_its_run_resumes_and_loads_as_an_agent(tmp_path):
     distill(cfg, tmp_path)
     with pytest.raises(FileExistsError):
         distill(cfg, tmp_path)
-    distill(DistillConfig(rounds=1), tmp_path, resume=True)  # the saved settings, one more round
+    with pytest.raises(ValueError, match="was run with frames=3, episodes=2"):
+        distill(DistillConfig(rounds=1), tmp_path, resume=True)
+    distill(replace(cfg, rounds=1), tmp_path, resume=True)  # the run's settings, one more round
     with open(tmp_path / "progress.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
     assert len(rows) == 2 and int(rows[1]["timesteps"]) > int(rows[0]["timesteps"]) > 0
@@ -109,8 +112,69 @@ def test_distill_bad_settings_are_one_line_errors(tmp_path, capsys):
     with pytest.raises(SystemExit) as err:
         main(["distill", "--teacher", "kh=fast", "--out", str(tmp_path)])
     assert err.value.code == 2
-    assert "--teacher takes key=value pairs of numbers" in capsys.readouterr().err
+    assert "teacher option kh must be a number, got 'fast'" in capsys.readouterr().err
     with pytest.raises(ValueError, match="valid: kh"):
         DistillConfig(teacher={"gain": 1.0}).validate()
     with pytest.raises(FileNotFoundError):
         distill(DistillConfig(), tmp_path / "none", resume=True)
+
+
+def test_distill_resume_keeps_the_runs_settings_on_the_command_line(tmp_path, capsys):
+    """``--resume`` without ``--rounds`` runs the rounds the run was started with (not the
+    default 8), a changed setting is refused in one line, and a ``pour-gym train`` folder is
+    named as another command's run, exit 2 each."""
+    import yaml
+
+    out = tmp_path / "d"
+    small = ["--frames", "3", "--episodes", "2", "--dagger-episodes", "1", "--epochs", "1"]
+    assert main(["distill", *small, "--rounds", "0", "--eval-tasks", "1", "--out", str(out)]) == 0
+    assert main(["distill", "--resume", "--out", str(out)]) == 0
+    rows = (out / "progress.csv").read_text().splitlines()
+    assert len(rows) == 2  # header and round 0: nothing more was run
+    assert yaml.safe_load((out / "config.yml").read_text())["distill"]["rounds"] == 0
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as err:
+        main(["distill", "--resume", "--frames", "5", "--out", str(out)])
+    assert err.value.code == 2
+    msg = capsys.readouterr().err.strip()
+    assert "was run with frames=3" in msg and len(msg.splitlines()) == 1
+    train = tmp_path / "t"
+    (train / "checkpoints").mkdir(parents=True)
+    (train / "checkpoints" / "latest.json").write_text("{}")
+    (train / "config.yml").write_text(yaml.safe_dump({"algo": "ppo", "hyperparameters": {}}))
+    with pytest.raises(SystemExit) as err:
+        main(["distill", "--resume", "--out", str(train)])
+    assert err.value.code == 2
+    msg = capsys.readouterr().err.strip()
+    assert "holds another command's run" in msg and len(msg.splitlines()) == 1
+
+
+def test_dagger_labels_are_the_teachers_while_the_student_acts():
+    """A DAgger episode: the env follows the student's actions (its trajectory is the one the
+    student's actions replay), and every label is the teacher's action in that state."""
+    from agents.distill import _Episodes
+
+    cfg = DistillConfig(frames=3, teacher={})
+
+    def student(x):  # tilt to 1.5 rad, then back: not the teacher's pour
+        return 0.6 if x[-9 + 4] < 1.5 else -1.0
+
+    got = _Episodes(cfg).run(seed=5, student=student)
+    env = gym.make("Pour-v0", liquid_model="flow", initial_cup_height_mm=None)
+    obs, info = env.reset(seed=5)
+    world = env.unwrapped.world
+    teacher = PrivilegedTeacher()
+    teacher.reset(world.cup, world.control_dt)
+    hist = ObsHistory(3)
+    x = hist.reset(obs)
+    labels, acts = [], []
+    for k in range(len(got["obs"])):
+        np.testing.assert_array_equal(got["obs"][k], x.astype(np.float32))
+        labels.append(teacher.act(info))
+        acts.append(student(x))
+        obs, _, term, trunc, info = env.step(np.array([acts[-1]], np.float32))
+        x = hist.push(obs)
+    env.close()
+    assert term or trunc  # the recorded episode is the student's, to its end
+    np.testing.assert_allclose(got["actions"][:, 0], labels, rtol=0, atol=1e-6)
+    assert not np.allclose(labels, acts)  # the teacher would have acted otherwise

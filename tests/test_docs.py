@@ -112,3 +112,57 @@ def test_one_version_everywhere():
 def test_generated_pages_say_what_writes_them(page):
     head = (DOCS / page).read_text()[:600]
     assert re.search(r"`(python |pour-gym )[^`]+`", head), head
+
+
+#: What the README and each shipped policy's own README say of it (the rows of their tables).
+POLICY_FACTS = ("algorithm", "training tasks", "camera", "recipe and checkpoint chosen on")
+
+
+def test_every_shipped_policy_says_what_trained_it_and_what_chose_it():
+    """For each shipped policy: a README row naming its algorithm, training tasks, camera and
+    selection set, and the same four rows (with the test set) in its own README; the PPO
+    updates it had are said (none for a DAgger clone)."""
+    from agents.loader import SHIPPED
+
+    readme = (REPO / "README.md").read_text().splitlines()
+    head = next(line for line in readme if line.startswith("| policy | algorithm |"))
+    assert [c.strip() for c in head.strip("|").split("|")][1:] == list(POLICY_FACTS)
+    for name, zip_path in SHIPPED.items():
+        row = next((line for line in readme if line.startswith(f"| `{name}` |")), None)
+        assert row is not None, f"README.md has no row for {name}"
+        cells = [c.strip() for c in row.strip().strip("|").split("|")]
+        assert len(cells) == 5 and all(cells), row
+        own = (zip_path.parent / "README.md").read_text()
+        for fact in (*POLICY_FACTS, "test set"):
+            assert re.search(rf"^\| {fact} \| \S", own, re.M), (name, fact)
+        updates = re.search(r"^\| algorithm \| (.*)$", own, re.M).group(1)
+        assert "PPO" in updates, (name, updates)
+    from stable_baselines3 import PPO
+
+    if PPO.load(SHIPPED["ppo"], device="cpu")._n_updates == 0:
+        assert "0 PPO updates" in next(r for r in readme if r.startswith("| `ppo` |"))
+
+
+def _minutes(seconds: float) -> str:
+    return f"{int(seconds // 60)}:{int(round(seconds % 60)):02d}"
+
+
+def test_the_readmes_suite_time_is_the_committed_durations_file():
+    """``docs/test_durations.txt`` is the default suite's own output (``--durations=25``):
+    its closing line's time is the README's figure, within the 6-minute budget."""
+    text = (DOCS / "test_durations.txt").read_text()
+    assert 'pytest -m "not slow and not heavy" -n auto --durations=25' in text
+    assert "slowest 25 durations" in text
+    closing = re.findall(r"=+ (\d+) passed.* in ([\d.]+)s", text)
+    assert closing, "no closing line of pytest"
+    seconds = float(closing[-1][1])
+    assert seconds <= 6 * 60, seconds
+    readme = (REPO / "README.md").read_text()
+    assert f"({_minutes(seconds)} on 2 cores, `docs/test_durations.txt`)" in readme
+
+
+def test_the_readmes_main_job_time_is_its_runs_own():
+    """The README's time of the grid rerun is the committed run's wall time (its summary)."""
+    summary = (DOCS / "results" / "flow_p-controller" / "summary.md").read_text()
+    wall = re.search(r"wall time ([\d.]+) min", summary).group(1)
+    assert f"({wall} min on 2 cores, the committed" in (REPO / "README.md").read_text()

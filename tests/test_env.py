@@ -508,3 +508,20 @@ def test_drawn_tasks_are_never_a_pair_of_the_grids_values():
     vols, tgts = np.array(drawn).T
     assert vols.min() < 300 and vols.max() > 400 and tgts.min() < 35 and tgts.max() > 55
     assert len(set(drawn)) == len(drawn)  # continuous
+
+
+def test_a_draw_that_lands_on_a_grid_pair_is_redrawn():
+    """Seed 18's first target draw is 40.0 mm: with the volume fixed at 400 ml that is the
+    grid's pair (400 ml, 40 mm), which the draw must refuse and redraw."""
+    from pour_gym.task import TARGET_RANGE_MM, is_grid_pair, sample_task
+
+    seed = 18
+    first = round(float(np.random.default_rng(seed).uniform(*TARGET_RANGE_MM)), 1)
+    assert first == 40.0 and is_grid_pair(400.0, first)  # the draw does land on the pair
+    fixed = dict(
+        liquid="water", bottle="small_opening", cup="blue", initial_volume_ml=400.0,
+        initial_cup_height_mm=0.0,
+    )  # fmt: skip
+    task = sample_task(np.random.default_rng(seed), fixed)
+    assert task.initial_volume_ml == 400.0 and task.target_height_mm != 40.0
+    assert not is_grid_pair(task.initial_volume_ml, task.target_height_mm)

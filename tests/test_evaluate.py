@@ -30,6 +30,40 @@ def test_packaged_grid_is_the_one_in_configs():
     assert load_grid() == load_grid(REPO / "configs" / "experiments.yml")
 
 
+def test_the_test_grid_is_off_the_papers_values_and_read_by_no_choice():
+    """``--grid test`` is the shipped test grid (``configs/test_grid.yml``, packaged): the
+    paper's experiments with a seed of their own, none of its pours at a grid value pair, and
+    no code that trains, tunes or selects reads it (only the grid loader names its file)."""
+    from pour_gym.commands.evaluate.grid import GRIDS
+    from pour_gym.task import PAPER_TARGETS_MM, PAPER_VOLUMES_ML
+
+    packaged = REPO / "pour_gym" / "data" / GRIDS["test"]
+    assert packaged.read_text() == (REPO / "configs" / "test_grid.yml").read_text()
+    test, paper = load_grid("test"), load_grid("paper")
+    assert test == load_grid(REPO / "configs" / "test_grid.yml") and paper == load_grid()
+    assert test["seed"] != paper["seed"] and list(test["experiments"]) == list(paper["experiments"])
+    pours = expand(test)
+    assert len(pours) == 116
+    assert not any(
+        s.initial_volume_ml in PAPER_VOLUMES_ML or s.target_height_mm in PAPER_TARGETS_MM
+        for s in pours
+    )
+    readers = sorted(
+        f.relative_to(REPO).as_posix()
+        for folder in ("pour_gym", "agents")
+        for f in (REPO / folder).rglob("*.py")
+        if "test_grid" in f.read_text() or 'grid="test"' in f.read_text()
+    )
+    # The evaluate command's option, the grid loader, and the results page that names it.
+    assert readers == [
+        "pour_gym/commands/cli/evaluate.py",
+        "pour_gym/commands/evaluate/grid.py",
+        "pour_gym/commands/evaluate/page.py",
+    ]
+    with pytest.raises(FileNotFoundError, match="packaged grids: paper, test"):
+        load_grid("tset")
+
+
 def test_grid_validation():
     grid = load_grid()
     with pytest.raises(ValueError, match="unknown experiment.*valid: liquids"):
@@ -343,6 +377,7 @@ def test_resume_refuses_another_policy_under_the_same_agent_spec(tmp_path):
     assert len(lines) == 1 and "written by another run (its agent_sha1 differs" in lines[0], lines
 
 
+@pytest.mark.heavy
 @pytest.mark.skipif(
     __import__("importlib").util.find_spec("ray") is None,
     reason="ray not installed (pip install 'pour_gym[ray]')",

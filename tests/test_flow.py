@@ -49,6 +49,7 @@ def test_mass_conserved_every_step():
     world.close()
 
 
+@pytest.mark.heavy
 def test_onset_angle_matches_the_particles():
     """The geometric onset (surface reaches the lip) under the same slow tilt as the particles."""
     for vol in (200.0, 500.0):
@@ -95,6 +96,7 @@ def test_olive_oil_is_slower_from_its_first_ml_under_a_rising_tilt():
     assert ratio >= 1.1496 - 0.0032, ratio
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize(
     "liquid,bottle",
     [
@@ -190,6 +192,18 @@ def test_fitted_constants_are_loaded():
     cfg = FlowConfig.fitted()
     assert cfg != FlowConfig()  # flow.yml exists and differs from the placeholders
     assert 0.1 < cfg.discharge < 1.5 and cfg.lag_s < 1.0
+
+
+def test_a_missing_fitted_constants_file_is_an_error_naming_it(monkeypatch):
+    """Without flow.yml the flow liquid is not built unfitted (crater gain 0): the env says
+    which file is missing."""
+    import pour_gym.liquid.flow as flow
+
+    monkeypatch.setattr(flow, "FLOW_FILE", "no_such_flow.yml")
+    with pytest.raises(FileNotFoundError, match="pour_gym/data/no_such_flow.yml"):
+        FlowConfig.fitted()
+    with pytest.raises(FileNotFoundError, match="fitted constants"):
+        gym.make("Pour-v0", liquid_model="flow")
 
 
 def test_fit_flow_recovers_known_constants(tmp_path):

@@ -137,12 +137,14 @@ def _assert_fuzzed(count: dict, episodes: int, min_steps: int, both_endings: boo
     assert count["steps"] >= min_steps, count
 
 
+@pytest.mark.heavy
 def test_fuzz_flow_liquid():
     count = _fuzz("flow", episodes=500, short_steps=40)
     _assert_fuzzed(count, 500, 40_000, both_endings=True)
     assert count["full_steps"] >= 50 * 300, count  # the 50 full episodes ran far past 40 steps
 
 
+@pytest.mark.heavy
 def test_fuzz_particle_liquid_short():
     count = _fuzz("particles", episodes=8, short_steps=15, seed=1)
     _assert_fuzzed(count, 8, 7 * 15 + 100, both_endings=False)

@@ -268,6 +268,7 @@ print("Pour-v0", info["liquid"], pour_gym.__version__)
 """
 
 
+@pytest.mark.heavy
 def test_wheel_installs_and_runs_every_shipped_agent_outside_the_repo(tmp_path):
     """Build the wheel, install it into a fresh venv, and from a folder outside the repository:
     ``load_agent`` for every shipped agent, ``gym.make("Pour-v0")``, and ``pour-gym evaluate``

@@ -19,6 +19,7 @@ def _check_mass(v, total):
     assert v.total_ml == pytest.approx(total, abs=1e-9)
 
 
+@pytest.mark.heavy
 def test_mass_conserved_over_a_whole_pour():
     recs, (x, _) = scripted_pour("water", "small_opening", 400.0, 100.0, 2.5)
     assert recs[-1].volumes.cup_ml > 150  # it really poured
@@ -40,6 +41,7 @@ def _random_wrist(n_steps, volume, seed):
     return angle
 
 
+@pytest.mark.heavy
 def test_mass_conserved_under_random_wrist_velocities():
     _random_wrist(100, 300.0, seed=1)
 
@@ -72,6 +74,7 @@ def test_full_cup_does_not_leak(seconds):
     assert v.spilled_ml == 0.0
 
 
+@pytest.mark.heavy
 def test_shaken_upright_bottle_does_not_leak():
     world = PourWorld("water", "small_opening", "blue")
     world.reset(300.0)
@@ -103,6 +106,7 @@ def test_settled_surface_matches_volume_height_function(cup_name, height_mm):
     assert abs(liq.cup_surface_mm() - truth) <= 2.0
 
 
+@pytest.mark.heavy
 def test_same_inputs_same_liquid():
     out = []
     with replay.CACHE.off():  # each run solved, not the second replayed from the first
@@ -156,6 +160,7 @@ def _in_wall(container, pose, pts):
     return skin | bottom
 
 
+@pytest.mark.heavy
 def test_region_labels_match_an_independent_geometric_test_mid_pour():
     """The four regions are counts of labels, so their sum is exact by construction; here the
     labels are checked against the positions, and no particle sits inside wall material."""
@@ -290,6 +295,7 @@ def test_pair_terms_of_a_block_are_each_pairs_own_and_none_out_of_reach():
     assert near > 50 and far > 50
 
 
+@pytest.mark.heavy
 def test_wall_test_skip_changes_nothing():
     """Particles out of the walls' reach skip the iterations' wall tests: the pour is the same
     to the bit as with every test run (wall_skip_margin=0)."""
@@ -356,6 +362,7 @@ def _curve(threads: str) -> list[float]:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
+@pytest.mark.heavy
 def test_the_solver_on_two_threads_pours_the_one_threads_cup_volume_curve():
     """``POUR_GYM_THREADS=2`` sums the solver's pairs in two chunks at once, in another order:
     the pour's bits differ, its cup volume stays within 2 ml (under 1 % of the ~245 ml poured)

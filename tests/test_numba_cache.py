@@ -41,8 +41,8 @@ def _save_at_once(cache_dir: str, worker: int, barrier, locked: bool) -> None:
         cache.save(("signature", worker), ("machine code of signature", worker))
 
 
-def _run(tmp_path, locked: bool) -> list[tuple]:
-    """The (round, signature, what its cache entry loads) of every entry that is not its own."""
+def _run(tmp_path, locked: bool) -> dict:
+    """What each (round, signature)'s cache entry loads after the processes saved at once."""
     from numba.core.caching import IndexDataCacheFile
 
     tmp_path.mkdir()
@@ -57,21 +57,21 @@ def _run(tmp_path, locked: bool) -> list[tuple]:
     for p in procs:
         p.join(60)
         assert p.exitcode == 0
-    wrong = []
+    loaded = {}
     for r in range(ROUNDS):
         cache = IndexDataCacheFile(str(tmp_path), f"kernel_{r}", source_stamp=("stamp", r))
         for w in range(WORKERS):
-            got = cache.load(("signature", w))
-            if got not in (None, ("machine code of signature", w)):
-                wrong.append((r, w, got))
-    return wrong
+            loaded[r, w] = cache.load(("signature", w))
+    return loaded
 
 
-def test_no_index_names_another_signatures_code(tmp_path):
+def test_every_entry_loads_its_own_code_and_numbas_alone_do_not(tmp_path):
     """Three processes saving three signatures of one function at once: with the lock every
-    entry the index keeps loads its own code (a lost entry only means a recompile); numba's
-    methods alone leave entries that load another signature's code, which segfaults when
-    called."""
+    signature's entry is kept and loads its own code; numba's methods alone leave entries that
+    load another signature's code, which segfaults when called."""
     assert numba_cache.install()  # idempotent: pour_gym's import installed it
-    assert _run(tmp_path / "locked", locked=True) == []
-    assert _run(tmp_path / "numba", locked=False) != []
+    locked = _run(tmp_path / "locked", locked=True)
+    own = {(r, w): ("machine code of signature", w) for r in range(ROUNDS) for w in range(WORKERS)}
+    assert locked == own
+    plain = _run(tmp_path / "numba", locked=False)
+    assert any(got not in (None, own[k]) for k, got in plain.items()), plain

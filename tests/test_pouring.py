@@ -4,6 +4,9 @@ import numpy as np
 import pytest
 from helpers import after_flow, onset_angle, ramp_interval, scripted_pour
 
+#: Every test here pours the particle liquid (the marked set, `-m heavy`).
+pytestmark = pytest.mark.heavy
+
 
 def _outflow(recs, volume):
     return np.array([volume - r.volumes.bottle_ml for r in recs])
@@ -58,17 +61,17 @@ def test_olive_oil_pours_slower_than_water():
     )
 
 
-THIN_FLOW = (
-    "known: under a rising tilt the particles' olive oil starts late and then surges, 1.03x "
-    "water's time from the first ml to 40 ml (docs/fidelity.md: viscosity where the flow is thin)"
-)
+#: Olive oil's time from the first ml to 40 ml under a rising tilt, over water's, on the
+#: particles: the known 1.02x (docs/fidelity.md: viscosity where the flow is thin; the flow
+#: liquid meets the fidelity target of 1.15x, test_flow.py). Held in a band on both sides, so a
+#: fix and a worse regression both show.
+THIN_FLOW_RATIO = 1.02
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=THIN_FLOW)
-def test_olive_oil_is_slower_from_its_first_ml_under_a_rising_tilt():
-    """The fidelity issue's target on the particles (the flow liquid meets it, test_flow.py):
-    >= 1.15x water's time from the first ml to 40 ml under 0.2 rad/s from upright."""
-    assert ramp_interval("olive_oil") >= 1.15 * ramp_interval("water")
+def test_olive_oil_from_its_first_ml_under_a_rising_tilt_is_the_known_ratio():
+    """Under 0.2 rad/s from upright: within 0.06 of :data:`THIN_FLOW_RATIO`."""
+    ratio = ramp_interval("olive_oil") / ramp_interval("water")
+    assert abs(ratio - THIN_FLOW_RATIO) <= 0.06, ratio
 
 
 def test_liquid_keeps_arriving_after_tilt_back_then_stops():

@@ -179,6 +179,54 @@ def test_every_parameter_changes_the_episode(name):
     assert differs, f"{name} at {lo} and {hi} gave the same episode"
 
 
+def _cup_ml(ep):
+    return ep[-1][1]["cup_ml"]
+
+
+def _mean_angle(ep):
+    return float(np.mean([o[4] for o, _ in ep]))
+
+
+def _mean_age(ep):
+    return float(np.mean([o[7] for o, _ in ep if o[6] > 0.5]))
+
+
+#: The parameters whose direction physics gives, on the scripted pour: (what the episode shows,
+#: +1 if it grows with the parameter, -1 if it falls, why).
+DIRECTIONS = {
+    "discharge_scale": (_cup_ml, +1, "a freer opening passes more liquid"),
+    "viscosity_scale": (_cup_ml, -1, "a more viscous liquid flows slower"),
+    "bottle_volume_scale": (_cup_ml, +1, "more liquid in the bottle: a higher head"),
+    "sensing_latency_s": (_mean_age, +1, "a later frame is an older measurement"),
+    "latency_jitter": (_mean_age, +1, "more frames a step late"),
+    "actuation_latency_s": (_mean_angle, -1, "the wrist follows its commands later"),
+    "max_accel": (_mean_angle, +1, "the wrist reaches the commanded speed sooner"),
+    "depth_scale": (lambda ep: float(ep[-1][0][0]), +1, "a longer depth raises the height"),
+    "frame_dropout": (lambda ep: sum(o[6] > 0.5 for o, _ in ep), -1, "fewer frames arrive"),
+    "cup_depth_scale": (
+        lambda ep: ep[-1][1]["true_height_mm"] / ep[-1][1]["cup_ml"],
+        +1,
+        "a cup stretched upward holds less per mm",
+    ),
+    "cup_flare_scale": (
+        lambda ep: ep[-1][1]["true_height_mm"] / ep[-1][1]["cup_ml"],
+        -1,
+        "a cup widening faster holds more per mm",
+    ),
+}
+
+
+@pytest.mark.parametrize("name", sorted(DIRECTIONS))
+def test_each_parameter_moves_the_episode_the_way_physics_says(name):
+    """Low and high ends of the default range: the measure moves in the parameter's physical
+    direction (a parameter applied with the wrong sign fails)."""
+    measure, sign, why = DIRECTIONS[name]
+    lo, hi = rnd.PARAM[name].default
+    a = measure(_scripted(steps=40, **_fixed(**{name: lo})))
+    b = measure(_scripted(steps=40, **_fixed(**{name: hi})))
+    assert sign * (b - a) > 0, f"{name} {lo} -> {hi}: {a} -> {b}, but {why}"
+
+
 def test_the_cup_draw_keeps_the_floor_and_scales_depth_and_flare():
     from pour_gym.world.catalog import get_cup
 

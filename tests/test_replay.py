@@ -32,6 +32,7 @@ def world():
     w.close()
 
 
+@pytest.mark.heavy
 def test_a_replayed_prefix_then_solved_steps_equal_a_pour_solved_throughout(world):
     with replay.CACHE.off():
         fresh = _run(world, B)
@@ -53,6 +54,7 @@ def test_a_replayed_prefix_then_solved_steps_equal_a_pour_solved_throughout(worl
     assert all(np.array_equal(a, b) for a, b in zip(got[:4], again[:4], strict=True))
 
 
+@pytest.mark.heavy
 def test_pours_into_other_empty_cups_share_the_steps_before_the_liquid_comes_near():
     """The pours of a fill into the blue and then the text cup share the steps in which no
     particle came near a cup, and only those; the text cup's pour then equals it solved
@@ -89,6 +91,7 @@ def test_pours_into_other_empty_cups_share_the_steps_before_the_liquid_comes_nea
     text.close()
 
 
+@pytest.mark.heavy
 def test_pours_that_part_before_the_liquid_comes_near_share_only_their_common_steps(world):
     """Keyed without the cup (no particle near it yet), a step is still keyed by its poses."""
     C = SHARED[:8] + [0.0] * 4
@@ -103,6 +106,7 @@ def test_pours_that_part_before_the_liquid_comes_near_share_only_their_common_st
         assert np.array_equal(a, b)
 
 
+@pytest.mark.heavy
 def test_another_fill_or_liquid_is_not_replayed(world):
     replay.CACHE.clear()
     _run(world, SHARED[:5])

@@ -64,6 +64,7 @@ def _milk_pour_with_stream():
     return world, sensing
 
 
+@pytest.mark.heavy
 def test_a_stream_landing_in_milk_digs_the_surface_and_moves_the_measurement():
     world, sensing = _milk_pour_with_stream()
     view = world.liquid.view()
@@ -266,8 +267,9 @@ def test_the_sensor_does_not_read_the_score(monkeypatch, liquid_model):
     obs_b, true_b, depth_b = sensed(True)
     assert np.max(true_a) > 5.0  # liquid reached the cup
     assert np.allclose(true_b, true_a + 7.0)  # the perturbation reached the score
-    measured = [i for i in range(obs_a.shape[1]) if i < 4]  # the sensed entries
-    np.testing.assert_array_equal(obs_a[:, measured], obs_b[:, measured])
+    # Every entry, the sensed ones (height, rate, remaining, validity, age) among them.
+    assert obs_a.shape == obs_b.shape and obs_a.shape[1] == 9
+    np.testing.assert_array_equal(obs_a, obs_b)
     np.testing.assert_array_equal(depth_a, depth_b)
 
 
@@ -300,11 +302,14 @@ def test_sensor_error_command_writes_its_table(tmp_path):
     assert bad.returncode == 2 and "invalid choice: 'sph'" in bad.stderr
 
 
+@pytest.mark.heavy
 def test_the_flow_liquids_crater_holds_on_held_out_pours():
     """On the two held-out pours of ``pour_gym.commands.fit_flow.HELD_OUT`` the fitted surface
     is within twice the largest RMS of the fitted pours (``surface_rms_mm`` in flow.yml) of the
-    particles' surface, and no worse than a flat one by more than 0.1 mm (the crater explains
-    little of the particles' surface: see docs/liquid.md)."""
+    particles' surface; over the two, it is closer to the particles' surface than a flat one
+    is, and on each within 0.02 mm of the flat one's (the crater explains little of the
+    particles' surface: on the water pour 1.718 against 1.713 mm, on the olive oil pour 0.891
+    against 0.930; see docs/liquid.md)."""
     from dataclasses import replace
     from importlib import resources
 
@@ -317,6 +322,8 @@ def test_the_flow_liquids_crater_holds_on_held_out_pours():
     fitted = FlowConfig.fitted()
     data = yaml.safe_load(resources.files("pour_gym.data").joinpath("flow.yml").read_text())
     bound = 2.0 * max(data["surface_rms_mm"].values())
+    assert fitted.crater.gain > 0.0  # a crater was fitted
+    rms = []
     for pour in HELD_OUT:
         rec = record(*pour)
         assert sum(f is not None for f in rec["fields"]) > 20
@@ -324,4 +331,7 @@ def test_the_flow_liquids_crater_holds_on_held_out_pours():
         flat = surface_rms(rec, replace(fitted, crater=CraterConfig()))
         print(pour, f"fitted {ours:.3f} mm, flat {flat:.3f} mm, bound {bound:.3f} mm")
         assert 0.0 < ours <= bound, (pour, ours, bound)
-        assert ours <= flat + 0.1, (pour, ours, flat)
+        assert ours <= flat + 0.02, (pour, ours, flat)
+        rms.append((ours, flat))
+    ours, flat = np.mean(rms, axis=0)
+    assert ours < flat, rms

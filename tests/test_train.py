@@ -123,14 +123,23 @@ def test_train_tensorboard_writes_event_files(tmp_path):
     train(
         _small_config(tmp_path),
         out,
-        timesteps=256,
+        timesteps=768,  # three rollouts: the first two updates' scalars are written
         workers=1,
         seed=3,
         eval_tasks=ONE_TASK,
         tensorboard=True,
     )
     events = list((out / "tensorboard").rglob("events.out.tfevents.*"))
-    assert events and all(e.stat().st_size > 0 for e in events)
+    assert events
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    tags = set()
+    for e in events:
+        acc = EventAccumulator(str(e))
+        acc.Reload()
+        tags |= {tag for tag in acc.Tags()["scalars"] if acc.Scalars(tag)}
+    # SB3's own scalars, with values: the rollout's and the update's.
+    assert "time/fps" in tags and any(t.startswith("train/") for t in tags), tags
 
 
 def test_train_init_starts_from_a_policy(tmp_path):
@@ -288,6 +297,7 @@ def test_labelling_teacher_reads_its_stop_from_the_observation():
     assert pc.predict(o[1], st)[0][0] == -1.0 and teacher.predict(o[1:])[0][0, 0] > 0.0
 
 
+@pytest.mark.heavy
 def test_pretraining_clones_the_teacher(tmp_path):
     from agents import pretrain as bc
     from agents.loader import load_agent
@@ -400,6 +410,7 @@ def _zoo_train(conf: Path, tmp_path: Path) -> Path:
     return next((tmp_path / "logs" / "ppo").glob("Pour-v0_*"))
 
 
+@pytest.mark.heavy
 @pytest.mark.skipif(importlib.util.find_spec("rl_zoo3") is None, reason="rl_zoo3 not installed")
 def test_rl_zoo3_trains_with_the_repo_config_as_a_plain_policy(tmp_path):
     cfg = yaml.safe_load(CONFIG.read_text())
@@ -419,6 +430,7 @@ def test_rl_zoo3_trains_with_the_repo_config_as_a_plain_policy(tmp_path):
     assert action.shape == (1,)
 
 
+@pytest.mark.heavy
 @pytest.mark.skipif(importlib.util.find_spec("rl_zoo3") is None, reason="rl_zoo3 not installed")
 def test_rl_zoo3_trains_a_residual_policy_and_our_loader_replays_it(tmp_path):
     """configs/ppo.yml's env_wrapper is rl-zoo3's; the zoo trains with the file unmodified
@@ -442,6 +454,7 @@ def test_rl_zoo3_trains_a_residual_policy_and_our_loader_replays_it(tmp_path):
     assert action.shape == (1,)
 
 
+@pytest.mark.heavy
 @pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason="needs ray (the [ray] extra)")
 def test_train_on_ray_writes_the_local_runs_files_and_rolls_out_alike(tmp_path):
     """``pour-gym train --backend ray`` (a local Ray, two actors): the run folder holds what
@@ -491,3 +504,22 @@ def test_train_rejects_a_bad_backend(tmp_path, capsys):
     assert "valid: local, ray" in capsys.readouterr().err
     with pytest.raises(ValueError, match="--address is for --backend ray"):
         train(_small_config(tmp_path), tmp_path / "y", timesteps=256, address="127.0.0.1:6379")
+
+
+@pytest.mark.heavy
+def test_a_ray_actor_failing_to_build_its_env_shuts_the_local_ray_down():
+    """An actor whose env raises in ``__init__``: the error reaches the caller and the local
+    Ray the vector env started is shut down (none left running for the next command)."""
+    pytest.importorskip("ray")
+    import functools
+
+    import gymnasium as gym
+    import ray
+
+    from agents.training.ray_vec_env import RayVecEnv
+
+    bad = functools.partial(gym.make, "pour_gym:Pour-v0", liquid_model="sph")
+    assert not ray.is_initialized()
+    with pytest.raises(Exception, match="unknown liquid_model 'sph'"):
+        RayVecEnv([bad, bad])
+    assert not ray.is_initialized()

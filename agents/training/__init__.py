@@ -1,6 +1,7 @@
 """``pour-gym train``: PPO, SAC, TD3 (stable-baselines3), TQC or RecurrentPPO (sb3-contrib) on
-Pour-v0, with the hyperparameters of an rl-baselines3-zoo file (``configs/ppo.yml``, the
-shipped policy's; ``configs/benchmark/ALGO.yml``, each algorithm on the wrist from scratch),
+Pour-v0, with the hyperparameters of an rl-baselines3-zoo file (``configs/benchmark/ALGO.yml``,
+each algorithm on the wrist from scratch, the default; ``configs/ppo.yml``, the residual
+policy's, ``--agent ppo-residual``),
 the one source for ``pour-gym train`` and rl-zoo3 both.
 
 The run folder gets ``model.zip`` (and ``vecnormalize.pkl`` when the config normalises),

@@ -1,5 +1,6 @@
 """A run's hyperparameters: the ``Pour-v0`` entry of an rl-baselines3-zoo file
-(``configs/ppo.yml``), read as ``pour-gym train`` and rl-zoo3 both read it."""
+(``configs/benchmark/ALGO.yml``, ``configs/ppo.yml``, ...), read as ``pour-gym train`` and
+rl-zoo3 both read it."""
 
 from __future__ import annotations
 
@@ -57,9 +58,10 @@ def algo_class(algo: str):
 
 
 def default_config(algo: str) -> str:
-    """The config ``pour-gym train --algo ALGO`` reads without ``--config``: the shipped
-    policy's for PPO, the benchmark's for the others."""
-    return "configs/ppo.yml" if algo == "ppo" else f"configs/benchmark/{algo}.yml"
+    """The config ``pour-gym train --algo ALGO`` reads without ``--config``: the algorithm's
+    benchmark config, on the wrist from scratch (PPO's too: ``configs/ppo.yml`` is the
+    residual policy's, ``--agent ppo-residual``)."""
+    return f"configs/benchmark/{algo}.yml"
 
 
 def check_hyperparameters(algo: str, cfg: dict, path: str | Path) -> None:

@@ -106,14 +106,30 @@ class RayVecEnv(SubprocVecEnv):
             else:
                 ray.init(num_cpus=len(env_fns), include_dashboard=False, log_to_driver=False)
         worker = ray.remote(num_cpus=1)(EnvWorker)
-        self._actors = [worker.remote(fn) for fn in env_fns]
-        self.remotes = [_ActorRemote(a) for a in self._actors]
-        self.processes = []
-        self.waiting = False
-        self.closed = False
-        self.remotes[0].send(("get_spaces", None))
-        observation_space, action_space = self.remotes[0].recv()
+        self._actors = []
+        try:
+            self._actors = [worker.remote(fn) for fn in env_fns]
+            self.remotes = [_ActorRemote(a) for a in self._actors]
+            self.processes = []
+            self.waiting = False
+            self.closed = False
+            # Every actor answers once, so that one whose env fails to build raises here.
+            spaces = ray.get([a.call.remote("get_spaces", None) for a in self._actors])
+            observation_space, action_space = spaces[0]
+        except BaseException:
+            self._shutdown()
+            raise
         VecEnv.__init__(self, len(env_fns), observation_space, action_space)
+
+    def _shutdown(self) -> None:
+        """Kill the actors, and the Ray this env started."""
+        import ray
+
+        for a in self._actors:
+            ray.kill(a)
+        self.closed = True
+        if self._own_ray:
+            ray.shutdown()
 
     def close(self) -> None:
         import ray
@@ -123,11 +139,9 @@ class RayVecEnv(SubprocVecEnv):
         for remote in self.remotes:
             if remote._pending is not None:
                 remote.recv()
-        for remote in self.remotes:
-            remote.send(("close", None))
-        ray.get([r._pending for r in self.remotes])
-        for a in self._actors:
-            ray.kill(a)
-        self.closed = True
-        if self._own_ray:
-            ray.shutdown()
+        try:
+            for remote in self.remotes:
+                remote.send(("close", None))
+            ray.get([r._pending for r in self.remotes])
+        finally:
+            self._shutdown()

@@ -9,9 +9,10 @@ and what the depth camera sees of it (:class:`LiquidView`).
 :class:`LiquidModel` holds the outer code both models share (the fill check, the reset/advance
 guards, ground truth, payload mass, the camera's view); a model implements the ``_reset``,
 ``_advance``, ``_volumes``, ``positions``, ``regions``, ``cup_surface_mm`` and ``_view``
-methods. The camera's view is the model's own surface and drops, never the scored height
-(``true_cup_height_mm``): ``tests/test_layout.py`` holds :meth:`LiquidModel.view` and the
-sensing package off the scoring functions.
+methods. The camera's view is the model's own surface and drops, never read from the scored
+height (``true_cup_height_mm``; the flow liquid's level is its own volume's height, which at
+rest equals it): ``tests/test_layout.py`` holds :meth:`LiquidModel.view` and the sensing
+package off the scoring functions.
 """
 
 from __future__ import annotations

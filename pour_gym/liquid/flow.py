@@ -93,11 +93,19 @@ class FlowConfig:
 
     @classmethod
     def fitted(cls, **overrides) -> FlowConfig:
-        """The constants fitted by ``pour-gym fit-flow`` (``pour_gym/data/flow.yml``)."""
+        """The constants fitted by ``pour-gym fit-flow`` (``pour_gym/data/flow.yml``).
+
+        Raises:
+            FileNotFoundError: if the fitted constants' file is missing (an install without
+                the package data): the liquid is never silently left unfitted.
+        """
         try:
             text = resources.files("pour_gym.data").joinpath(FLOW_FILE).read_text()
         except FileNotFoundError:
-            return cls(**overrides)
+            raise FileNotFoundError(
+                f"the flow liquid's fitted constants (pour_gym/data/{FLOW_FILE}) are missing: "
+                "reinstall pour_gym, or refit them with pour-gym fit-flow"
+            ) from None
         data = yaml.safe_load(text) or {}
         kw = {k: float(data[k]) for k in ("discharge", "viscous_drag", "lag_s") if k in data}
         if "crater" in data:

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pour_gym.cache import BoundedCache
+from pour_gym.cache import BoundedCache, KeepEqual
 from pour_gym.liquid.base import LiquidView
 from pour_gym.sensing import liquid_kernels, perception_kernels, raycast
 from pour_gym.sensing.camera_numpy import NumpyReference
@@ -274,9 +274,9 @@ class RGBDSensor(NumpyReference):
         # The refraction trace while the surface rests (its height and pixels the key).
         self._trace_cache = BoundedCache(1)
         # The ray caster's table and cup by window: the crop's, and the last few windows'.
-        self._static = BoundedCache(5, keep=lambda win: win == crop)
+        self._static = BoundedCache(5, keep=KeepEqual(crop))
         # Pixel rays by (window, sample offset): the full frame's, the crop's, the last windows'.
-        self._rays = BoundedCache(12, keep=lambda key: key[0] == crop)
+        self._rays = BoundedCache(12, keep=KeepEqual(crop, first=True))
         # The device model's noise-free part by window, the most recently used few.
         self._device_geo = BoundedCache(4, refresh=True)
         # Each stage's backend, chosen once: the compiled kernels (the crop ray cast), or the

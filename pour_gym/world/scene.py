@@ -81,6 +81,13 @@ class Scene:
         self.wrist = wrist or WristConfig()
         self.substep = float(substep)
         self.cup_pose = Pose.identity()
+        self._connect()
+        self._v_cmd = 0.0  # the ramped speed command, rad/s
+        self._angle, self._velocity = 0.0, 0.0  # the joint's state (PyBullet holds a copy)
+        self.payload_kg = 0.0
+
+    def _connect(self) -> None:
+        """A physics client of its own, with the bodies built in it."""
         self._cid = p.connect(p.DIRECT)
         self._closed = False
         c = self._cid
@@ -88,9 +95,31 @@ class Scene:
         p.setGravity(0, 0, -9.81, physicsClientId=c)
         p.setTimeStep(self.substep, physicsClientId=c)
         self._build()
-        self._v_cmd = 0.0  # the ramped speed command, rad/s
-        self._angle, self._velocity = 0.0, 0.0  # the joint's state (PyBullet holds a copy)
-        self.payload_kg = 0.0
+
+    # A pickled scene carries what it was built from and the joint's state, never its physics
+    # client (a number valid in one process alone): unpickling builds the bodies anew in a
+    # client of its own (the same ids, built in the same order) and sets the joint's state.
+    _CLIENT_STATE = ("_cid", "table_id", "cup_id", "wrist_id")
+
+    def __getstate__(self) -> dict:
+        return {k: v for k, v in self.__dict__.items() if k not in self._CLIENT_STATE}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        if self._closed:
+            self._cid = None
+            return
+        self._connect()
+        self._set_joint(self._angle, self._velocity)
+        self.set_payload(self.payload_kg)
+        p.setJointMotorControl2(
+            self.wrist_id,
+            0,
+            p.VELOCITY_CONTROL,
+            targetVelocity=0.0,
+            force=self.wrist.max_torque,
+            physicsClientId=self._cid,
+        )
 
     # ------------------------------------------------------------------ construction
     def _mesh_visual(self, cont: Container) -> int:
@@ -344,7 +373,7 @@ class Scene:
 
     def close(self) -> None:
         """Disconnect the physics client; safe to call twice."""
-        if not self._closed:
+        if not getattr(self, "_closed", True):
             self._closed = True
             try:
                 p.disconnect(physicsClientId=self._cid)

@@ -34,48 +34,52 @@ def add_parser(sub) -> None:
         help="keep each fit's learning rate constant (default: cosine to 0)",
     )
     d.add_argument("--seed", type=int, help="seed of the episodes and the network")
-    d.add_argument("--liquid-model", default="flow", choices=["flow", "particles"])
+    d.add_argument(
+        "--liquid-model", choices=["flow", "particles"], help="the liquid (default: flow)"
+    )
     d.add_argument(
         "--teacher",
-        default="",
         metavar="KEY=VALUE,...",
         help="agents.teacher.PrivilegedTeacher settings other than its defaults",
     )
     d.add_argument(
         "--randomize",
         action="store_true",
+        default=None,
         help="train and score under randomised physics (Pour-v0's randomize=True)",
     )
     d.add_argument("--out", default="runs/distill", help="output folder")
-    d.add_argument("--resume", action="store_true", help="continue an interrupted run")
-    d.set_defaults(func=run)
-
-
-def _settings(text: str) -> dict:
-    """``key=value,...`` as a dict of floats."""
-    out = {}
-    for item in filter(None, text.split(",")):
-        key, eq, value = item.partition("=")
-        try:
-            out[key.strip()] = float(value)
-        except ValueError:
-            eq = ""
-        if not eq:
-            raise ValueError(f"--teacher takes key=value pairs of numbers, got {item!r}")
-    return out
+    d.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue an interrupted run with its own settings (only --rounds may change)",
+    )
+    # Unset options are None, so that a resumed run is told apart from one asking for other
+    # settings.
+    d.set_defaults(func=run, anneal=None)
 
 
 def run(args: argparse.Namespace) -> int:
-    from agents.distill import DistillConfig, distill
+    from dataclasses import replace
+
+    from agents.distill import DistillConfig, distill, saved_config
 
     given = {k: getattr(args, k) for k in _FIELDS if getattr(args, k) is not None}
-    cfg = DistillConfig(
-        **given,
-        anneal=args.anneal,
-        liquid_model=args.liquid_model,
-        env_kwargs={"randomize": True} if args.randomize else {},
-        teacher=_settings(args.teacher),
-    )
+    for key in ("anneal", "liquid_model"):
+        if getattr(args, key) is not None:
+            given[key] = getattr(args, key)
+    if args.randomize is not None:
+        given["env_kwargs"] = {"randomize": True}
+    if args.teacher is not None:
+        from dataclasses import fields
+
+        from agents.p_controller import parse_options
+        from agents.teacher import PrivilegedTeacher
+
+        valid = [f.name for f in fields(PrivilegedTeacher)]
+        given["teacher"] = parse_options(args.teacher, valid, "teacher")
+    base = saved_config(args.out) if args.resume else DistillConfig()
+    cfg = replace(base, **given)
     res = distill(cfg, args.out, resume=args.resume)
     print(
         f"best round on {cfg.eval_tasks} held-out tasks: {res['eval_mean_abs_error_mm']:.2f} mm, "

@@ -31,7 +31,11 @@ def add_parser(sub) -> None:
     e.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="processes")
     e.add_argument("--out", default="runs/evaluate", help="output folder")
     e.add_argument(
-        "--grid", default=None, help="experiment grid YAML (default: the paper's, as in configs/)"
+        "--grid",
+        default=None,
+        help="experiment grid: paper (the default, configs/experiments.yml), test (the shipped "
+        "test grid, configs/test_grid.yml: off-grid values, its own seed, never used for a "
+        "choice) or a grid YAML file",
     )
     e.add_argument("--resume", action="store_true", help="finish an interrupted run in --out")
     e.add_argument(

@@ -27,8 +27,8 @@ def add_parser(sub) -> None:
     tr.add_argument(
         "--config",
         default=None,
-        help="rl-zoo3 hyperparameter file (default: configs/ppo.yml for ppo, "
-        "configs/benchmark/ALGO.yml for the others)",
+        help="rl-zoo3 hyperparameter file (default: configs/benchmark/ALGO.yml, the algorithm "
+        "on the wrist from scratch; configs/ppo.yml is the residual policy's)",
     )
     tr.add_argument("--timesteps", type=int, default=None, help="default: the config's")
     tr.add_argument("--workers", type=int, default=None, help="env processes (default: all cores)")

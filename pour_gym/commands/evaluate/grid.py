@@ -21,6 +21,10 @@ from pour_gym.task import TASK_KEYS, draw_pair
 from pour_gym.world.catalog import BOTTLES, CUPS, LIQUIDS, get_cup
 
 GRID_FILE = "experiments.yml"
+#: The packaged grids by name (``pour-gym evaluate --grid NAME``): ``paper``, the paper's grid
+#: (the default), and ``test``, the same experiments at off-grid values with a seed of their own,
+#: which no training, tuning or selection code reads (``configs/test_grid.yml``).
+GRIDS = {"paper": GRID_FILE, "test": "test_grid.yml"}
 #: What an experiment may vary or fix: the task's keys.
 VARY_KEYS = TASK_KEYS
 
@@ -41,16 +45,22 @@ class PourSpec:
 
 
 def load_grid(path: str | Path | None = None) -> dict:
-    """Read and validate an experiment grid (default: the packaged copy of the paper's grid).
+    """Read and validate an experiment grid: a YAML file, or a packaged grid by its name in
+    :data:`GRIDS` (default: the paper's).
 
     Raises:
-        FileNotFoundError: if ``path`` does not exist.
+        FileNotFoundError: if ``path`` is neither a grid's name nor an existing file.
         ValueError: on a bad grid, naming the valid values.
     """
-    if path:
-        text = Path(path).read_text()
+    name = str(path) if path else "paper"
+    if name in GRIDS:
+        text = resources.files("pour_gym.data").joinpath(GRIDS[name]).read_text()
+    elif Path(name).is_file():
+        text = Path(name).read_text()
     else:
-        text = resources.files("pour_gym.data").joinpath(GRID_FILE).read_text()
+        raise FileNotFoundError(
+            f"experiment grid {name!r}: no such file; packaged grids: {', '.join(GRIDS)}"
+        )
     grid = yaml.safe_load(text)
     if not isinstance(grid, dict):
         raise ValueError(f"experiment grid {path}: not a YAML mapping")

@@ -65,15 +65,47 @@ EVAL_COLUMNS = (
 )
 
 
+def grid_name(folder: Path) -> str:
+    """The packaged grid an evaluation ran (``paper`` or ``test``, by the grid its
+    ``config.yml`` recorded), or ``custom``."""
+    from pour_gym.commands.evaluate.grid import GRIDS, load_grid
+
+    path = folder / "config.yml"
+    grid = ((yaml.safe_load(path.read_text()) if path.exists() else {}) or {}).get("grid")
+    return next((name for name in GRIDS if grid == load_grid(name)), "custom")
+
+
+#: The evaluation tables by grid: the heading and what the grid is.
+GRID_SECTIONS = {
+    "test": (
+        "## Evaluations: the test grid",
+        "`pour-gym evaluate --grid test`: the paper's experiments at off-grid values with a seed "
+        "of their own (`configs/test_grid.yml`), which no training, tuning or selection read.",
+    ),
+    "paper": (
+        "## Evaluations: the paper's grid",
+        "The controllers' gains were tuned off it (`pour-gym tune`); for the shipped policies it "
+        "is validation or training data (README.md: what chose each), so their test is the "
+        "test grid.",
+    ),
+    "custom": ("## Evaluations: other grids", "Grids given as files (`--grid FILE`)."),
+}
+
+
 def _evaluations(folders: list[Path]) -> list[str]:
-    lines = ["## Evaluations: the paper's grid", "", EVAL_COLUMNS]
-    commands = []
-    for d in folders:
-        cfg = yaml.safe_load((d / "config.yml").read_text()) if (d / "config.yml").exists() else {}
-        args = (cfg or {}).get("args", {})
-        lines.append(headline_row(d.name, args, run_summary(read_pours_csv(d / "pours.csv"))))
-        commands.append(f"- `{d.name}`: `{_command(d)}`")
-    return [*lines, "", "The commands that made them:", "", *commands]
+    lines = []
+    by_grid = {name: [d for d in folders if grid_name(d) == name] for name in GRID_SECTIONS}
+    for name, (heading, about) in GRID_SECTIONS.items():
+        if not by_grid[name]:
+            continue
+        lines += [heading, "", about, "", EVAL_COLUMNS]
+        commands = []
+        for d in by_grid[name]:
+            s = run_summary(read_pours_csv(d / "pours.csv"))
+            lines.append(headline_row(d.name, _args(d), s))
+            commands.append(f"- `{d.name}`: `{_command(d)}`")
+        lines += ["", "The commands that made them:", "", *commands, ""]
+    return lines[:-1]
 
 
 def _args(folder: Path) -> dict:
@@ -85,13 +117,13 @@ def _args(folder: Path) -> dict:
 def _randomized(folders: list[Path]) -> list[str]:
     """Each randomised run beside the nominal run of its agent and liquid model: the errors,
     and the parameter whose thirds differ most (:func:`~.stats.physics_effects`)."""
-    runs = [(d, _args(d)) for d in folders]
+    runs = [(d, _args(d), grid_name(d)) for d in folders]
     nominal = {
-        (a.get("agent"), a.get("liquid_model")): d for d, a in runs if not a.get("randomize")
+        (a.get("agent"), a.get("liquid_model"), g): d for d, a, g in runs if not a.get("randomize")
     }
     lines = []
-    for d, a in runs:
-        base = nominal.get((a.get("agent"), a.get("liquid_model")))
+    for d, a, g in runs:
+        base = nominal.get((a.get("agent"), a.get("liquid_model"), g))
         if not a.get("randomize") or base is None:
             continue
         rows = read_pours_csv(d / "pours.csv")
