@@ -13,8 +13,6 @@ Specs:
   controller inside (:mod:`agents.distill`);
 * ``ppo-residual``: the shipped residual policy (``agents/ppo_residual/``): its one action is an
   offset of the rate cascade's target;
-* ``ppo-particles``: the residual policy fine-tuned on the particle liquid
-  (``agents/ppo_particles/Pour-v0.zip``, ``configs/ppo_particles.yml``);
 * ``ppo:PATH``: any stable-baselines3 PPO zip, or a run folder: its chosen checkpoint
   ``best_model.zip`` where there is one (``pour-gym train``, ``distill``, rl-zoo3), else its
   ``model.zip`` or rl-zoo3's ``Pour-v0.zip``, with the statistics beside it (or rl-zoo3's
@@ -46,7 +44,6 @@ SHIPPED_RESIDUAL = _HERE / "ppo_residual" / "Pour-v0.zip"
 SHIPPED = {
     "ppo": SHIPPED_PPO,
     "ppo-residual": SHIPPED_RESIDUAL,
-    "ppo-particles": _HERE / "ppo_particles" / "Pour-v0.zip",
 }
 AGENTS = (
     "p-controller",

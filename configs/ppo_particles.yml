@@ -1,5 +1,6 @@
 # PPO hyperparameters for fine-tuning the residual policy (configs/ppo.yml, agents/ppo_residual/) on the
-# particle liquid, in rl-baselines3-zoo's format (keyed by env id). Read by
+# particle liquid, in rl-baselines3-zoo's format (keyed by env id); the policy it made
+# (ppo-particles) is retired (docs/lab/results/ppo_particles/). Read by
 #   pour-gym train --config configs/ppo_particles.yml --init agents/ppo_residual/Pour-v0.zip \
 #       --backend ray --workers 2 --critic-warmup 6144 --eval-tasks 6 --eval-freq 12288 \
 #       --out runs/ppo_particles

@@ -255,30 +255,6 @@ def test_shipped_policy_is_end_to_end_and_pours_to_target():
     assert np.mean(errors) <= 2.0 * _run_mean_abs_mm("test_flow_ppo"), errors
 
 
-@pytest.mark.skipif(
-    not __import__("agents.loader").loader.SHIPPED["ppo-particles"].exists(),
-    reason="no fine-tuned policy in agents/ppo_particles/",
-)
-def test_particle_policy_is_the_shipped_one_fine_tuned():
-    """``ppo-particles`` is the shipped policy's residual on the same base, with weights of its
-    own (the fine-tuning moved them) and the checkpoint its run's record names."""
-    from stable_baselines3 import PPO
-
-    from agents.loader import SHIPPED
-
-    ppo, fine = load_agent("ppo-residual"), load_agent("ppo-particles")
-    assert (fine.base_spec, fine.scale, fine.target_offset_mm) == (
-        ppo.base_spec, ppo.scale, ppo.target_offset_mm
-    )  # fmt: skip
-    model = PPO.load(SHIPPED["ppo-particles"], device="cpu")
-    best = (REPO / "docs" / "results" / "ppo_particles" / "best_model.txt").read_text()
-    assert best.startswith(f"checkpoint {model.num_timesteps}:"), (model.num_timesteps, best)
-    obs = np.random.default_rng(1).normal(0.0, 20.0, (64, 9)).astype(np.float32)
-    a = np.array([ppo.policy.predict(np.append(o, 0.0))[0] for o in obs])
-    b = np.array([fine.policy.predict(np.append(o, 0.0))[0] for o in obs])
-    assert np.abs(a - b).max() > 1e-3
-
-
 def test_numpy_actor_is_the_models_deterministic_action():
     agent = load_agent("ppo-residual").policy  # the residual policy itself
     assert agent._actor is not None

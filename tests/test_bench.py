@@ -60,3 +60,41 @@ def test_lockstep_ceiling_is_two_for_equal_steps_and_falls_with_their_spread():
     assert bench.lockstep_ceiling(slow_fast, slow_fast) == pytest.approx(2.0)
     # Only the calls both envs made are compared.
     assert bench.lockstep_ceiling(even, np.full(30, 1e-3)) == pytest.approx(2.0)
+
+
+@pytest.mark.heavy
+def test_bench_against_a_commit_runs_both_trees_and_prints_a_ratio_per_figure(capsys):
+    """``bench --against HEAD --part env`` on a tiny budget: both trees ran (a worktree of the
+    commit and this tree, each its own numba cache), one ratio line per figure; the worktree
+    is gone afterwards."""
+    import subprocess
+    from pathlib import Path
+
+    from pour_gym.commands import bench_against
+
+    repo = Path(__file__).resolve().parents[1]
+    res = bench_against.compare("HEAD", ["env"], rounds=1, episodes=1, repo=repo)
+    row = res["rounds"][0]
+    assert set(row) == {"rev:env", "tree:env"} and all(v["steps"] > 0 for v in row.values())
+    f = res["figures"]["env: env_steps_per_s"]
+    assert f["ratio"] > 0 and f["ratio_low"] <= f["ratio"] <= f["ratio_high"]
+    text = bench_against.table(res, "HEAD")
+    assert "env: env_steps_per_s" in text and "x" in text.splitlines()[-2]
+    worktrees = subprocess.run(
+        ["git", "worktree", "list"], cwd=repo, capture_output=True, text=True
+    ).stdout
+    assert "pour_gym_bench_" not in worktrees
+
+
+def test_bench_against_a_bad_revision_is_one_line_exit_2(capsys):
+    from pour_gym.commands.cli import main
+
+    with pytest.raises(SystemExit) as err:
+        main(["bench", "--against", "no-such-rev-123", "--part", "env"])
+    assert err.value.code == 2
+    msg = capsys.readouterr().err.strip()
+    assert "no such commit" in msg and len(msg.splitlines()) == 1
+    with pytest.raises(SystemExit) as err:
+        main(["bench", "--against", "HEAD", "--part", "threads"])
+    assert err.value.code == 2
+    assert "valid: physics, env" in capsys.readouterr().err

@@ -23,6 +23,14 @@ def add_parser(sub) -> None:
     b.add_argument("--episodes", type=int, default=5, help="env episodes to time")
     b.add_argument("--volume", type=float, default=400.0, help="initial volume, ml")
     b.add_argument(
+        "--against",
+        metavar="REV",
+        help="compare with commit REV: the physics (particles) and env (flow) parts run in a "
+        "worktree of REV and in this tree, alternating, each with its own numba cache; prints "
+        "each figure's speed ratio and its spread over the rounds",
+    )
+    b.add_argument("--rounds", type=int, default=3, help="timed rounds per tree (--against)")
+    b.add_argument(
         "--liquid-model",
         default="flow",
         choices=["particles", "flow"],
@@ -32,6 +40,13 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.against is not None:
+        from pour_gym.commands import bench_against
+
+        probes = list(bench_against.PROBES) if args.part == "all" else [args.part]
+        res = bench_against.compare(args.against, probes, rounds=args.rounds, progress=print)
+        print(bench_against.table(res, args.against))
+        return 0
     from pour_gym.commands import bench
 
     parts = list(PARTS) if args.part == "all" else [args.part]

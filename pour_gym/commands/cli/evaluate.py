@@ -8,7 +8,7 @@ import os
 #: The agent specs every command that runs an agent accepts.
 AGENT_HELP = (
     "p-controller[:key=value,...] (the paper's), p-controller-rate[:...], "
-    "p-controller-lead[:...], ppo (the end-to-end policy), ppo-residual, ppo-particles, "
+    "p-controller-lead[:...], ppo (the end-to-end policy), ppo-residual, "
     "ppo:PATH or, for a policy of another "
     "algorithm, sac:PATH, td3:PATH, tqc:PATH, recurrent_ppo:PATH"
 )
