@@ -564,10 +564,10 @@ BREAKS = [
         "tests/test_env.py -k grid_pair_is_redrawn",
     ),
     (
-        "the anticipating stop leads by its rise rate (the text cup's known bias)",
+        "the anticipating stop keeps its margin (the text cup's known bias)",
         "agents/p_controller.py",
         "        return lead_stop(remaining, rate, self.stop_margin_mm, self.lead_s)",
-        "        return lead_stop(remaining, rate, self.stop_margin_mm, 0.0)",
+        "        return lead_stop(remaining, rate, self.stop_margin_mm - 3.0, self.lead_s)",
         "tests/test_agents.py -k text_cup",
     ),
     (
@@ -629,11 +629,18 @@ BREAKS = [
         "tests/test_distill.py -k resumes",
     ),
     (
-        "the teacher's stop anticipates its rise rate",
+        "the teacher counts the liquid in flight as poured",
         "agents/teacher.py",
-        "        self._stopped |= stalled or lead_stop(remaining, rate, 0.0, self.lead_s)",
-        "        self._stopped |= stalled or lead_stop(remaining, rate, 0.0, 0.0)",
+        '        committed = float(self._cup.height_mm(info["cup_ml"] + info["in_flight_ml"]))',
+        '        committed = float(self._cup.height_mm(info["cup_ml"]))',
         "tests/test_distill.py -k camera_is_blind",
+    ),
+    (
+        "a resumed distillation on the command line starts from the run's settings",
+        "pour_gym/commands/cli/distill.py",
+        "    base = saved_config(args.out) if args.resume else DistillConfig()",
+        "    base = DistillConfig()",
+        "tests/test_distill.py -k keeps_the_runs",
     ),
     (
         "the history agent restarts an env's history where its episode starts",

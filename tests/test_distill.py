@@ -89,6 +89,8 @@ def test_distill_writes_its_run_resumes_and_loads_as_an_agent(tmp_path):
     distill(cfg, tmp_path)
     with pytest.raises(FileExistsError):
         distill(cfg, tmp_path)
+    with pytest.raises(ValueError, match=r"was run with epochs=2 \(asked: epochs=3\)"):
+        distill(replace(cfg, rounds=1, epochs=3), tmp_path, resume=True)
     with pytest.raises(ValueError, match="was run with frames=3, episodes=2"):
         distill(DistillConfig(rounds=1), tmp_path, resume=True)
     distill(replace(cfg, rounds=1), tmp_path, resume=True)  # the run's settings, one more round
@@ -125,10 +127,16 @@ def test_distill_resume_keeps_the_runs_settings_on_the_command_line(tmp_path, ca
     named as another command's run, exit 2 each."""
     import yaml
 
+    def cli(argv):  # the exit code, whether main returns it or exits with it
+        try:
+            return main(argv)
+        except SystemExit as err:
+            return err.code
+
     out = tmp_path / "d"
     small = ["--frames", "3", "--episodes", "2", "--dagger-episodes", "1", "--epochs", "1"]
-    assert main(["distill", *small, "--rounds", "0", "--eval-tasks", "1", "--out", str(out)]) == 0
-    assert main(["distill", "--resume", "--out", str(out)]) == 0
+    assert cli(["distill", *small, "--rounds", "0", "--eval-tasks", "1", "--out", str(out)]) == 0
+    assert cli(["distill", "--resume", "--out", str(out)]) == 0
     rows = (out / "progress.csv").read_text().splitlines()
     assert len(rows) == 2  # header and round 0: nothing more was run
     assert yaml.safe_load((out / "config.yml").read_text())["distill"]["rounds"] == 0
