@@ -629,10 +629,10 @@ BREAKS = [
         "tests/test_distill.py -k resumes",
     ),
     (
-        "the teacher counts the liquid in flight as poured",
+        "the teacher's remaining height is the target's",
         "agents/teacher.py",
-        '        committed = float(self._cup.height_mm(info["cup_ml"] + info["in_flight_ml"]))',
-        '        committed = float(self._cup.height_mm(info["cup_ml"]))',
+        '        remaining = float(info["target_height_mm"]) - committed',
+        '        remaining = float(info["target_height_mm"]) + 3.0 - committed',
         "tests/test_distill.py -k camera_is_blind",
     ),
     (
