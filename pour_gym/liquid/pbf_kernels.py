@@ -858,12 +858,25 @@ def _density_chunks(
 
 
 @njit(cache=True)
-def _merge_cross(bounds, n_act, a1, a3, b1, x1, x3, y1, which=0):
-    """Add the chunks' shares for later chunks' particles and clear them: ``x1``, ``x3``, ``y1``
-    into ``a1``, ``a3``, ``b1`` (``which`` 0), or ``x3`` into ``a3`` alone (``which`` 2).
+def _merge_cross(bounds, n_act, a1, a3, b1, x1, x3, y1):
+    """Add the chunks' shares for later chunks' particles into ``a1``, ``a3``, ``b1`` (from
+    ``x1``, ``x3``, ``y1``) and clear them.
 
     Component by component: ``a3[j] += x3[t, j]`` on rows would make a temporary array per
-    particle."""
+    particle. One signature only (no optional or constant argument): a kernel compiled in
+    several variants is what numba's cache can mix up between processes."""
+    for t in range(bounds.shape[0] - 2):
+        for j in range(bounds[t + 1], n_act):
+            a1[j] += x1[t, j]
+            b1[j] += y1[t, j]
+            x1[t, j] = 0.0
+            y1[t, j] = 0.0
+    _merge_cross3(bounds, n_act, a3, x3)
+
+
+@njit(cache=True)
+def _merge_cross3(bounds, n_act, a3, x3):
+    """:func:`_merge_cross` of a buffer of 3-vectors alone."""
     for t in range(bounds.shape[0] - 2):
         for j in range(bounds[t + 1], n_act):
             a3[j, 0] += x3[t, j, 0]
@@ -872,11 +885,6 @@ def _merge_cross(bounds, n_act, a1, a3, b1, x1, x3, y1, which=0):
             x3[t, j, 0] = 0.0
             x3[t, j, 1] = 0.0
             x3[t, j, 2] = 0.0
-            if which == 0:
-                a1[j] += x1[t, j]
-                b1[j] += y1[t, j]
-                x1[t, j] = 0.0
-                y1[t, j] = 0.0
 
 
 @njit(cache=True)
@@ -1237,7 +1245,7 @@ def advance(
                 _correction_chunk(0, n_act, lam, pterm, poff, pj, dp, x_g[0])
             else:
                 _correction_chunks(bounds, lam, pterm, poff, pj, dp, x_g)
-                _merge_cross(bounds, n_act, rho_acc, dp, g2_acc, x_rho, x_g, x_g2, 2)
+                _merge_cross3(bounds, n_act, dp, x_g)
             move = (lam, wall_dval, dp, h, omega, ps, sides, pose1, rp, geo, wall_s)
             if chunks == 1:
                 _move_range(0, n_act, *move, tmp, fars, p0s, far_margin2, probe)
@@ -1259,7 +1267,7 @@ def advance(
             _viscosity_chunk(0, n_act, ps, dp, poff, pj, h2, poly6, rho0, g_acc, x_g[0])
         else:
             _viscosity_chunks(bounds, ps, dp, poff, pj, h2, poly6, rho0, g_acc, x_g)
-            _merge_cross(bounds, n_act, rho_acc, g_acc, g2_acc, x_rho, x_g, x_g2, 2)
+            _merge_cross3(bounds, n_act, g_acc, x_g)
         for i in range(n_act):
             ax = g_acc[i, 0]
             ay = g_acc[i, 1]
