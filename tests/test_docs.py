@@ -153,7 +153,7 @@ def test_the_readmes_suite_time_is_the_committed_durations_file():
     text = (DOCS / "test_durations.txt").read_text()
     assert 'pytest -m "not slow and not heavy" -n auto --durations=25' in text
     assert "slowest 25 durations" in text
-    closing = re.findall(r"=+ (\d+) passed.* in ([\d.]+)s", text)
+    closing = re.findall(r"^=+ .*\b(\d+) passed.* in ([\d.]+)s", text, re.M)
     assert closing, "no closing line of pytest"
     seconds = float(closing[-1][1])
     assert seconds <= 6 * 60, seconds
