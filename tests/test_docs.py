@@ -148,14 +148,15 @@ def _minutes(seconds: float) -> str:
 
 
 def test_the_readmes_suite_time_is_the_committed_durations_file():
-    """``docs/test_durations.txt`` is the default suite's own output (``--durations=25``):
-    its closing line's time is the README's figure, within the 6-minute budget."""
+    """``docs/test_durations.txt`` is the default suite's own output (``--durations=25``) with
+    the command's wall time: that is the README's figure, within the 6-minute budget."""
     text = (DOCS / "test_durations.txt").read_text()
     assert 'pytest -m "not slow and not heavy" -n auto --durations=25' in text
     assert "slowest 25 durations" in text
     closing = re.findall(r"^=+ .*\b(\d+) passed.* in ([\d.]+)s", text, re.M)
     assert closing, "no closing line of pytest"
-    seconds = float(closing[-1][1])
+    seconds = float(re.search(r"Wall time of the whole command .*?: (\d+) s", text, re.S).group(1))
+    assert seconds >= float(closing[-1][1])
     assert seconds <= 6 * 60, seconds
     readme = (REPO / "README.md").read_text()
     assert f"({_minutes(seconds)} on 2 cores, `docs/test_durations.txt`)" in readme
