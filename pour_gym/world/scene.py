@@ -112,14 +112,7 @@ class Scene:
         self._connect()
         self._set_joint(self._angle, self._velocity)
         self.set_payload(self.payload_kg)
-        p.setJointMotorControl2(
-            self.wrist_id,
-            0,
-            p.VELOCITY_CONTROL,
-            targetVelocity=0.0,
-            force=self.wrist.max_torque,
-            physicsClientId=self._cid,
-        )
+        self._hold_motor()
 
     # ------------------------------------------------------------------ construction
     def _mesh_visual(self, cont: Container) -> int:
@@ -219,6 +212,12 @@ class Scene:
         self._set_joint(angle, 0.0)
         self._v_cmd = 0.0
         self.set_payload(0.0)
+        self._hold_motor()
+        return self.bottle_pose()
+
+    def _hold_motor(self) -> None:
+        """PyBullet's velocity motor at rest with the wrist's torque (what ``_step_motor``
+        drives from)."""
         p.setJointMotorControl2(
             self.wrist_id,
             0,
@@ -227,7 +226,6 @@ class Scene:
             force=self.wrist.max_torque,
             physicsClientId=self._cid,
         )
-        return self.bottle_pose()
 
     def set_payload(self, mass_kg: float) -> None:
         """Set the liquid mass carried by the bottle, kg (the link mass follows its contents)."""
