@@ -822,10 +822,15 @@ def _density_chunk(
                         gzi += wz
                         g2 = blk[5, k]
                         g2i += g2
-                        _give_routed(g_acc, x_g, j, hi, wx, wy, wz)
+                        # The partner's share written out in both branches (here and in the
+                        # correction and viscosity sums): one helper choosing the buffer,
+                        # inlined by numba, made the whole solver ~3x slower on one thread
+                        # (pour-gym bench --against).
                         if j < hi:
+                            _give(g_acc, j, wx, wy, wz)
                             g2_acc[j] += g2
                         else:
+                            _give(x_g, j, wx, wy, wz)
                             x_g2[j] += g2
                 pterm[q, 0] = blk[9, k]
                 pterm[q, 1] = blk[6, k]
@@ -853,23 +858,33 @@ def _density_chunks(
 
 
 @njit(cache=True)
-def _merge_cross(bounds, n_act, acc, x_acc):
-    """Add the chunks' shares for later chunks' particles (``x_acc[t]``, per particle: one value
-    or a 3-vector) into ``acc`` and clear them."""
+def _merge_cross(bounds, n_act, a1, a3, b1, x1, x3, y1):
+    """Add the chunks' shares for later chunks' particles into ``a1``, ``a3``, ``b1`` (from
+    ``x1``, ``x3``, ``y1``) and clear them.
+
+    Component by component: ``a3[j] += x3[t, j]`` on rows would make a temporary array per
+    particle. One signature only (no optional or constant argument): a kernel compiled in
+    several variants is what numba's cache can mix up between processes."""
     for t in range(bounds.shape[0] - 2):
         for j in range(bounds[t + 1], n_act):
-            acc[j] += x_acc[t, j]
-            x_acc[t, j] = 0.0
+            a1[j] += x1[t, j]
+            b1[j] += y1[t, j]
+            x1[t, j] = 0.0
+            y1[t, j] = 0.0
+    _merge_cross3(bounds, n_act, a3, x3)
 
 
-@njit(cache=True, _nrt=False, inline="always")
-def _give_routed(acc, x_acc, j, hi, x, y, z):
-    """:func:`_give` onto ``acc`` for a partner of this chunk (``j < hi``), else onto the
-    cross buffer ``x_acc``."""
-    if j < hi:
-        _give(acc, j, x, y, z)
-    else:
-        _give(x_acc, j, x, y, z)
+@njit(cache=True)
+def _merge_cross3(bounds, n_act, a3, x3):
+    """:func:`_merge_cross` of a buffer of 3-vectors alone."""
+    for t in range(bounds.shape[0] - 2):
+        for j in range(bounds[t + 1], n_act):
+            a3[j, 0] += x3[t, j, 0]
+            a3[j, 1] += x3[t, j, 1]
+            a3[j, 2] += x3[t, j, 2]
+            x3[t, j, 0] = 0.0
+            x3[t, j, 1] = 0.0
+            x3[t, j, 2] = 0.0
 
 
 @njit(cache=True)
@@ -890,7 +905,10 @@ def _correction_chunk(lo, hi, lam, pterm, poff, pj, dp, x_dp):
             dxi += ux
             dyi += uy
             dzi += uz
-            _give_routed(dp, x_dp, j, hi, ux, uy, uz)
+            if j < hi:
+                _give(dp, j, ux, uy, uz)
+            else:
+                _give(x_dp, j, ux, uy, uz)
         dp[i, 0] = dxi
         dp[i, 1] = dyi
         dp[i, 2] = dzi
@@ -923,7 +941,10 @@ def _viscosity_chunk(lo, hi, ps, vel, poff, pj, h2, poly6, rho0, acc, x_acc):
             axi += ux
             ayi += uy
             azi += uz
-            _give_routed(acc, x_acc, j, hi, ux, uy, uz)
+            if j < hi:
+                _give(acc, j, ux, uy, uz)
+            else:
+                _give(x_acc, j, ux, uy, uz)
         acc[i, 0] = axi
         acc[i, 1] = ayi
         acc[i, 2] = azi
@@ -1201,9 +1222,7 @@ def advance(
                     bounds, ps, poff, pj, blk3, h, h2, poly6, spiky, rho0, inv_wq, scorr_k,
                     rho_acc, g_acc, g2_acc, pterm, x_rho, x_g, x_g2,
                 )  # fmt: skip
-                _merge_cross(bounds, n_act, rho_acc, x_rho)
-                _merge_cross(bounds, n_act, g_acc, x_g)
-                _merge_cross(bounds, n_act, g2_acc, x_g2)
+                _merge_cross(bounds, n_act, rho_acc, g_acc, g2_acc, x_rho, x_g, x_g2)
             lam_args = (
                 rho_acc,
                 g_acc,
@@ -1226,7 +1245,7 @@ def advance(
                 _correction_chunk(0, n_act, lam, pterm, poff, pj, dp, x_g[0])
             else:
                 _correction_chunks(bounds, lam, pterm, poff, pj, dp, x_g)
-                _merge_cross(bounds, n_act, dp, x_g)
+                _merge_cross3(bounds, n_act, dp, x_g)
             move = (lam, wall_dval, dp, h, omega, ps, sides, pose1, rp, geo, wall_s)
             if chunks == 1:
                 _move_range(0, n_act, *move, tmp, fars, p0s, far_margin2, probe)
@@ -1248,7 +1267,7 @@ def advance(
             _viscosity_chunk(0, n_act, ps, dp, poff, pj, h2, poly6, rho0, g_acc, x_g[0])
         else:
             _viscosity_chunks(bounds, ps, dp, poff, pj, h2, poly6, rho0, g_acc, x_g)
-            _merge_cross(bounds, n_act, g_acc, x_g)
+            _merge_cross3(bounds, n_act, g_acc, x_g)
         for i in range(n_act):
             ax = g_acc[i, 0]
             ay = g_acc[i, 1]
