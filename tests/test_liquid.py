@@ -237,7 +237,7 @@ def test_solver_pairs_are_every_close_pair_once_on_both_cell_lists():
         pj = np.empty_like(pi)
         poff = np.empty(n + 1, np.uint64)
         order = np.empty(n, np.int64)
-        q = K._build_pairs(pts, act, n, liq.h, size, nb, nbc, *scratch, pi, pj, poff, order)
+        q = K._build_pairs(pts, act, n, liq.h, size, nb, nbc, *scratch, pi, pj, poff, order, 1)
         assert sorted(order.tolist()) == list(range(n))  # every particle once
         # Pairs are positions in `order`: position s's partners are pj[poff[s]:poff[s + 1]],
         # later in the order and ascending (what the solver's per-particle sums rely on).
@@ -252,6 +252,15 @@ def test_solver_pairs_are_every_close_pair_once_on_both_cell_lists():
         assert len(got) == len(set(got))  # each pair once
         want = _pairs_by_brute_force(pts, liq.h)
         assert set(got) == want and len(want) > 10 * n / 2
+        # Built in chunks (the solver's threads): the same pairs in the same order.
+        for chunks in (2, 3):
+            pj_c = np.full(n * K.MAX_NEIGHBOURS + chunks, 7, np.uint32)
+            poff_c, order_c = np.empty_like(poff), np.empty_like(order)
+            q_c = K._build_pairs(
+                pts, act, n, liq.h, size, nb, nbc, *scratch, pi, pj_c, poff_c, order_c, chunks
+            )
+            assert q_c == q and np.array_equal(pj_c[:q], pj[:q])
+            assert np.array_equal(poff_c, poff) and np.array_equal(order_c, order)
     world.close()
 
 

@@ -1,8 +1,9 @@
 """``python -m pour_gym.commands.docs [DOCS]``: write the pages that are read off the code.
 
-``docs/env.md`` is the env's docstring (the spec of ``Pour-v0``) and ``docs/commands.md`` the
-help of every ``pour-gym`` command, as its parser prints it; ``tests/test_docs.py`` checks that
-the committed pages equal what this writes.
+``docs/env.md`` is the env's docstring (the spec of ``Pour-v0``), ``docs/commands.md`` the
+help of every ``pour-gym`` command, as its parser prints it, and ``docs/speed.md``'s figures
+the bench records in ``docs/bench/`` (``pour-gym bench --out``); ``tests/test_docs.py`` checks
+that the committed pages equal what this writes.
 """
 
 from __future__ import annotations
@@ -88,7 +89,16 @@ def commands_page() -> str:
     return "\n".join(parts)
 
 
-PAGES = {"env.md": env_page, "commands.md": commands_page}
+def speed_page() -> str:
+    """``docs/speed.md`` with its figures written from the records in ``docs/bench/``."""
+    from pour_gym.commands import bench_record
+
+    root = Path(__file__).resolve().parents[2]
+    page = (root / "docs" / "speed.md").read_text()
+    return bench_record.speed_page(page, root / bench_record.RECORDS)
+
+
+PAGES = {"env.md": env_page, "commands.md": commands_page, "speed.md": speed_page}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -386,6 +386,8 @@ class ParticleLiquid(LiquidModel):
                 0.5 * self._spacing,
                 self._domain,
                 _NO_PROBE,
+                0,
+                self.n,
             )
 
     def _poses(self, bottle_poses: Sequence[Pose]) -> np.ndarray:

@@ -74,6 +74,10 @@ from numba import njit, prange
 
 REGION_BOTTLE, REGION_FLIGHT, REGION_CUP, REGION_SPILLED = 0, 1, 2, 3
 MAX_NEIGHBOURS = 64
+# Row length of the threads' own scratch and probe counts (float64): 128 bytes, so that no two
+# threads' rows share a cache line (a shared line, written at every wall test, made the
+# threads' wall tests slower than one thread's).
+_PAD = 16
 _NO_WALL = -1
 _TABLE = 2
 _G_WALL, _G_FLOOR, _G_RIM, _G_OUTER, _G_COS, _G_NPROF, _G_NSEG, _G_KMAX, _G_SMAX = range(9)
@@ -402,20 +406,21 @@ def _collide_table(p, i, rp, wall):
 
 
 @njit(cache=True, _nrt=False)
-def _sides(x, act_idx, n_act, side, pose, g, probe):
-    """:func:`_side` of every active particle for both containers, into ``side``."""
-    for a in range(n_act):
+def _sides(x, act_idx, lo, hi, side, pose, g, probe):
+    """:func:`_side` of the active particles ``act_idx[lo:hi]`` for both containers, into
+    ``side``."""
+    for a in range(lo, hi):
         i = act_idx[a]
         for c in range(2):
             side[i, c] = _side(x[i, 0], x[i, 1], x[i, 2], c, pose, g, probe)
 
 
 @njit(cache=True, _nrt=False)
-def _collide_predicted(p, act_idx, n_act, side, pose, rp, g, wall, tmp, far, p0, reach, probe):
-    """The prediction's wall tests: every active particle projected out of the walls
-    (:func:`_collide_all`), and ``far[i]`` given bit c when container c is beyond ``reach``
-    (then ``p0[i]`` keeps the position it was found at, see :func:`advance`)."""
-    for a in range(n_act):
+def _collide_predicted(p, act_idx, lo, hi, side, pose, rp, g, wall, tmp, far, p0, reach, probe):
+    """The prediction's wall tests of the active particles ``act_idx[lo:hi]``: each projected
+    out of the walls (:func:`_collide_all`), and ``far[i]`` given bit c when container c is
+    beyond ``reach`` (then ``p0[i]`` keeps the position it was found at, see :func:`advance`)."""
+    for a in range(lo, hi):
         i = act_idx[a]
         _collide_all(p, i, side, pose, rp, g, wall, tmp, 0, probe)
         far[i] = 0
@@ -426,6 +431,46 @@ def _collide_predicted(p, act_idx, n_act, side, pose, rp, g, wall, tmp, far, p0,
             p0[i, 0] = p[i, 0]
             p0[i, 1] = p[i, 1]
             p0[i, 2] = p[i, 2]
+
+
+@njit(cache=True, _nrt=False)
+def _predict_range(
+    lo, hi, x, v, p, act_idx, gravity, dt, vmax, side, pose0, pose1, rp, g, wall, tmp, far, p0,
+    reach, probe,
+):  # fmt: skip
+    """A substep's prediction of the active particles ``act_idx[lo:hi]``: velocity under
+    gravity within ``vmax``, the predicted position ``p``, the containers' sides at the start
+    pose (:func:`_sides`) and the wall tests at the end pose (:func:`_collide_predicted`).
+    Each particle's result depends on its own state alone, so any split of the range gives
+    the same bits."""
+    for a in range(lo, hi):
+        i = act_idx[a]
+        for d in range(3):
+            v[i, d] += gravity[d] * dt
+        sp = math.sqrt(v[i, 0] ** 2 + v[i, 1] ** 2 + v[i, 2] ** 2)
+        if sp > vmax:
+            s = vmax / sp
+            v[i, 0] *= s
+            v[i, 1] *= s
+            v[i, 2] *= s
+        for d in range(3):
+            p[i, d] = x[i, d] + v[i, d] * dt
+    _sides(x, act_idx, lo, hi, side, pose0, g, probe)
+    _collide_predicted(p, act_idx, lo, hi, side, pose1, rp, g, wall, tmp, far, p0, reach, probe)
+
+
+@njit(cache=True, parallel=True)
+def _predict_chunks(
+    n_act, chunks, x, v, p, act_idx, gravity, dt, vmax, side, pose0, pose1, rp, g, wall, tmp4,
+    far, p0, reach, probes,
+):  # fmt: skip
+    """:func:`_predict_range` in ``chunks`` equal ranges of the active particles, in parallel,
+    each with its own scratch and its own count of the cup's probe (``probes[t, 3]``)."""
+    for t in prange(chunks):
+        _predict_range(
+            n_act * t // chunks, n_act * (t + 1) // chunks, x, v, p, act_idx, gravity, dt, vmax,
+            side, pose0, pose1, rp, g, wall, tmp4[t], far, p0, reach, probes[t],
+        )  # fmt: skip
 
 
 @njit(cache=True, _nrt=False)
@@ -590,6 +635,64 @@ def _half_pairs(act_idx, n_act, nb, nbc, pi, pj):
     return q
 
 
+@njit(cache=True, _nrt=False)
+def _dense_pairs(s0, s1, q0, sp, start, lo, nx, ny, nz, inv, h2, cap, pj, poff):
+    """The dense grid's pairs of positions ``s0..s1-1`` (see :func:`_build_pairs`), written
+    from ``pj[q0]`` on, with their offsets ``poff[s0:s1]``; returns the end of what was written
+    (each position takes at most ``cap`` slots, and one more is written past the last kept)."""
+    q = q0
+    for s in range(s0, s1):
+        poff[s] = q
+        pix = sp[s, 0]
+        piy = sp[s, 1]
+        piz = sp[s, 2]
+        cx = int(math.floor(pix * inv)) - lo[0]
+        cy = int(math.floor(piy * inv)) - lo[1]
+        cz = int(math.floor(piz * inv)) - lo[2]
+        own = cx * ny + cy
+        z0 = max(cz - 1, 0)
+        z1 = min(cz + 1, nz - 1)
+        cnt = 0
+        for ox in range(-1, 2):
+            x = cx + ox
+            if x < 0 or x >= nx:
+                continue
+            for oy in range(-1, 2):
+                y = cy + oy
+                if y < 0 or y >= ny or x * ny + y < own:
+                    continue
+                col = (x * ny + y) * nz
+                m0 = start[col + z0]
+                if x * ny + y == own:
+                    m0 = s + 1
+                # Unsigned, so that numba indexes without its negative-index wraparound.
+                for m in range(np.uint64(m0), np.uint64(start[col + z1 + 1])):
+                    dx = pix - sp[m, 0]
+                    dy = piy - sp[m, 1]
+                    dz = piz - sp[m, 2]
+                    # Written always, kept when close: ~1 candidate in 8 is, so a branch on
+                    # it would be mispredicted often (pj has one slot of room for this).
+                    ok = (dx * dx + dy * dy + dz * dz < h2) & (cnt < cap)
+                    pj[q] = m
+                    q += np.uint64(ok)
+                    cnt += ok
+    return q
+
+
+@njit(cache=True, parallel=True)
+def _dense_pairs_chunks(n_act, ends, sp, start, lo, nx, ny, nz, inv, h2, cap, pj, poff):
+    """:func:`_dense_pairs` in ``ends.shape[0]`` equal ranges of the positions, in parallel:
+    range t writes from ``s0 * cap + t`` on (past all that the ranges before it can write), its
+    end in ``ends[t]``."""
+    k = ends.shape[0]
+    for t in prange(k):
+        s0 = n_act * t // k
+        ends[t] = _dense_pairs(
+            s0, n_act * (t + 1) // k, np.uint64(s0 * cap + t), sp, start, lo, nx, ny, nz, inv,
+            h2, cap, pj, poff,
+        )  # fmt: skip
+
+
 @njit(cache=True)
 def _build_pairs(
     p,
@@ -607,13 +710,16 @@ def _build_pairs(
     pj,
     poff,
     order,
+    chunks,
 ):
     """Every pair of active particles closer than ``h``, once; returns their count.
 
     ``order`` receives the active particles' indices in the order the solver works on them
     (the cell order on the dense grid, ``act_idx``'s on the hashed cell list), and the pairs
     are positions in it: the partners of position s are ``pj[poff[s]:poff[s + 1]]``, all
-    later in the order and ascending. ``pi`` is scratch.
+    later in the order and ascending. ``pi`` is scratch. ``chunks`` > 1 scans the dense grid
+    in that many ranges of positions in parallel (the same pairs in the same order; ``pj``
+    needs ``chunks - 1`` slots more than one pass).
 
     The solver's sums are symmetric in a pair (the density, the gradient norm) or antisymmetric
     (the gradient, the position correction, the viscous exchange), so each pair's kernel terms
@@ -676,50 +782,39 @@ def _build_pairs(
         sp[m, 2] = p[j, 2]
     h2 = h * h
     cap = nb.shape[1]
-    q = np.uint64(0)
     for s in range(n_act):
         order[s] = cell_items[s]
-        poff[s] = q
-        pix = sp[s, 0]
-        piy = sp[s, 1]
-        piz = sp[s, 2]
-        cx = int(math.floor(pix * inv)) - lo[0]
-        cy = int(math.floor(piy * inv)) - lo[1]
-        cz = int(math.floor(piz * inv)) - lo[2]
-        own = cx * ny + cy
-        z0 = max(cz - 1, 0)
-        z1 = min(cz + 1, nz - 1)
-        cnt = 0
-        for ox in range(-1, 2):
-            x = cx + ox
-            if x < 0 or x >= nx:
-                continue
-            for oy in range(-1, 2):
-                y = cy + oy
-                if y < 0 or y >= ny or x * ny + y < own:
-                    continue
-                col = (x * ny + y) * nz
-                m0 = start[col + z0]
-                if x * ny + y == own:
-                    m0 = s + 1
-                # Unsigned, so that numba indexes without its negative-index wraparound.
-                for m in range(np.uint64(m0), np.uint64(start[col + z1 + 1])):
-                    dx = pix - sp[m, 0]
-                    dy = piy - sp[m, 1]
-                    dz = piz - sp[m, 2]
-                    # Written always, kept when close: ~1 candidate in 8 is, so a branch on
-                    # it would be mispredicted often (pj has one slot of room for this).
-                    ok = (dx * dx + dy * dy + dz * dz < h2) & (cnt < cap)
-                    pj[q] = m
-                    q += np.uint64(ok)
-                    cnt += ok
+    grid = (sp, start, lo, nx, ny, nz, inv, h2, cap, pj, poff)
+    if chunks == 1:
+        q = _dense_pairs(0, n_act, np.uint64(0), *grid)
+    else:
+        # Each chunk of positions writes its pairs from a base that its predecessors cannot
+        # reach (cap partners a position, plus the always-written slot), in parallel; the
+        # blocks are then moved down to follow each other: the same pairs in the same order
+        # as one pass.
+        ends = np.empty(chunks, np.uint64)
+        _dense_pairs_chunks(n_act, ends, *grid)
+        q = ends[0]
+        for t in range(1, chunks):
+            s0 = n_act * t // chunks
+            s1 = n_act * (t + 1) // chunks
+            base = np.uint64(s0 * cap + t)
+            shift = base - q
+            for m in range(base, ends[t]):
+                pj[m - shift] = pj[m]
+            for s in range(s0, s1):
+                poff[s] -= shift
+            q = ends[t] - shift
     poff[n_act] = q
     return np.int64(q)
 
 
 @njit(cache=True, _nrt=False)
-def _classify(x, active, region, pose, g, rp, domain, probe):
-    for i in range(x.shape[0]):
+def _classify(x, active, region, pose, g, rp, domain, probe, lo, hi):
+    """The region of particles ``lo..hi-1`` from their positions: inside a container's cavity,
+    in flight, or spilled (on the table outside the cup or out of the scene, then frozen for
+    good: ``active`` cleared). Each particle's on its own, so any split gives the same bits."""
+    for i in range(lo, hi):
         if not active[i]:
             region[i] = REGION_SPILLED
             continue
@@ -743,6 +838,16 @@ def _classify(x, active, region, pose, g, rp, domain, probe):
         region[i] = r
 
 
+@njit(cache=True, parallel=True)
+def _classify_chunks(x, active, region, pose, g, rp, domain, probes):
+    """:func:`_classify` of all particles in as many equal ranges as ``probes`` has rows, in
+    parallel, each with its own count of the cup's probe (``probes[t, 3]``)."""
+    n = x.shape[0]
+    k = probes.shape[0]
+    for t in prange(k):
+        _classify(x, active, region, pose, g, rp, domain, probes[t], n * t // k, n * (t + 1) // k)
+
+
 @njit(cache=True)
 def _balance(poff, n_act, bounds):
     """Chunk boundaries of the solver's order (``bounds[0] = 0 <= ... <= bounds[-1] = n_act``)
@@ -757,6 +862,24 @@ def _balance(poff, n_act, bounds):
         bounds[t] = s
     bounds[0] = 0
     bounds[k] = n_act
+
+
+@njit(cache=True, _nrt=False)
+def _first_cross(pj, q_lo, q_hi, hi):
+    """The first of a particle's pairs ``q_lo..q_hi-1`` whose partner lies at or past ``hi``
+    (another chunk's), ``q_hi`` when none does.
+
+    A particle's partners are ascending, so those of later chunks are the tail of its pairs:
+    the chunks' sums run over the two parts in two loops, each with its buffers, and no pair
+    tests which buffer its partner's share goes to. Measured on the one-thread solver
+    (``pour-gym bench --against``): a test per pair cost 3 %; a helper choosing the buffer per
+    pair, inlined by numba, 3.3x; the loop's body as a helper called for each part, 12 %. So
+    the bodies are written out twice."""
+    one = np.uint64(1)
+    cut = q_hi
+    while cut > q_lo and pj[cut - one] >= hi:
+        cut -= one
+    return cut
 
 
 @njit(cache=True)
@@ -802,17 +925,17 @@ def _density_chunk(
             gyi = g_acc[i, 1]
             gzi = g_acc[i, 2]
             g2i = g2_acc[i]
-            for q in range(poff[i], poff[i + 1]):
+            # The partners in this chunk, then those in later chunks (see _first_cross): one
+            # body written out for each, so that no pair chooses its partner's buffer.
+            cut = _first_cross(pj, poff[i], poff[i + 1], hi)
+            for q in range(poff[i], cut):
                 j = pj[q]
                 k = q - q0
                 r2 = blk[3, k]
                 if r2 < h2:
                     wpoly = blk[4, k]
                     rho_i += wpoly
-                    if j < hi:
-                        rho_acc[j] += wpoly
-                    else:
-                        x_rho[j] += wpoly
+                    rho_acc[j] += wpoly
                     if r2 >= 1e-24:
                         wx = blk[6, k]
                         wy = blk[7, k]
@@ -822,16 +945,31 @@ def _density_chunk(
                         gzi += wz
                         g2 = blk[5, k]
                         g2i += g2
-                        # The partner's share written out in both branches (here and in the
-                        # correction and viscosity sums): one helper choosing the buffer,
-                        # inlined by numba, made the whole solver ~3x slower on one thread
-                        # (pour-gym bench --against).
-                        if j < hi:
-                            _give(g_acc, j, wx, wy, wz)
-                            g2_acc[j] += g2
-                        else:
-                            _give(x_g, j, wx, wy, wz)
-                            x_g2[j] += g2
+                        _give(g_acc, j, wx, wy, wz)
+                        g2_acc[j] += g2
+                pterm[q, 0] = blk[9, k]
+                pterm[q, 1] = blk[6, k]
+                pterm[q, 2] = blk[7, k]
+                pterm[q, 3] = blk[8, k]
+            for q in range(cut, poff[i + 1]):
+                j = pj[q]
+                k = q - q0
+                r2 = blk[3, k]
+                if r2 < h2:
+                    wpoly = blk[4, k]
+                    rho_i += wpoly
+                    x_rho[j] += wpoly
+                    if r2 >= 1e-24:
+                        wx = blk[6, k]
+                        wy = blk[7, k]
+                        wz = blk[8, k]
+                        gxi += wx
+                        gyi += wy
+                        gzi += wz
+                        g2 = blk[5, k]
+                        g2i += g2
+                        _give(x_g, j, wx, wy, wz)
+                        x_g2[j] += g2
                 pterm[q, 0] = blk[9, k]
                 pterm[q, 1] = blk[6, k]
                 pterm[q, 2] = blk[7, k]
@@ -896,7 +1034,8 @@ def _correction_chunk(lo, hi, lam, pterm, poff, pj, dp, x_dp):
         dxi = dp[i, 0]
         dyi = dp[i, 1]
         dzi = dp[i, 2]
-        for q in range(poff[i], poff[i + 1]):
+        cut = _first_cross(pj, poff[i], poff[i + 1], hi)  # the two parts written out
+        for q in range(poff[i], cut):
             j = pj[q]
             c = li + lam[j] + pterm[q, 0]
             ux = c * pterm[q, 1]
@@ -905,10 +1044,17 @@ def _correction_chunk(lo, hi, lam, pterm, poff, pj, dp, x_dp):
             dxi += ux
             dyi += uy
             dzi += uz
-            if j < hi:
-                _give(dp, j, ux, uy, uz)
-            else:
-                _give(x_dp, j, ux, uy, uz)
+            _give(dp, j, ux, uy, uz)
+        for q in range(cut, poff[i + 1]):
+            j = pj[q]
+            c = li + lam[j] + pterm[q, 0]
+            ux = c * pterm[q, 1]
+            uy = c * pterm[q, 2]
+            uz = c * pterm[q, 3]
+            dxi += ux
+            dyi += uy
+            dzi += uz
+            _give(x_dp, j, ux, uy, uz)
         dp[i, 0] = dxi
         dp[i, 1] = dyi
         dp[i, 2] = dzi
@@ -929,7 +1075,8 @@ def _viscosity_chunk(lo, hi, ps, vel, poff, pj, h2, poly6, rho0, acc, x_acc):
         axi = acc[i, 0]
         ayi = acc[i, 1]
         azi = acc[i, 2]
-        for q in range(poff[i], poff[i + 1]):
+        cut = _first_cross(pj, poff[i], poff[i + 1], hi)  # the two parts written out
+        for q in range(poff[i], cut):
             j = pj[q]
             _, _, _, r2 = _pair(ps, i, j)
             if r2 >= h2:
@@ -941,10 +1088,20 @@ def _viscosity_chunk(lo, hi, ps, vel, poff, pj, h2, poly6, rho0, acc, x_acc):
             axi += ux
             ayi += uy
             azi += uz
-            if j < hi:
-                _give(acc, j, ux, uy, uz)
-            else:
-                _give(x_acc, j, ux, uy, uz)
+            _give(acc, j, ux, uy, uz)
+        for q in range(cut, poff[i + 1]):
+            j = pj[q]
+            _, _, _, r2 = _pair(ps, i, j)
+            if r2 >= h2:
+                continue
+            w = poly6 * (h2 - r2) ** 3 / rho0
+            ux = w * (vel[j, 0] - vel[i, 0])
+            uy = w * (vel[j, 1] - vel[i, 1])
+            uz = w * (vel[j, 2] - vel[i, 2])
+            axi += ux
+            ayi += uy
+            azi += uz
+            _give(x_acc, j, ux, uy, uz)
         acc[i, 0] = axi
         acc[i, 1] = ayi
         acc[i, 2] = azi
@@ -1118,7 +1275,7 @@ def advance(
     # Indices of the hot loops are unsigned, so that numba indexes without its negative-index
     # wraparound (a few instructions per access).
     pi = np.empty(max_pairs + 1, np.uint32)
-    pj = np.empty(max_pairs + 1, np.uint32)
+    pj = np.empty(max_pairs + chunks, np.uint32)  # room for each chunk's last written slot
     # A pair's kept terms side by side: its s_corr and its kernel gradient.
     pterm = np.empty((max_pairs, 4))
     # Per chunk of the solver's order (one per thread, see _density_chunks): the block's
@@ -1128,8 +1285,8 @@ def advance(
     x_g = np.zeros((chunks, n, 3))
     x_g2 = np.zeros((chunks, n))
     bounds = np.zeros(chunks + 1, np.int64)
-    tmp4 = np.empty((chunks, 4))
-    probes = np.zeros((chunks, 4))
+    tmp4 = np.empty((chunks, _PAD))
+    probes = np.zeros((chunks, _PAD))
     for t in range(chunks):
         probes[t, :3] = probe[:3]
     rho_acc = np.empty(n)
@@ -1148,26 +1305,16 @@ def advance(
             if active[i]:
                 act_idx[n_act] = i
                 n_act += 1
-        # Predict.
-        for a in range(n_act):
-            i = act_idx[a]
-            for d in range(3):
-                v[i, d] += gravity[d] * dt
-            sp = math.sqrt(v[i, 0] ** 2 + v[i, 1] ** 2 + v[i, 2] ** 2)
-            if sp > vmax:
-                s = vmax / sp
-                v[i, 0] *= s
-                v[i, 1] *= s
-                v[i, 2] *= s
-            for d in range(3):
-                p[i, d] = x[i, d] + v[i, d] * dt
-        _sides(x, act_idx, n_act, side, pose0, geo, probe)
-        # A container whose wall is out of a particle's reach by a margin is skipped in the
-        # iterations' wall tests while the particle moves less than the margin (the test's
-        # outcome is then known): bit c of far[i] for container c.
-        _collide_predicted(
-            p, act_idx, n_act, side, pose1, rp, geo, wall, tmp, far, p0, far_reach, probe
-        )
+        # Predict. A container whose wall is out of a particle's reach by a margin is skipped
+        # in the iterations' wall tests while the particle moves less than the margin (the
+        # test's outcome is then known): bit c of far[i] for container c.
+        pred = (x, v, p, act_idx, gravity, dt, vmax, side, pose0, pose1, rp, geo, wall)
+        if chunks == 1:
+            _predict_range(0, n_act, *pred, tmp, far, p0, far_reach, probe)
+        else:
+            _predict_chunks(n_act, chunks, *pred, tmp4, far, p0, far_reach, probes)
+            probe[3] += probes[:, 3].sum()
+            probes[:, 3] = 0.0
         _build_pairs(  # the pairs: pj[poff[s]:poff[s + 1]] for position s
             p,
             act_idx,
@@ -1184,6 +1331,7 @@ def advance(
             pj,
             poff,
             order,
+            chunks,
         )
         # The solver works on the active particles copied in the pairs' order (the cell order
         # on the dense grid), so that a pair's two particles mostly lie close in memory; every
@@ -1312,7 +1460,12 @@ def advance(
                 if not math.isfinite(ps[s, d]):
                     raise FloatingPointError("non-finite particle position")
                 x[i, d] = ps[s, d]
-        _classify(x, active, region, pose1, geo, rp, domain, probe)
+        if chunks == 1:
+            _classify(x, active, region, pose1, geo, rp, domain, probe, 0, n)
+        else:
+            _classify_chunks(x, active, region, pose1, geo, rp, domain, probes)
+            probe[3] += probes[:, 3].sum()
+            probes[:, 3] = 0.0
         for i in range(n):
             if not active[i]:
                 v[i, 0] = 0.0

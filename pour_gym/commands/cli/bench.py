@@ -36,6 +36,12 @@ def add_parser(sub) -> None:
         choices=["particles", "flow"],
         help="liquid model of a single part (the whole bench runs both)",
     )
+    b.add_argument(
+        "--out",
+        metavar="FILE",
+        help="also write the run's record (command, version, commit, machine, date, results) "
+        "as JSON; docs/speed.md's figures are written from those in docs/bench/",
+    )
     b.set_defaults(func=run)
 
 
@@ -46,6 +52,7 @@ def run(args: argparse.Namespace) -> int:
         probes = list(bench_against.PROBES) if args.part == "all" else [args.part]
         res = bench_against.compare(args.against, probes, rounds=args.rounds, progress=print)
         print(bench_against.table(res, args.against))
+        _save(args.out, "against", res)
         return 0
     from pour_gym.commands import bench
 
@@ -89,4 +96,13 @@ def run(args: argparse.Namespace) -> int:
         r = res["train"] = bench.bench_train(liquid_model=lm)
         bench.print_train(r)
     bench.print_targets(res)
+    _save(args.out, "bench", res)
     return 0
+
+
+def _save(out: str | None, kind: str, res: dict) -> None:
+    if out:
+        from pour_gym.commands import bench_record
+
+        path = bench_record.write(out, bench_record.record(kind, res))
+        print(f"wrote {path}")
