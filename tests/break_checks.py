@@ -323,8 +323,8 @@ BREAKS = [
     (
         "a particle's own share of its pairs' density reaches it",
         "pour_gym/liquid/pbf_kernels.py",
-        "                    rho_i += wpoly",
-        "                    rho_i += 0.0 * wpoly",
+        "            rho_acc[i] = rho_i",
+        "            rho_acc[i] = rho_acc[i]",
         "tests/test_liquid.py",
     ),
     (

@@ -98,3 +98,39 @@ def test_bench_against_a_bad_revision_is_one_line_exit_2(capsys):
         main(["bench", "--against", "HEAD", "--part", "threads"])
     assert err.value.code == 2
     assert "valid: physics, env" in capsys.readouterr().err
+
+
+def test_bench_out_writes_the_runs_record_and_the_speed_page_is_written_from_records(
+    tmp_path, capsys
+):
+    """``bench --out FILE`` writes what ran, where and when, and its results; the speed page's
+    figures are a table per record, the targets met or not as the record's values say."""
+    import json
+
+    from pour_gym import __version__
+    from pour_gym.commands import bench_record
+    from pour_gym.commands.cli import main
+
+    out = tmp_path / "bench" / "physics.json"
+    assert main(["bench", "--part", "physics", "--liquid-model", "flow", "--out", str(out)]) == 0
+    rec = json.loads(out.read_text())
+    assert rec["kind"] == "bench" and rec["version"] == __version__
+    assert rec["command"].endswith(f"--out {out}") and len(rec["commit"]) >= 40
+    assert rec["machine"]["cores"] >= 1 and rec["machine"]["numba"]
+    assert rec["results"]["physics_flow"]["control_steps_per_s"] > 0
+    # A made-up record of each kind: the page shows its values, not typed ones.
+    fake = dict(rec, results={"reset_flow": {"mean_ms": 80.0}})
+    bench_record.write(tmp_path / "bench" / "a.json", fake)
+    against = dict(rec, kind="against", results={
+        "rev": "f" * 40, "rounds": [{}, {}],
+        "figures": {"physics: x": {"rev": 2.0, "tree": 1.0, "ratio": 2.0, "ratio_low": 1.9,
+                                   "ratio_high": 2.1}},
+    })  # fmt: skip
+    bench_record.write(tmp_path / "bench" / "b.json", against)
+    page = bench_record.speed_page(f"top\n{bench_record.BEGIN}\nold\n{bench_record.END}\nend\n",
+                                   tmp_path / "bench")  # fmt: skip
+    assert page.startswith("top\n") and page.endswith("end\n") and "old" not in page
+    assert "| reset, flow, ms (mean) | <= 50 | 80.00 | **no** |" in page
+    assert "| physics: x | 2.000 | 1.000 | 2.00x | 1.90-2.10x |" in page
+    with pytest.raises(ValueError, match="markers"):
+        bench_record.speed_page("no markers", tmp_path / "bench")

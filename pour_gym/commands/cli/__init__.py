@@ -37,6 +37,7 @@ def main(argv: list[str] | None = None) -> int:
     """Run one ``pour-gym`` command; bad input exits with code 2 and one line."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    args.argv = list(sys.argv[1:] if argv is None else argv)  # what a run's record names
     try:
         return int(args.func(args) or 0)
     except (ValueError, FileNotFoundError, FileExistsError) as err:

@@ -52,7 +52,7 @@ def run(args: argparse.Namespace) -> int:
         probes = list(bench_against.PROBES) if args.part == "all" else [args.part]
         res = bench_against.compare(args.against, probes, rounds=args.rounds, progress=print)
         print(bench_against.table(res, args.against))
-        _save(args.out, "against", res)
+        _save(args, "against", res)
         return 0
     from pour_gym.commands import bench
 
@@ -96,13 +96,14 @@ def run(args: argparse.Namespace) -> int:
         r = res["train"] = bench.bench_train(liquid_model=lm)
         bench.print_train(r)
     bench.print_targets(res)
-    _save(args.out, "bench", res)
+    _save(args, "bench", res)
     return 0
 
 
-def _save(out: str | None, kind: str, res: dict) -> None:
-    if out:
+def _save(args: argparse.Namespace, kind: str, res: dict) -> None:
+    if args.out:
         from pour_gym.commands import bench_record
 
-        path = bench_record.write(out, bench_record.record(kind, res))
+        rec = bench_record.record(kind, res, getattr(args, "argv", None))
+        path = bench_record.write(args.out, rec)
         print(f"wrote {path}")
