@@ -39,6 +39,32 @@ OBS_SPEC = (
 OBS_INDEX = {name: i for i, (name, *_rest) in enumerate(OBS_SPEC)}
 OBS_LOW = np.array([s[2] for s in OBS_SPEC], np.float32)
 OBS_HIGH = np.array([s[3] for s in OBS_SPEC], np.float32)
+#: The observation rungs (``obs_mode``): what the camera and filter give, or the simulator's
+#: true state (for learners that isolate control from perception; never a default).
+OBS_MODES = ("camera", "state")
+#: The state rung's extra entry after the 9 above (its entries 0 and 1 are then the true
+#: height and rate, 6 and 7 always 1 and 0).
+STATE_EXTRA = (("in_flight_ml", "ml", 0.0, 1000.0),)
+#: An entry of the action history (``obs_action_history``), oldest first.
+ACTION_ENTRY = ("action", "1", -1.0, 1.0)
+#: The time-left entry (``obs_time_left``): seconds until the time limit truncates.
+TIME_LEFT_ENTRY = ("time_left", "s", 0.0, 3600.0)
+#: The registration's time limit (``max_episode_steps``), steps.
+DEFAULT_MAX_EPISODE_STEPS = 600
+#: The reset option of a tilted start (training curricula only, never evaluation), rad.
+START_ANGLE_KEY = "wrist_angle_rad"
+START_ANGLE_MAX = 1.2  # below every bottle's stream onset (1.3-1.6 rad)
+
+
+def obs_spec(
+    obs_mode: str = "camera", obs_action_history: int = 0, obs_time_left: bool = False
+) -> tuple[tuple[str, str, float, float], ...]:
+    """(name, unit, low, high) of each entry of the state vector under these env options."""
+    spec = OBS_SPEC + (STATE_EXTRA if obs_mode == "state" else ())
+    actions = tuple((f"action_t-{k}", *ACTION_ENTRY[1:]) for k in range(obs_action_history, 0, -1))
+    return spec + actions + ((TIME_LEFT_ENTRY,) if obs_time_left else ())
+
+
 DEPTH_SIZE = 64
 RENDER_VIEWS = ("side", "camera")
 #: Default loop delays of the simulated robot, s (see the class docstring), calibrated by
@@ -81,6 +107,23 @@ class PourEnv(gym.Env):
     | 6     | measurement_valid  | 0/1   | 0    | 1    | this frame yielded a height              |
     | 7     | measurement_age    | s     | 0    | 60   | time since the last valid height         |
     | 8     | transparent        | 0/1   | 0    | 1    | the liquid's optical class               |
+
+    Options append entries to this vector, in this order (each off by default):
+
+    * ``obs_mode="state"``: the simulator's true state instead of the camera's (entries 0 and 1
+      the true height, mm, and its rate over the last control step, mm/s; 6 and 7 always 1 and
+      0), and ``in_flight_ml`` (ml, 0-1000): the liquid between bottle and cup. A rung for
+      learners that isolate control from perception (as ManiSkill's and Isaac Lab's state
+      observations); every result says which rung it used.
+    * ``obs_action_history=K``: ``action_t-K`` .. ``action_t-1`` (-1-1): the last K actions
+      given, oldest first (0 before the first), which the loop delays have not all acted on
+      yet.
+    * ``obs_time_left=True``: ``time_left`` (s, 0-3600): the time until the time limit
+      truncates (``time_limit_steps``, default the registration's 600 steps), falling by one
+      control period each step.
+
+    With these options the observation is Markov for the loop delays and the time limit.
+    ``pour_gym.env.obs_spec(obs_mode, obs_action_history, obs_time_left)`` lists the entries.
 
     With ``observe_depth=True`` the observation is a ``Dict`` with ``"state"`` (the above) and
     ``"depth"``: the depth crop around the cup, nearest-resampled to 64x64, float32 metres
@@ -155,8 +198,17 @@ class PourEnv(gym.Env):
       without randomisation). An unknown name, a name the liquid model lacks, low > high or a
       range outside the physical limits is a ``ValueError`` naming the valid values.
 
+    * ``obs_mode``: ``"camera"`` (default) | ``"state"``; ``obs_action_history``: whole number
+      0-100 (default 0); ``obs_time_left``: bool (default False); see the Observation Space.
+      ``time_limit_steps``: the time limit ``time_left`` counts down to (default 600, the
+      registration's; the env does not truncate itself: give ``gym.make`` the same
+      ``max_episode_steps``).
+
     ``reset(seed=..., options={...})`` accepts the task keys (liquid, bottle, cup,
-    initial_volume_ml, target_height_mm, initial_cup_height_mm) for one episode.
+    initial_volume_ml, target_height_mm, initial_cup_height_mm) for one episode, and
+    ``wrist_angle_rad`` (0-1.2 rad, below every bottle's stream onset) for a start tilted that
+    far, at rest (the wrist driven there during reset, the liquid moving along): a device of
+    training curricula, never used by ``pour-gym evaluate``.
 
     ## Version History
     * v0 (pour_gym 0.1.0, unchanged in 0.2.0): the first version: the particle and flow
@@ -170,6 +222,9 @@ class PourEnv(gym.Env):
     * v0 (pour_gym 0.4.0): ``randomize`` (randomised physics and perception per episode) and
       ``info["physics"]``; without it, the episodes of 0.3.0 step for step. Unset volumes and
       targets are drawn continuously, off the grid's pairs (0.3.0 drew the grid's values).
+    * v0 (pour_gym 0.5.0): ``obs_mode``, ``obs_action_history``, ``obs_time_left`` and the
+      ``wrist_angle_rad`` reset option, all off by default; without them, the episodes of 0.4.0
+      step for step.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
@@ -196,12 +251,28 @@ class PourEnv(gym.Env):
         actuation_latency_s: float = ACTUATION_LATENCY_S,
         render_view: str = "side",
         randomize: bool | dict = False,
+        obs_action_history: int = 0,
+        obs_time_left: bool = False,
+        obs_mode: str = "camera",
+        time_limit_steps: int = DEFAULT_MAX_EPISODE_STEPS,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         if render_view not in RENDER_VIEWS:
             raise ValueError(
                 f"render_view must be one of {', '.join(RENDER_VIEWS)}, got {render_view!r}"
+            )
+        if obs_mode not in OBS_MODES:
+            raise ValueError(f"obs_mode must be one of {', '.join(OBS_MODES)}, got {obs_mode!r}")
+        if not (
+            isinstance(obs_action_history, int | np.integer) and 0 <= obs_action_history <= 100
+        ):
+            raise ValueError(
+                f"obs_action_history must be a whole number in [0, 100], got {obs_action_history!r}"
+            )
+        if not (isinstance(time_limit_steps, int | np.integer) and time_limit_steps >= 1):
+            raise ValueError(
+                f"time_limit_steps must be a whole number >= 1, got {time_limit_steps!r}"
             )
         if not 1.0 <= control_hz <= 60.0:
             raise ValueError(f"control_hz must be in [1, 60] Hz, got {control_hz}")
@@ -254,8 +325,15 @@ class PourEnv(gym.Env):
         dt = self._world_config.control_dt
         self._sense_lag = int(round(self.sensing_latency_s / dt))
         self._act_lag = int(round(self.actuation_latency_s / dt))
+        self.obs_mode = obs_mode
+        self.obs_action_history = int(obs_action_history)
+        self.obs_time_left = bool(obs_time_left)
+        self.time_limit_steps = int(time_limit_steps)
+        spec = obs_spec(obs_mode, self.obs_action_history, self.obs_time_left)
+        self._obs_low = np.array([e[2] for e in spec], np.float32)
+        self._obs_high = np.array([e[3] for e in spec], np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
-        state = spaces.Box(OBS_LOW, OBS_HIGH, dtype=np.float32)
+        state = spaces.Box(self._obs_low, self._obs_high, dtype=np.float32)
         if self.observe_depth:
             depth = spaces.Box(0.0, 5.0, (DEPTH_SIZE, DEPTH_SIZE), np.float32)
             self.observation_space = spaces.Dict({"state": state, "depth": depth})
@@ -271,16 +349,22 @@ class PourEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
         options = dict(options or {})
-        unknown = set(options) - set(TASK_KEYS)
+        valid = (*TASK_KEYS, START_ANGLE_KEY)
+        unknown = set(options) - set(valid)
         if unknown:
+            raise ValueError(f"unknown options key(s) {sorted(unknown)}; valid: {', '.join(valid)}")
+        start_angle = options.pop(START_ANGLE_KEY, None)
+        start_angle = 0.0 if start_angle is None else float(start_angle)
+        if not 0.0 <= start_angle <= START_ANGLE_MAX:
             raise ValueError(
-                f"unknown options key(s) {sorted(unknown)}; valid: {', '.join(TASK_KEYS)}"
+                f"{START_ANGLE_KEY} must be in [0, {START_ANGLE_MAX}] rad (below the stream's "
+                f"onset), got {start_angle}"
             )
         fixed = {**self._fixed, **{k: v for k, v in options.items() if v is not None}}
         self.task = sample_task(self.np_random, fixed)
         self._steps = 0
         with self._context("reset"):
-            reading = self._reset_parts()
+            reading = self._reset_parts(start_angle)
         self._reading = reading
         t = self.task
         self._score = PourScore(t.target_height_mm, self.world.cup.capacity_ml, self.scoring)
@@ -288,7 +372,7 @@ class PourEnv(gym.Env):
         terms = self._score.reset(self.world.true_height_mm(), vol.cup_ml, vol.spilled_ml)
         return self._obs(reading), self._info(reading, terms, False)
 
-    def _reset_parts(self) -> HeightReading:
+    def _reset_parts(self, start_angle: float = 0.0) -> HeightReading:
         t = self.task
         key = (t.liquid, t.bottle, t.cup)
         volume_ml = t.initial_volume_ml
@@ -310,7 +394,12 @@ class PourEnv(gym.Env):
             self.world, self.sensing = self._worlds[key]
             self._world_key = key
         self.world.reset(volume_ml, t.initial_cup_height_mm)
+        if start_angle > 0.0:
+            self.world.tilt_to(start_angle)
         self._actions = deque([0.0] * self._act_lag)
+        self._history = deque([0.0] * self.obs_action_history, maxlen=self.obs_action_history)
+        self._last_true_mm = self.world.true_height_mm()
+        self._true_rate = 0.0
         reading = self.sensing.reset(self.np_random)
         if not self.sensing.cup_found:
             warnings.warn(
@@ -401,6 +490,11 @@ class PourEnv(gym.Env):
             # The wrist acts on the action given actuation_latency_s ago.
             self._actions.append(a)
             world.step(self._actions.popleft() * self.max_wrist_speed)
+            if self.obs_action_history:
+                self._history.append(a)
+            true_mm = world.true_height_mm()
+            self._true_rate = (true_mm - self._last_true_mm) / world.control_dt
+            self._last_true_mm = true_mm
             reading = self.sensing.step(self.np_random)
             self._reading = reading
             out = self._score.step(
@@ -435,20 +529,28 @@ class PourEnv(gym.Env):
     # ------------------------------------------------------------------ helpers
     def _obs(self, r: HeightReading):
         t = self.task
-        state = np.array(
-            [
-                r.estimated_mm,
-                r.rate_mm_s,
-                t.target_height_mm,
-                t.target_height_mm - r.estimated_mm,
-                self.world.wrist_angle,
-                self.world.wrist_velocity,
-                float(r.valid),
-                r.age_s,
-                float(self.world.liquid_props.transparent),
-            ]
-        )
-        state = np.clip(state, OBS_LOW, OBS_HIGH).astype(np.float32)
+        if self.obs_mode == "state":
+            # The simulator's truth, as ManiSkill's and Isaac Lab's state observations.
+            height, rate, valid, age = self._last_true_mm, self._true_rate, 1.0, 0.0
+        else:
+            height, rate, valid, age = r.estimated_mm, r.rate_mm_s, float(r.valid), r.age_s
+        entries = [
+            height,
+            rate,
+            t.target_height_mm,
+            t.target_height_mm - height,
+            self.world.wrist_angle,
+            self.world.wrist_velocity,
+            valid,
+            age,
+            float(self.world.liquid_props.transparent),
+        ]
+        if self.obs_mode == "state":
+            entries.append(self.world.volumes().flight_ml)
+        entries += list(self._history)
+        if self.obs_time_left:
+            entries.append((self.time_limit_steps - self._steps) / self.control_hz)
+        state = np.clip(np.array(entries), self._obs_low, self._obs_high).astype(np.float32)
         if not self.observe_depth:
             return state
         d = self.sensing.last_frame.depth

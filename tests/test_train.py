@@ -523,3 +523,32 @@ def test_a_ray_actor_failing_to_build_its_env_shuts_the_local_ray_down():
     with pytest.raises(Exception, match="unknown liquid_model 'sph'"):
         RayVecEnv([bad, bad])
     assert not ray.is_initialized()
+
+
+def test_env_layout_runs_many_envs_in_one_process_or_one_per_process():
+    """The config's n_envs: one process each when the cores allow, else all in this process;
+    --workers 1 puts them all here, --workers above n_envs makes that many, and anything else
+    is one clear error."""
+    import os
+
+    from agents.training.spec import env_layout
+
+    cores = os.cpu_count() or 1
+    assert env_layout(1) == (1, 1)
+    assert env_layout(cores + 6) == (cores + 6, 1)  # more envs than cores: one process
+    assert env_layout(8, 1) == (8, 1)
+    assert env_layout(1, 2) == (2, 2)  # the former --workers: that many envs, one each
+    assert env_layout(4, 4) == (4, 4)
+    with pytest.raises(ValueError, match="one env per worker .*--workers 8.* or all in this"):
+        env_layout(8, 2)
+    with pytest.raises(ValueError, match="must be >= 1"):
+        env_layout(8, 0)
+
+
+def test_a_linear_schedule_is_read_as_rl_zoo3_writes_it():
+    from agents.training.config import parse_value
+
+    lr = parse_value("lin_3e-4")
+    assert lr(1.0) == pytest.approx(3e-4) and lr(0.25) == pytest.approx(7.5e-5) and lr(0.0) == 0
+    with pytest.raises(ValueError, match="lin_ takes a number"):
+        parse_value("lin_fast")

@@ -105,10 +105,33 @@ def load_config(path: str | Path) -> dict:
     return cfg
 
 
+class LinearSchedule:
+    """rl-zoo3's ``lin_X``: X times the progress remaining (1 at the start, 0 at the end)."""
+
+    def __init__(self, initial: float) -> None:
+        self.initial = float(initial)
+
+    def __call__(self, progress_remaining: float) -> float:
+        return progress_remaining * self.initial
+
+    def __repr__(self) -> str:
+        return f"lin_{self.initial:g}"
+
+
 def parse_value(value):
-    """rl-zoo3 writes ``policy_kwargs`` and ``normalize`` as Python expressions in strings."""
+    """rl-zoo3 writes ``policy_kwargs`` and ``normalize`` as Python expressions in strings, and
+    a linearly decaying learning rate or clip range as ``lin_X`` (:class:`LinearSchedule`).
+
+    Raises:
+        ValueError: on a ``lin_`` value that is not a number.
+    """
     if isinstance(value, str) and value.startswith("dict("):
         return eval(value, {"dict": dict, "__builtins__": {}})  # the config is the user's own
+    if isinstance(value, str) and value.startswith("lin_"):
+        try:
+            return LinearSchedule(float(value[4:]))
+        except ValueError:
+            raise ValueError(f"{value!r}: lin_ takes a number, e.g. lin_3e-4") from None
     return value
 
 

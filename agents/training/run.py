@@ -29,7 +29,8 @@ def _used(spec: RunSpec) -> dict:
         "config_file": str(spec.config),
         "args": {
             "timesteps": spec.total,
-            "workers": spec.n_envs,
+            "n_envs": spec.n_envs,
+            "workers": spec.workers,
             "backend": spec.backend,
             "seed": spec.seed,
             "liquid_model": spec.liquid_model,
@@ -115,8 +116,8 @@ def train(
         config: rl-zoo3 hyperparameter file with a ``Pour-v0`` entry.
         out: Run folder.
         timesteps: Total timesteps (default: the config's ``n_timesteps``).
-        workers: Environments in parallel, one process each (default: the config's ``n_envs``,
-            at most the cores).
+        workers: Processes of the envs (see :func:`agents.training.spec.env_layout`: the
+            config's ``n_envs`` envs one per process, or all in this one).
         seed: Seed of the environments and the policy.
         liquid_model: ``flow`` or ``particles`` (default: the config's ``env_kwargs``).
         resume: Continue the run in ``out`` from its latest checkpoint.
@@ -164,6 +165,7 @@ def train(
         spec.residual,
         spec.backend,
         spec.address,
+        spec.workers,
     )
     if spec.resume:
         model, venv, t_offset = _resumed_model(spec, raw_venv)

@@ -30,7 +30,9 @@ class RunSpec:
     total: int
     """Total timesteps."""
     n_envs: int
-    """Envs in parallel (one process each when more than one)."""
+    """Envs stepped together (the vector env's width)."""
+    workers: int
+    """Processes they run in: one per env, or all in this process (1)."""
     seed: int
     liquid_model: str
     env_kwargs: dict
@@ -128,6 +130,34 @@ def _residual(cfg: dict, init, teacher, start_actions) -> dict | None:
     return residual
 
 
+def env_layout(n_envs: int, workers: int | None = None) -> tuple[int, int]:
+    """The envs and the processes they run in: ``(envs, workers)``.
+
+    The config's ``n_envs`` envs run one per process when the cores allow it, else all in
+    this process (SB3's ``DummyVecEnv``: the policy batched over them, the way one core trains
+    fastest). ``--workers N`` asks for N processes: N envs if the config has fewer, 1 for
+    every env in this process.
+
+    Raises:
+        ValueError: on fewer than 1, or a number of processes that is neither 1 nor the envs'.
+    """
+    if n_envs < 1 or (workers is not None and int(workers) < 1):
+        raise ValueError(f"n_envs and --workers must be >= 1, got {n_envs} and {workers}")
+    if workers is None:
+        return n_envs, (n_envs if n_envs <= (os.cpu_count() or 1) else 1)
+    workers = int(workers)
+    if workers == 1:
+        return n_envs, 1
+    if workers > n_envs:
+        return workers, workers
+    if workers != n_envs:
+        raise ValueError(
+            f"--workers {workers} for the config's {n_envs} envs: one env per worker "
+            f"(--workers {n_envs}) or all in this process (--workers 1)"
+        )
+    return n_envs, workers
+
+
 def run_spec(
     config,
     out,
@@ -176,9 +206,9 @@ def run_spec(
             f"unknown liquid model {liquid_model!r}; valid: {', '.join(LIQUID_MODELS)}"
         )
     total = int(timesteps if timesteps is not None else float(cfg["n_timesteps"]))
-    n_envs = int(workers if workers is not None else min(int(cfg["n_envs"]), os.cpu_count() or 1))
-    if total < 1 or n_envs < 1:
-        raise ValueError(f"--timesteps and --workers must be >= 1, got {total} and {n_envs}")
+    n_envs, workers = env_layout(int(cfg["n_envs"]), workers)
+    if total < 1:
+        raise ValueError(f"--timesteps must be >= 1, got {total}")
     out = Path(out)
     saved, eval_tasks = _resumed(out, resume, eval_tasks)
     if saved.get("algo", algo) != algo:
@@ -200,6 +230,7 @@ def run_spec(
         out=out,
         total=total,
         n_envs=n_envs,
+        workers=workers,
         seed=seed,
         liquid_model=liquid_model,
         env_kwargs=env_kwargs,

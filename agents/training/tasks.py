@@ -94,8 +94,10 @@ def make_env(
     residual: dict | None = None,
     backend: str = "local",
     address: str | None = None,
+    workers: int | None = None,
 ):
-    """The vector env: subprocesses for several workers, in-process for one (deterministic),
+    """The vector env of ``n_envs`` envs: one subprocess each for several ``workers``, all
+    in this process for one (deterministic; default when ``n_envs`` is 1),
     or with ``backend="ray"`` one Ray actor per worker (:class:`~.ray_vec_env.RayVecEnv`, on a
     local Ray or the cluster at ``address``); each env wrapped in
     :class:`agents.residual.ResidualAction` when ``residual`` (its kwargs) is given."""
@@ -103,7 +105,8 @@ def make_env(
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     kwargs = {**(env_kwargs or {}), "liquid_model": liquid_model}
-    cls, cls_kwargs = (SubprocVecEnv if n_envs > 1 else DummyVecEnv), None
+    workers = n_envs if workers is None else workers
+    cls, cls_kwargs = (SubprocVecEnv if workers > 1 else DummyVecEnv), None
     if backend == "ray":
         from agents.training.ray_vec_env import RayVecEnv
 

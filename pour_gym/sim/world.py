@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from pour_gym.liquid.base import LiquidModel, RegionVolumes
 from pour_gym.liquid.flow import FlowConfig, FlowLiquid
 from pour_gym.liquid.particles import ParticleLiquid, PBFConfig
@@ -109,6 +111,20 @@ class PourWorld:
         pose = self.scene.reset(0.0)
         self.liquid.reset(pose, vol, pre)
         self.scene.set_payload(self.liquid.bottle_liquid_mass())
+        self.time = 0.0
+
+    def tilt_to(self, angle: float, max_steps: int = 100) -> None:
+        """Drive the wrist from where it is to ``angle`` (rad) and to rest, the liquid moving
+        along (a start tilted for a training curriculum), then count time from 0 again.
+
+        A proportional command (3 rad/s per rad, within the wrist's speed) for at most
+        ``max_steps`` control steps, until the angle is within 1 mrad and the wrist at rest.
+        """
+        for _ in range(max_steps):
+            err = angle - self.wrist_angle
+            if abs(err) < 1e-3 and abs(self.wrist_velocity) < 1e-3:
+                break
+            self.step(float(np.clip(3.0 * err, -1.0, 1.0)))
         self.time = 0.0
 
     def step(self, wrist_velocity: float) -> Poses:

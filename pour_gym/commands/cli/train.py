@@ -31,7 +31,14 @@ def add_parser(sub) -> None:
         "on the wrist from scratch; configs/ppo.yml is the residual policy's)",
     )
     tr.add_argument("--timesteps", type=int, default=None, help="default: the config's")
-    tr.add_argument("--workers", type=int, default=None, help="env processes (default: all cores)")
+    tr.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="env processes: one per env of the config's n_envs, or 1 (every env in this "
+        "process, the policy batched over them); default one per env when the cores allow, "
+        "else 1; more than n_envs: that many envs",
+    )
     tr.add_argument("--seed", type=int, default=0, help="seed of the run")
     tr.add_argument(
         "--liquid-model",

@@ -51,6 +51,7 @@ def run_pour(
     agent: str = "p-controller",
     liquid_model: str = "particles",
     env_kwargs: dict | None = None,
+    state_rung: bool = False,
 ) -> dict:
     """Run one pour to its end and score it against the settled ground truth.
 
@@ -62,12 +63,24 @@ def run_pour(
         env_kwargs: Further ``Pour-v0`` arguments (e.g. the latencies, ``randomize``: the
             physics is then drawn from the pour's seed, the same for every agent, and the row
             holds the draws as ``physics_*`` columns).
+        state_rung: Allow ``obs_mode="state"`` in ``env_kwargs`` (the agent then sees the
+            simulator's true state: a result of another rung, said so wherever it is shown).
+
+    The pour always starts upright (``reset`` with its seed alone: no curriculum's start).
+
+    Raises:
+        ValueError: on the state rung not asked for by name.
     """
     import gymnasium as gym
 
     import pour_gym  # noqa: F401  (registers Pour-v0)
     from agents.loader import load_agent
 
+    if (env_kwargs or {}).get("obs_mode", "camera") != "camera" and not state_rung:
+        raise ValueError(
+            "obs_mode 'state' (the simulator's true state) is no evaluation of a pour seen by "
+            "the camera: ask for the state rung by name (state_rung=True)"
+        )
     policy = load_agent(agent)
     env = gym.make(
         "Pour-v0",
