@@ -33,7 +33,7 @@ import numpy as np
 
 from agents.memory import HistoryAgent, frames_of
 from agents.training.config import ALGOS as POLICY_ALGOS  # the algorithms of ALGO:PATH
-from pour_gym.env import OBS_SPEC
+from pour_gym.env import OBS_SPEC, obs_spec
 
 _HERE = Path(__file__).resolve().parent
 #: The shipped end-to-end policy (:mod:`agents.distill`).
@@ -62,9 +62,12 @@ class SB3Agent:
         vecnormalize: The ``VecNormalize`` statistics saved beside it, or None.
     """
 
-    def __init__(self, model, vecnormalize=None) -> None:
+    def __init__(self, model, vecnormalize=None, env_kwargs: dict | None = None) -> None:
         self.model = model
         self.vecnormalize = vecnormalize
+        #: The ``Pour-v0`` observation options the policy was trained with (its run's
+        #: config): the env it acts in must be made with them.
+        self.env_kwargs = dict(env_kwargs or {})
         self._actor = _numpy_actor(model)
 
     def predict(self, observation, state=None, episode_start=None, deterministic=True):
@@ -196,9 +199,18 @@ def load_sb3(path: str | Path, whole: bool = False, algo: str = "ppo") -> SB3Age
         from agents.asymmetric import export_actor
 
         model, vecnorm = export_actor(model, vecnorm)
-    agent = SB3Agent(model, vecnorm)
     n_obs = len(OBS_SPEC)
     shape = (n_in,) if n_in is not None else getattr(model.observation_space, "shape", None)
+    options = run_obs_options(model_path)
+    if options:
+        want = (len(obs_spec(**{k: v for k, v in options.items() if k in OBS_OPTIONS})),)
+        if shape != want:
+            raise ValueError(
+                f"{model_path}: observations of shape {shape}, but its run's options "
+                f"{options} give {want}"
+            )
+        return SB3Agent(model, vecnorm, options)
+    agent = SB3Agent(model, vecnorm)
     if shape == (n_obs + 1,):
         return _residual(agent, model_path)
     frames = frames_of(shape[0]) if shape is not None and len(shape) == 1 else None
@@ -210,6 +222,29 @@ def load_sb3(path: str | Path, whole: bool = False, algo: str = "ppo") -> SB3Age
             f"the last k of them (k x {n_obs},) or, residual on a baseline, ({n_obs + 1},)"
         )
     return agent
+
+
+#: The env arguments that shape a policy's observation (:func:`pour_gym.env.obs_spec`).
+OBS_OPTIONS = ("obs_mode", "obs_action_history", "obs_time_left")
+
+
+def run_obs_options(model_path: Path) -> dict:
+    """The observation options of the run a zip belongs to: its ``config.yml`` (``pour-gym
+    train``: beside the zip, or above its ``checkpoints/``), the env_kwargs in ``OBS_OPTIONS``
+    (with ``time_limit_steps``, which ``time_left`` counts down); {} when there is no such file
+    or it sets none."""
+    import yaml
+
+    for folder in (model_path.parent, model_path.parent.parent):
+        cfg = folder / "config.yml"
+        if cfg.is_file():
+            used = yaml.safe_load(cfg.read_text()) or {}
+            kw = ((used.get("hyperparams") or {}).get("env_kwargs")) or {}
+            found = {k: kw[k] for k in OBS_OPTIONS if k in kw}
+            if found and "time_limit_steps" in kw:
+                found["time_limit_steps"] = kw["time_limit_steps"]
+            return found
+    return {}
 
 
 def _residual_file(model_path: Path) -> Path | None:

@@ -262,16 +262,23 @@ def wrapper_spec(cfg: dict) -> tuple[str, dict] | None:
     Accepts rl-zoo3's forms: a class path, or a list of ``{class path: kwargs}`` / paths.
 
     Raises:
-        ValueError: on a wrapper other than :data:`WRAPPER` (this project trains no other).
+        ValueError: on a wrapper other than :data:`WRAPPER` and the training devices of
+            :mod:`agents.training.shaping` (this project trains no other).
     """
     spec = cfg.get("env_wrapper")
     if spec is None:
         return None
     items = spec if isinstance(spec, list) else [spec]
     found = None
+    from agents.training.shaping import DEVICES
+
     for item in items:
         name, kwargs = next(iter(item.items())) if isinstance(item, dict) else (item, {})
+        if name in DEVICES:
+            continue  # a training device (agents.training.shaping), not the residual
         if name != WRAPPER:
-            raise ValueError(f"env_wrapper {name!r} is not supported; valid: {WRAPPER}")
+            raise ValueError(
+                f"env_wrapper {name!r} is not supported; valid: {', '.join([WRAPPER, *DEVICES])}"
+            )
         found = dict(kwargs or {})
     return None if found is None else (WRAPPER, found)

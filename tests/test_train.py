@@ -552,3 +552,37 @@ def test_a_linear_schedule_is_read_as_rl_zoo3_writes_it():
     assert lr(1.0) == pytest.approx(3e-4) and lr(0.25) == pytest.approx(7.5e-5) and lr(0.0) == 0
     with pytest.raises(ValueError, match="lin_ takes a number"):
         parse_value("lin_fast")
+
+
+def test_a_policy_trained_with_observation_options_evaluates_in_an_env_made_with_them(
+    tmp_path,
+):
+    """Several envs in one process, the trial config's options: the run's policy loads as
+    ``ppo:RUN`` with those options, and ``evaluate``'s pour makes its env with them."""
+    from agents.loader import load_agent
+    from pour_gym.commands.evaluate.grid import PourSpec
+    from pour_gym.commands.evaluate.runner import run_pour
+
+    cfg = _small_config(tmp_path, source=REPO / "configs" / "trials" / "ppo_markov.yml")
+    used = yaml.safe_load(cfg.read_text())
+    used["Pour-v0"].update({"n_steps": 32, "batch_size": 64})  # 4 envs x 32 a rollout
+    used["Pour-v0"]["n_envs"] = 4
+    # With the training devices: the run trains in them, its record names them.
+    used["Pour-v0"]["env_wrapper"] = [
+        {"agents.training.shaping.TiltedStarts": {"decay_steps": 64}},
+        "agents.training.shaping.SearchShaping",
+    ]
+    cfg.write_text(yaml.safe_dump(used))
+    out = tmp_path / "run"
+    model = train(cfg, out, timesteps=128, workers=1, seed=0, eval_tasks=ONE_TASK)
+    assert model.n_envs == 4 and model.observation_space.shape == (18,)
+    outer = model.get_env().venv.envs[0]  # the devices around SB3's Monitor (task rewards)
+    assert type(outer).__name__ == "SearchShaping" and outer.gamma == 0.995
+    assert type(outer.env).__name__ == "TiltedStarts" and outer.env.steps == 32
+    saved = yaml.safe_load((out / "config.yml").read_text())
+    assert saved["args"]["workers"] == 1 and saved["hyperparams"]["env_wrapper"]
+    agent = load_agent(f"ppo:{out}")
+    assert agent.env_kwargs == {"obs_action_history": 8, "obs_time_left": True}
+    spec = PourSpec("test", "c", "water", "small_opening", "blue", 300.0, 30.0, 0.0, 0)
+    row = run_pour(spec, f"ppo:{out}", "flow")
+    assert row["steps"] > 0

@@ -166,6 +166,7 @@ def train(
         spec.backend,
         spec.address,
         spec.workers,
+        spec.devices,
     )
     if spec.resume:
         model, venv, t_offset = _resumed_model(spec, raw_venv)

@@ -11,6 +11,7 @@ import yaml
 
 from agents.training.config import algo_class, check_hyperparameters, load_config, parse_value
 from agents.training.folder import latest_checkpoint
+from agents.training.shaping import devices_of
 from agents.training.tasks import EVAL_TASKS
 
 #: Where a run's env workers can run.
@@ -33,6 +34,8 @@ class RunSpec:
     """Envs stepped together (the vector env's width)."""
     workers: int
     """Processes they run in: one per env, or all in this process (1)."""
+    devices: list
+    """The training devices of the config's ``env_wrapper`` (:mod:`agents.training.shaping`)."""
     seed: int
     liquid_model: str
     env_kwargs: dict
@@ -231,6 +234,7 @@ def run_spec(
         total=total,
         n_envs=n_envs,
         workers=workers,
+        devices=devices_of(cfg),
         seed=seed,
         liquid_model=liquid_model,
         env_kwargs=env_kwargs,

@@ -95,12 +95,14 @@ def make_env(
     backend: str = "local",
     address: str | None = None,
     workers: int | None = None,
+    devices: list | None = None,
 ):
     """The vector env of ``n_envs`` envs: one subprocess each for several ``workers``, all
     in this process for one (deterministic; default when ``n_envs`` is 1),
     or with ``backend="ray"`` one Ray actor per worker (:class:`~.ray_vec_env.RayVecEnv`, on a
     local Ray or the cluster at ``address``); each env wrapped in
-    :class:`agents.residual.ResidualAction` when ``residual`` (its kwargs) is given."""
+    :class:`agents.residual.ResidualAction` when ``residual`` (its kwargs) is given, inside
+    it the training ``devices`` (:func:`agents.training.shaping.devices_of`)."""
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
@@ -118,9 +120,17 @@ def make_env(
         vec_env_cls=cls,
         vec_env_kwargs=cls_kwargs,
         env_kwargs=kwargs,
-        wrapper_class=None if residual is None else residual_wrapper,
-        wrapper_kwargs=residual,
+        wrapper_class=None if residual is None and not devices else training_wrapper,
+        wrapper_kwargs={"residual": residual, "devices": devices or []},
     )
+
+
+def training_wrapper(env, residual: dict | None = None, devices: list | None = None):
+    """``env`` in the training devices, then in the residual wrapper (when given)."""
+    from agents.training.shaping import wrap_devices
+
+    env = wrap_devices(env, devices or [])
+    return env if residual is None else residual_wrapper(env, **residual)
 
 
 def residual_wrapper(env, **kwargs):

@@ -76,12 +76,14 @@ def run_pour(
     import pour_gym  # noqa: F401  (registers Pour-v0)
     from agents.loader import load_agent
 
-    if (env_kwargs or {}).get("obs_mode", "camera") != "camera" and not state_rung:
+    policy = load_agent(agent)
+    # A policy trained with observation options acts in an env made with them.
+    env_kwargs = {**getattr(policy, "env_kwargs", {}), **(env_kwargs or {})}
+    if env_kwargs.get("obs_mode", "camera") != "camera" and not state_rung:
         raise ValueError(
             "obs_mode 'state' (the simulator's true state) is no evaluation of a pour seen by "
             "the camera: ask for the state rung by name (state_rung=True)"
         )
-    policy = load_agent(agent)
     env = gym.make(
         "Pour-v0",
         liquid=spec.liquid,
