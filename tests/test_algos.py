@@ -122,6 +122,13 @@ def test_benchmark_on_a_tiny_budget_writes_its_table_and_curves_and_resumes(tmp_
     for name in ("| ppo | 2 |", "| sac | 2 |", "p-controller (reference)", "learning_curves.png"):
         assert name in table
     assert (out / "learning_curves.png").stat().st_size > 10_000
+    # The final policies pooled over seeds and tasks, with intervals, beside the references.
+    assert "| mean err mm | median err mm | IQM err mm |" in table
+    assert "| p-controller-lead (reference) | - |" in table.split("pooled over seeds")[-1]
+    for algo in ("ppo", "sac"):
+        for seed in (0, 1):
+            rows = (out / algo / f"seed_{seed}" / "final_tasks.csv").read_text().splitlines()
+            assert rows[0] == "abs_error_mm,spill_ml,success,pour_time_s" and len(rows) == 2
     # The results page carries a benchmark folder's table.
     from pour_gym.commands.evaluate.page import results_page
 

@@ -134,3 +134,16 @@ def test_bench_out_writes_the_runs_record_and_the_speed_page_is_written_from_rec
     assert "| physics: x | 2.000 | 1.000 | 2.00x | 1.90-2.10x |" in page
     with pytest.raises(ValueError, match="markers"):
         bench_record.speed_page("no markers", tmp_path / "bench")
+
+
+@pytest.mark.heavy
+def test_the_learners_bench_times_each_learner_with_its_config(capsys):
+    r = bench.bench_learners(steps=64)
+    labels = [x["label"] for x in r["learners"]]
+    assert labels == [x[0] for x in bench.LEARNERS]
+    assert all(x["steps_per_s"] > 0 for x in r["learners"])
+    assert r["ppo_steps_per_s"] == max(x["steps_per_s"] for x in r["learners"][:2])
+    bench.print_learners(r)
+    bench.print_targets({"learners": r})
+    out = capsys.readouterr().out
+    assert "PPO, 8 envs in 1 process" in out and "train, flow: PPO env steps/s" in out

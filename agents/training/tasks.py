@@ -146,11 +146,14 @@ def evaluate_policy_on_tasks(
     env_kwargs: dict | None = None,
     tasks=EVAL_TASKS,
     residual: dict | None = None,
+    per_task: bool = False,
 ) -> dict:
     """Deterministic episodes on fixed tasks: mean abs height error (mm), spill (ml), success
     (fraction), pour time (s, the episode's length).
 
     ``residual``: the kwargs of :class:`agents.residual.ResidualAction` the model acts in.
+    ``per_task``: also return each task's ``abs_error_mm``, ``spill_ml``, ``success`` and
+    ``pour_time_s`` under ``"tasks"`` (a list in the tasks' order).
     """
     import gymnasium as gym
 
@@ -188,9 +191,15 @@ def evaluate_policy_on_tasks(
         spills.append(info["spilled_ml"])
         succ.append(float(info["is_success"]))
     env.close()
-    return {
+    out = {
         "eval_mean_abs_error_mm": float(np.mean(errs)),
         "eval_spill_ml": float(np.mean(spills)),
         "eval_success_rate": float(np.mean(succ)),
         "eval_pour_time_s": float(np.mean(times)),
     }
+    if per_task:
+        out["tasks"] = [
+            {"abs_error_mm": e, "spill_ml": sp, "success": su, "pour_time_s": t}
+            for e, sp, su, t in zip(errs, spills, succ, times, strict=True)
+        ]
+    return out

@@ -357,6 +357,66 @@ def bench_train(liquid_model: str = "particles", steps_per_env: int = 64, seed: 
     return out
 
 
+#: The learners ``--part train --liquid-model flow`` times: (label, algo, config, workers).
+LEARNERS = (
+    ("PPO, 8 envs in 1 process", "ppo", "configs/trials/ppo_markov.yml", 1),
+    ("PPO, 2 envs in 2 processes", "ppo", "configs/benchmark/ppo.yml", 2),
+    ("SAC, 1 env", "sac", "configs/benchmark/sac.yml", 1),
+)
+
+
+def bench_learners(liquid_model: str = "flow", steps: int = 4096, seed: int = 0) -> dict:
+    """Training's env steps/s with each learner's own settings (its config: envs, batch,
+    updates), updates included: per learner ``steps`` env steps learnt after as many untimed
+    (the envs built, the kernels loaded; SAC past its ``learning_starts``). The configs are the
+    repository's (``configs/``), read relative to the working directory or the checkout."""
+    from pathlib import Path
+
+    import torch
+
+    from agents.training.config import algo_class, algo_kwargs, load_config, parse_value, policy_of
+    from agents.training.tasks import make_env
+
+    root = Path(__file__).resolve().parents[2]
+    torch.set_num_threads(1)  # one core a learner, the envs' processes the parallelism
+    out = {"liquid_model": liquid_model, "steps": steps, "learners": []}
+    for label, algo, config, workers in LEARNERS:
+        cfg = load_config(root / config)
+        env_kwargs = dict(cfg.get("env_kwargs") or {})
+        env_kwargs.pop("liquid_model", None)
+        n_envs = max(int(cfg["n_envs"]), workers)
+        venv = make_env(liquid_model, n_envs, seed, env_kwargs, workers=workers)
+        norm = parse_value(cfg.get("normalize", False))
+        if norm:
+            from stable_baselines3.common.vec_env import VecNormalize
+
+            venv = VecNormalize(venv, **(norm if isinstance(norm, dict) else {}))
+        try:
+            model = algo_class(algo)(
+                policy_of(cfg), venv, seed=seed, device="cpu", verbose=0, **algo_kwargs(cfg)
+            )
+            model.learn(steps)
+            t0 = time.perf_counter()
+            model.learn(steps, reset_num_timesteps=False)
+            wall = time.perf_counter() - t0
+        finally:
+            venv.close()
+        out["learners"].append(
+            {"label": label, "algo": algo, "config": config, "steps_per_s": steps / wall}
+        )
+    out["ppo_steps_per_s"] = max(r["steps_per_s"] for r in out["learners"] if r["algo"] == "ppo")
+    return out
+
+
+def print_learners(r: dict) -> None:
+    print(
+        f"train: learners on Pour-v0 liquid_model={r['liquid_model']}, {r['steps']} env steps "
+        "timed after as many, updates included"
+    )
+    for s in r["learners"]:
+        print(f"  {s['label']:<28} {s['steps_per_s']:8.1f} env steps/s  ({s['config']})")
+
+
 def print_train(r: dict) -> None:
     print(
         f"train: PPO's rollouts on Pour-v0 liquid_model={r['liquid_model']}, "
@@ -579,6 +639,7 @@ TARGETS = (
     ("randomize=True, cost in flow env steps/s, %", "randomize", "cost_percent", 5.0, False),
     ("train, particles: ray 2 workers / 1 local", "train", "ray2_speedup", 1.7, True),
     ("particle liquid, 2 solver threads / 1", "threads", "speedup", 2.0, True),
+    ("train, flow: PPO env steps/s, updates included", "learners", "ppo_steps_per_s", 1500, True),
 )
 
 

@@ -9,7 +9,10 @@ is chosen, so the held-out tasks play no part in the result). The paper's contro
 best shipped controller are scored on the same tasks, as references.
 
 Writes into ``OUT``: ``benchmark.yml`` (the settings and the command), ``runs.csv`` (one row per
-run), ``references.csv``, ``benchmark.md`` (the table: mean and standard deviation over seeds)
+run), ``references.csv``, each run's ``final_tasks.csv`` (its final policy on each held-out
+task) and ``references_tasks.csv``, ``benchmark.md`` (the table: mean and standard deviation
+over seeds, then mean, median and IQM pooled over seeds and tasks with 95 % bootstrap
+intervals, :mod:`pour_gym.commands.benchmark_stats`)
 and ``learning_curves.png`` (held-out error and success over timesteps, the seeds' mean with
 their range as a band). An interrupted benchmark resumes: finished runs are kept, a run with a
 checkpoint continues from it, and a resume with other settings is refused.
@@ -115,6 +118,7 @@ def _train_one(job: tuple) -> tuple[str, int]:
     resume = (run / "checkpoints" / "latest.json").is_file()
     if not resume and run.exists():
         shutil.rmtree(run)  # started, no checkpoint yet: nothing to keep
+    (run / "final_tasks.csv").unlink(missing_ok=True)  # scored again once trained
     run.parent.mkdir(parents=True, exist_ok=True)
     with open(run.parent / f"{run.name}.log", "a") as log, contextlib.redirect_stdout(log):
         train(
@@ -130,6 +134,153 @@ def _train_one(job: tuple) -> tuple[str, int]:
             progress=False,
         )
     return algo, seed
+
+
+TASK_COLUMNS = ("abs_error_mm", "spill_ml", "success", "pour_time_s")
+
+
+def _write_rows(path: Path, rows: list[dict]) -> None:
+    with open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+
+
+def _read_rows(path: Path) -> list[dict]:
+    with open(path, newline="") as fh:
+        return [{k: float(v) for k, v in r.items()} for r in csv.DictReader(fh)]
+
+
+def final_tasks(run: Path, algo: str, eval_tasks: int, liquid_model: str) -> list[dict]:
+    """The run's final policy (``model.zip``, no checkpoint chosen) on each held-out task, in
+    the env its run trained in (its ``config.yml``'s env arguments): ``final_tasks.csv``, kept
+    once written."""
+    path = run / "final_tasks.csv"
+    if path.is_file():
+        return _read_rows(path)
+    from agents.loader import load_model
+    from agents.training import evaluate_policy_on_tasks, heldout_tasks
+
+    used = yaml.safe_load((run / "config.yml").read_text()) or {}
+    env_kwargs = dict((used.get("hyperparams") or {}).get("env_kwargs") or {})
+    env_kwargs.pop("liquid_model", None)
+    model, vecnorm, _ = load_model(run / "model.zip", algo)
+    res = evaluate_policy_on_tasks(
+        model, vecnorm, liquid_model, env_kwargs, heldout_tasks(eval_tasks), per_task=True
+    )
+    _write_rows(path, res["tasks"])
+    return res["tasks"]
+
+
+def _reference_tasks(out: Path, eval_tasks: int, liquid_model: str) -> dict[str, list[dict]]:
+    """The reference controllers on each held-out task (``references_tasks.csv``)."""
+    path = out / "references_tasks.csv"
+    if path.is_file():
+        rows = []
+        with open(path, newline="") as fh:
+            rows = list(csv.DictReader(fh))
+        return {
+            name: [{k: float(r[k]) for k in TASK_COLUMNS} for r in rows if r["agent"] == name]
+            for name in REFERENCES
+        }
+    from agents.loader import load_agent
+    from agents.training import evaluate_policy_on_tasks, heldout_tasks
+
+    found, rows = {}, []
+    for name in REFERENCES:
+        res = evaluate_policy_on_tasks(
+            load_agent(name), None, liquid_model, {}, heldout_tasks(eval_tasks), per_task=True
+        )
+        found[name] = res["tasks"]
+        rows += [{"agent": name, **t} for t in res["tasks"]]
+    _write_rows(path, rows)
+    return found
+
+
+def write_interval_table(
+    out: Path, settings: dict, algos, seeds: int, references: dict[str, list[dict]]
+) -> str:
+    """The final policies' table with intervals (``benchmark_intervals.md``): per algorithm the
+    mean, median and IQM of the per-pour abs error over seeds and tasks with 95 % bootstrap
+    intervals, success, spill, pour time, when each seed first beat the paper's controller on
+    the held-out evaluations (steps and wall time), steps/s and the machine; the reference
+    controllers on the same tasks."""
+    from pour_gym.commands.bench_record import machine
+    from pour_gym.commands.benchmark_stats import STATISTICS, bootstrap_ci, first_beat
+
+    paper = references["p-controller"]
+    ref_err = float(np.mean([t["abs_error_mm"] for t in paper]))
+    ref_succ = float(np.mean([t["success"] for t in paper]))
+    m = machine()
+    lines = [
+        "## Final policies, pooled over seeds and tasks",
+        "",
+        f"Per-pour abs error (mm) of each run's final policy on the {settings['eval_tasks']} "
+        "held-out tasks, pooled over its seeds; [95 % bootstrap interval over seeds and tasks]. "
+        "Beat: the first held-out evaluation of a seed with a lower mean error than the "
+        f"paper's controller ({ref_err:.2f} mm) and no lower success ({ref_succ:.0%}): median "
+        f"over the seeds that did (k/n did). Machine: {m['cpu']}, {m['cores']} cores, one core "
+        "per run.",
+        "",
+        "| agent | seeds | "
+        + " | ".join(f"{k} err mm" for k in STATISTICS)
+        + " | success | spill ml | pour time s | beat at steps (k/n) | beat at wall min "
+        "| steps/s |",
+        "|" + "---|" * (len(STATISTICS) + 8),
+    ]
+    for algo in algos:
+        runs = [out / algo / f"seed_{k}" for k in range(seeds)]
+        tasks = [final_tasks(r, algo, settings["eval_tasks"], settings["liquid_model"])
+                 for r in runs]  # fmt: skip
+        errs = [np.array([t["abs_error_mm"] for t in ts]) for ts in tasks]
+        cells = []
+        for stat in STATISTICS.values():
+            v, lo, hi = bootstrap_ci(errs, stat)
+            cells.append(f"{v:.2f} [{lo:.2f}, {hi:.2f}]")
+        pooled = [t for ts in tasks for t in ts]
+        beats, speeds = [], []
+        for r in runs:
+            with open(r / "progress.csv", newline="") as fh:
+                prog = list(csv.DictReader(fh))
+            col = {k: [float(p[k]) for p in prog] for k in prog[0]}
+            beats.append(first_beat(col["timesteps"], col["wall_s"],
+                                    col["eval_mean_abs_error_mm"], col["eval_success_rate"],
+                                    ref_err, ref_succ))  # fmt: skip
+            speeds.append(col["timesteps"][-1] / max(col["wall_s"][-1], 1e-9))
+        did = [b for b in beats if b[0] is not None]
+        at_steps = (
+            f"{np.median([b[0] for b in did]):.0f} ({len(did)}/{seeds})"
+            if did
+            else (f"never (0/{seeds})")
+        )
+        at_wall = f"{np.median([b[1] for b in did]) / 60:.1f}" if did else "-"
+        cells += [
+            f"{np.mean([t['success'] for t in pooled]):.0%}",
+            f"{np.mean([t['spill_ml'] for t in pooled]):.2f}",
+            f"{np.mean([t['pour_time_s'] for t in pooled]):.1f}",
+            at_steps,
+            at_wall,
+            f"{np.mean(speeds):.0f}",
+        ]
+        lines.append(f"| {algo} | {seeds} | " + " | ".join(cells) + " |")
+    for name, ts in references.items():
+        errs = [np.array([t["abs_error_mm"] for t in ts])]
+        cells = []
+        for stat in STATISTICS.values():
+            v, lo, hi = bootstrap_ci(errs, stat)
+            cells.append(f"{v:.2f} [{lo:.2f}, {hi:.2f}]")
+        cells += [
+            f"{np.mean([t['success'] for t in ts]):.0%}",
+            f"{np.mean([t['spill_ml'] for t in ts]):.2f}",
+            f"{np.mean([t['pour_time_s'] for t in ts]):.1f}",
+            "-",
+            "-",
+            "-",
+        ]
+        lines.append(f"| {name} (reference) | - | " + " | ".join(cells) + " |")
+    text = "\n".join(lines) + "\n"
+    (out / "benchmark_intervals.md").write_text(text)
+    return text
 
 
 def _references(out: Path, eval_tasks: int, liquid_model: str) -> list[dict]:
@@ -328,4 +479,8 @@ def benchmark(
         w.writerows(rows)
     references = _references(out, int(eval_tasks), liquid_model)
     plot_curves(out, algos, int(seeds), references)
-    return write_table(out, settings, rows, references)
+    table = write_table(out, settings, rows, references)
+    ref_tasks = _reference_tasks(out, int(eval_tasks), liquid_model)
+    intervals = write_interval_table(out, settings, algos, int(seeds), ref_tasks)
+    table.write_text(table.read_text() + "\n" + intervals)
+    return table

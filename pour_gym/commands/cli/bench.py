@@ -17,7 +17,9 @@ def add_parser(sub) -> None:
         "the second replaying the first's shared steps; randomize: the flow env with "
         "randomize=True against the nominal one; vec: a 2-process vector env against a "
         "1-process one, two independent envs, and what lockstep allows those two envs' steps; "
-        "train: PPO's rollouts with one local worker and on a local Ray with 1 and 2 actors.",
+        "train: PPO's rollouts on the particle liquid with one local worker and on a local Ray "
+        "with 1 and 2 actors, and (--liquid-model flow, or the whole bench) PPO's and SAC's "
+        "training speed on the flow liquid with their configs, updates included.",
     )
     b.add_argument("--part", choices=["all", *PARTS], default="all")
     b.add_argument("--episodes", type=int, default=5, help="env episodes to time")
@@ -91,10 +93,14 @@ def run(args: argparse.Namespace) -> int:
         r = res["vec"] = bench.bench_vec(liquid_model="flow")
         bench.print_vec(r)
     if "train" in parts:
-        # The particle liquid's steps are what a cluster is for; --liquid-model picks another.
-        lm = "particles" if args.part == "all" else args.liquid_model
-        r = res["train"] = bench.bench_train(liquid_model=lm)
-        bench.print_train(r)
+        # The particle liquid's rollouts on Ray (what a cluster is for), and the learners'
+        # training speed on the flow liquid (what training from scratch runs on).
+        if args.part == "all" or args.liquid_model == "particles":
+            r = res["train"] = bench.bench_train(liquid_model="particles")
+            bench.print_train(r)
+        if args.part == "all" or args.liquid_model == "flow":
+            r = res["learners"] = bench.bench_learners(liquid_model="flow")
+            bench.print_learners(r)
     bench.print_targets(res)
     _save(args, "bench", res)
     return 0
