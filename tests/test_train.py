@@ -586,3 +586,14 @@ def test_a_policy_trained_with_observation_options_evaluates_in_an_env_made_with
     spec = PourSpec("test", "c", "water", "small_opening", "blue", 300.0, 30.0, 0.0, 0)
     row = run_pour(spec, f"ppo:{out}", "flow")
     assert row["steps"] > 0
+
+
+def test_train_bad_torch_threads_is_one_line_exit_2(tmp_path, capsys):
+    from pour_gym.commands.cli import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["train", "--torch-threads", "0", "--out", str(tmp_path / "r")])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert "--torch-threads must be >= 1" in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "r").exists()

@@ -107,6 +107,15 @@ def add_parser(sub) -> None:
         help="Ray cluster to join, host:port or auto (--backend ray; default: a local Ray "
         "with --workers CPUs)",
     )
+    tr.add_argument(
+        "--torch-threads",
+        type=int,
+        default=1,
+        metavar="N",
+        help="threads of the learner's own math (default 1: the envs are the parallelism, and "
+        "two runs at once on 2 cores each want one core; with torch's default of all cores two "
+        "such runs trained at ~250 env steps/s each, with 1 at ~1100)",
+    )
     tr.set_defaults(func=run)
 
 
@@ -116,6 +125,11 @@ def run(args: argparse.Namespace) -> int:
     from pour_gym.commands.evaluate.runner import check_backend
 
     check_backend(args.backend, args.address)  # ray installed, the cluster answering
+    if args.torch_threads < 1:
+        raise ValueError(f"--torch-threads must be >= 1, got {args.torch_threads}")
+    import torch
+
+    torch.set_num_threads(args.torch_threads)
     extra = {} if args.eval_tasks is None else {"eval_tasks": heldout_tasks(args.eval_tasks)}
     train(
         args.config or default_config(args.algo),
