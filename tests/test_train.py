@@ -597,3 +597,24 @@ def test_train_bad_torch_threads_is_one_line_exit_2(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert "--torch-threads must be >= 1" in err and len(err.splitlines()) == 1
     assert not (tmp_path / "r").exists()
+
+
+def test_a_state_rung_policy_is_evaluated_only_when_the_rung_is_asked_for(tmp_path, capsys):
+    from pour_gym.commands.cli import main
+
+    cfg = _small_config(tmp_path, source=REPO / "configs" / "trials" / "ppo_markov.yml")
+    used = yaml.safe_load(cfg.read_text())
+    used["Pour-v0"].update({"n_steps": 64, "batch_size": 64, "n_envs": 1})
+    used["Pour-v0"]["env_kwargs"]["obs_mode"] = "state"
+    cfg.write_text(yaml.safe_dump(used))
+    run = tmp_path / "run"
+    train(cfg, run, timesteps=64, workers=1, seed=0, eval_tasks=ONE_TASK)
+    argv = ["evaluate", "--agent", f"ppo:{run}", "--experiment", "bottle_opening",
+            "--pours", "1", "--workers", "1", "--liquid-model", "flow"]  # fmt: skip
+    with pytest.raises(SystemExit) as exc:
+        main([*argv, "--out", str(tmp_path / "refused")])
+    assert exc.value.code == 2
+    assert "pass --state-rung" in capsys.readouterr().err
+    assert main([*argv, "--state-rung", "--out", str(tmp_path / "state")]) == 0
+    saved = yaml.safe_load((tmp_path / "state" / "config.yml").read_text())
+    assert saved["observation_rung"] == "state" and saved["args"]["state_rung"] is True

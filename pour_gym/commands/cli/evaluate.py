@@ -61,6 +61,12 @@ def add_parser(sub) -> None:
         "default (Pour-v0's randomize=True ranges), heldout (the packaged held-out set, wider) "
         "or a YAML file of {name: [low, high]}",
     )
+    e.add_argument(
+        "--state-rung",
+        action="store_true",
+        help="let a policy trained on the simulator's true state (obs_mode state) act on it; "
+        "refused without this, and recorded in the run's config",
+    )
     e.set_defaults(func=run)
 
 
@@ -79,5 +85,6 @@ def run(args: argparse.Namespace) -> int:
         args.backend,
         args.address,
         args.randomize,
+        args.state_rung,
     )
     return 0

@@ -58,6 +58,7 @@ def main(
     backend: str = "local",
     address: str | None = None,
     randomize: str | None = None,
+    state_rung: bool = False,
 ) -> list[dict]:
     """Run an evaluation and write its outputs into ``out`` (see the module docstring).
 
@@ -75,6 +76,8 @@ def main(
         randomize: Randomised physics per pour (:func:`pour_gym.randomize.load_ranges`: a set's
             name, ``default`` or ``heldout``, or a YAML file of ranges), drawn from each pour's
             seed; None: the nominal physics.
+        state_rung: Allow a policy trained on the simulator's true state (``obs_mode="state"``,
+            read from its run) to act on it: a result of the state rung, recorded as such.
     """
     from agents.loader import agent_sha1, load_agent
     from pour_gym.randomize import load_ranges
@@ -91,7 +94,13 @@ def main(
     grid = load_grid(grid_path)
     exps = None if experiment == "all" else [e.strip() for e in experiment.split(",")]
     specs = expand(grid, exps, pours)
-    load_agent(agent)  # fail early on a bad agent
+    policy = load_agent(agent)  # fail early on a bad agent
+    rung = getattr(policy, "env_kwargs", {}).get("obs_mode", "camera")
+    if rung != "camera" and not state_rung:
+        raise ValueError(
+            f"{agent} acts on the simulator's true state (obs_mode {rung!r}): pass --state-rung "
+            "to evaluate it on that rung"
+        )
     partial = Path(out) / "pours.partial.csv"
     if partial.exists() and not resume:
         raise FileExistsError(
@@ -100,6 +109,8 @@ def main(
         )
     t0 = time.perf_counter()
     info = run_info(agent, liquid_model, grid, agent_sha1(agent), ranges)
+    if state_rung:
+        info["state_rung"] = True
     rows = run_grid(specs, agent, workers, partial, liquid_model, info, backend, address)
     wall = time.perf_counter() - t0
     command = " ".join(["pour-gym", *sys.argv[1:]]) if sys.argv[1:] else "pour-gym evaluate"
@@ -115,7 +126,9 @@ def main(
             "resume": resume,
             "backend": backend,
             "randomize": randomize,
+            "state_rung": bool(state_rung),
         },
+        "observation_rung": rung,
         "agent_sha1": info["agent_sha1"],
     }
     if ranges:

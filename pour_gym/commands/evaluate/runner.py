@@ -367,7 +367,12 @@ def run_grid(
         # Rewrite what survived, so a row cut short by a kill is not continued.
         write_rows(partial, list(done.values()), cols)
         meta.write_text(json.dumps(info, indent=1) + "\n")
-    jobs = [(s, agent, liquid_model, env_kwargs) for s in specs if _spec_key(asdict(s)) not in done]
+    rung = bool(info.get("state_rung"))
+    jobs = [
+        (s, agent, liquid_model, env_kwargs, rung)
+        for s in specs
+        if _spec_key(asdict(s)) not in done
+    ]
     fh = open(partial, "a", newline="") if partial is not None else None  # closed below
     writer = csv.DictWriter(fh, fieldnames=cols) if fh is not None else None
     bar = tqdm(total=len(specs), initial=len(specs) - len(jobs), desc="pours", unit="pour")

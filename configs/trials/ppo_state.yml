@@ -1,0 +1,26 @@
+# configs/trials/ppo_markov.yml on the state rung (obs_mode: state, the simulator's true height,
+# rate and liquid in flight): control without perception. Not searched, not tuned on any test
+# set. Its policies are evaluated with `pour-gym evaluate --state-rung`.
+#   pour-gym train --algo ppo --config configs/trials/ppo_state.yml --workers 1 --seed S --out runs/...
+Pour-v0:
+  policy: "MlpPolicy"
+  n_envs: 8
+  n_timesteps: !!float 2e6
+  normalize: "dict(norm_obs=True, norm_reward=True, gamma=0.995)"
+  env_kwargs:
+    liquid_model: flow
+    initial_cup_height_mm: null  # drawn: empty, or 10-30 mm half the time
+    obs_action_history: 8
+    obs_time_left: true
+    obs_mode: state
+  n_steps: 256  # 8 envs: 2048 steps a rollout
+  batch_size: 512
+  n_epochs: 10
+  gamma: 0.995
+  gae_lambda: 0.95
+  learning_rate: lin_3e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  use_sde: true
+  sde_sample_freq: 16
+  policy_kwargs: "dict(net_arch=[128, 128], log_std_init=-2.0)"
