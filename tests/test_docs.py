@@ -167,3 +167,35 @@ def test_the_readmes_main_job_time_is_its_runs_own():
     summary = (DOCS / "results" / "flow_p-controller" / "summary.md").read_text()
     wall = re.search(r"wall time ([\d.]+) min", summary).group(1)
     assert f"({wall} min on 2 cores, the committed" in (REPO / "README.md").read_text()
+
+
+def _trial_row(seed_dir: Path) -> str:
+    """A trial's row as its README gives it, computed from the seed folder's files."""
+    import csv
+
+    with open(seed_dir / "progress.csv", newline="") as fh:
+        last = list(csv.DictReader(fh))[-1]
+    with open(seed_dir / "test_flow" / "pours.csv", newline="") as fh:
+        pours = list(csv.DictReader(fh))
+    n = len(pours)
+    err = sum(float(p["abs_error_mm"]) for p in pours) / n
+    succ = 100.0 * sum(p["success"] == "True" for p in pours) / n
+    spill = sum(float(p["spill_ml"]) for p in pours) / n
+    time_s = sum(float(p["duration_s"]) for p in pours) / n
+    timeouts = sum(p["terminated"] != "True" for p in pours)
+    trial, seed = seed_dir.parent.name, seed_dir.name.removeprefix("seed_")
+    return (
+        f"| {trial} | {seed} | {int(last['timesteps'])} | {float(last['wall_s']) / 60:.1f} | "
+        f"{float(last['eval_mean_abs_error_mm']):.2f} | {err:.2f} | {succ:.1f} % | "
+        f"{spill:.2f} | {time_s:.1f} | {timeouts} |"
+    )
+
+
+def test_the_trials_page_rows_are_their_runs_own():
+    """Each seed's row in docs/lab/results/ppo_trials/README.md is what its files say."""
+    folder = DOCS / "lab" / "results" / "ppo_trials"
+    page = (folder / "README.md").read_text()
+    seeds = sorted(folder.glob("*/seed_*"))
+    assert seeds
+    for seed_dir in seeds:
+        assert _trial_row(seed_dir) in page, seed_dir
