@@ -122,7 +122,9 @@ class PourEnv(gym.Env):
       truncates (``time_limit_steps``, default the registration's 600 steps), falling by one
       control period each step.
 
-    With these options the observation is Markov for the loop delays and the time limit.
+    With K covering the loop delays (the actuation's and the sensing's: 0.1 + 0.6 s = 7 steps
+    at 10 Hz by default) and the time left, the observation holds what the delays and the
+    time limit hide from the current frame (the filter's state aside).
     ``pour_gym.env.obs_spec(obs_mode, obs_action_history, obs_time_left)`` lists the entries.
 
     With ``observe_depth=True`` the observation is a ``Dict`` with ``"state"`` (the above) and
