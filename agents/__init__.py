@@ -1,4 +1,4 @@
-"""Agents for Pour-v0: the paper's P-controller baseline and our variants of it."""
+"""Agents for Pour-v1: the paper's P-controller baseline and our variants of it."""
 
 from agents.p_controller import LeadController, PController, RateController
 

@@ -55,7 +55,7 @@ class DistillConfig:
         seed: Seed of the training episodes (episode i is reset with ``seed + i``) and of the
             network's initialisation.
         liquid_model: ``flow`` (fast) or ``particles``.
-        env_kwargs: Extra Pour-v0 kwargs of the training and evaluation envs (the training
+        env_kwargs: Extra Pour-v1 kwargs of the training and evaluation envs (the training
             env draws the pre-fill: empty or 10-30 mm half the time).
         teacher: :class:`agents.teacher.PrivilegedTeacher` fields that differ from its
             defaults.

@@ -13,7 +13,7 @@ def save_actor(src, dst) -> None:
     Args:
         src: The model zip (its statistics and ``residual.json`` found as the loader finds
             them).
-        dst: Path of the output without suffix (e.g. ``agents/ppo_residual/Pour-v0``).
+        dst: Path of the output without suffix (e.g. ``agents/ppo_residual/Pour-v1``).
 
     Raises:
         ValueError: if ``src`` was not trained with the asymmetric critic.
@@ -47,7 +47,7 @@ def main(argv=None) -> int:
         "plain SB3 policy (DST.zip, DST.vecnormalize.pkl, DST.residual.json)",
     )
     ap.add_argument("src", help="model zip of a run with policy agents.asymmetric.AsymmetricPolicy")
-    ap.add_argument("dst", help="output path without suffix, e.g. agents/ppo_residual/Pour-v0")
+    ap.add_argument("dst", help="output path without suffix, e.g. agents/ppo_residual/Pour-v1")
     args = ap.parse_args(argv)
     try:
         save_actor(args.src, args.dst)

@@ -8,15 +8,15 @@ Specs:
   (:class:`~agents.p_controller.RateController`);
 * ``p-controller-lead[:key=value,...]``: our anticipating rate cascade
   (:class:`~agents.p_controller.LeadController`);
-* ``ppo``: the shipped end-to-end policy (``agents/ppo/Pour-v0.zip`` with its normalisation
+* ``ppo``: the shipped end-to-end policy (``agents/ppo/Pour-v1.zip`` with its normalisation
   statistics): a PPO ``MlpPolicy`` on the last 2 s of observations, acting on the wrist, no
   controller inside (:mod:`agents.distill`);
 * ``ppo-residual``: the shipped residual policy (``agents/ppo_residual/``): its one action is an
   offset of the rate cascade's target;
 * ``ppo:PATH``: any stable-baselines3 PPO zip, or a run folder: its chosen checkpoint
   ``best_model.zip`` where there is one (``pour-gym train``, ``distill``, rl-zoo3), else its
-  ``model.zip`` or rl-zoo3's ``Pour-v0.zip``, with the statistics beside it (or rl-zoo3's
-  ``Pour-v0/vecnormalize.pkl``);
+  ``model.zip`` or rl-zoo3's ``Pour-v1.zip``, with the statistics beside it (or rl-zoo3's
+  ``Pour-v1/vecnormalize.pkl``);
 * ``sac:PATH``, ``td3:PATH``, ``tqc:PATH``, ``recurrent_ppo:PATH``: a policy of that algorithm
   (``pour-gym train --algo``; the last two need sb3-contrib), found as for ``ppo:PATH``.
 
@@ -37,9 +37,12 @@ from pour_gym.env import OBS_SPEC, obs_spec
 
 _HERE = Path(__file__).resolve().parent
 #: The shipped end-to-end policy (:mod:`agents.distill`).
-SHIPPED_PPO = _HERE / "ppo" / "Pour-v0.zip"
+#: The env ids whose rl-zoo3 runs the loader reads (the current first; a v0 run's files are named
+#: after it).
+ENV_IDS = ("Pour-v1", "Pour-v0")
+SHIPPED_PPO = _HERE / "ppo" / "Pour-v1.zip"
 #: The shipped residual policy (its one action: an offset of the rate cascade's target).
-SHIPPED_RESIDUAL = _HERE / "ppo_residual" / "Pour-v0.zip"
+SHIPPED_RESIDUAL = _HERE / "ppo_residual" / "Pour-v1.zip"
 #: The shipped policies by name.
 SHIPPED = {
     "ppo": SHIPPED_PPO,
@@ -65,7 +68,7 @@ class SB3Agent:
     def __init__(self, model, vecnormalize=None, env_kwargs: dict | None = None) -> None:
         self.model = model
         self.vecnormalize = vecnormalize
-        #: The ``Pour-v0`` observation options the policy was trained with (its run's
+        #: The ``Pour-v1`` observation options the policy was trained with (its run's
         #: config): the env it acts in must be made with them.
         self.env_kwargs = dict(env_kwargs or {})
         self._actor = _numpy_actor(model)
@@ -133,12 +136,13 @@ def _find_model(path: Path) -> tuple[Path, Path | None]:
     if path.is_dir():
         # The run's chosen checkpoint first (a run folder's best_model.zip), then its last
         # model (ours, rl-zoo3's), then any zip.
-        cands = [path / "best_model.zip", path / "model.zip", path / "Pour-v0.zip"]
+        cands = [path / "best_model.zip", path / "model.zip"]
+        cands += [path / f"{env_id}.zip" for env_id in ENV_IDS]
         cands += sorted(path.glob("*.zip"))
         zips = [c for c in cands if c.is_file()]
         if not zips:
             raise FileNotFoundError(
-                f"no model zip in {path} (looked for best_model.zip, model.zip, Pour-v0.zip)"
+                f"no model zip in {path} (looked for best_model.zip, model.zip, Pour-v1.zip)"
             )
         model = zips[0]
     elif path.is_file():
@@ -149,7 +153,7 @@ def _find_model(path: Path) -> tuple[Path, Path | None]:
     stats = [
         folder / (model.stem + ".vecnormalize.pkl"),
         folder / "vecnormalize.pkl",
-        folder / "Pour-v0" / "vecnormalize.pkl",
+        *(folder / env_id / "vecnormalize.pkl" for env_id in ENV_IDS),
     ]
     return model, next((s for s in stats if s.is_file()), None)
 
@@ -218,7 +222,7 @@ def load_sb3(path: str | Path, whole: bool = False, algo: str = "ppo") -> SB3Age
         return HistoryAgent(agent, frames)
     if shape is not None and shape != (n_obs,):
         raise ValueError(
-            f"{model_path}: observations of shape {shape}; Pour-v0 policies take ({n_obs},), "
+            f"{model_path}: observations of shape {shape}; Pour-v1 policies take ({n_obs},), "
             f"the last k of them (k x {n_obs},) or, residual on a baseline, ({n_obs + 1},)"
         )
     return agent
@@ -255,7 +259,8 @@ def _residual_file(model_path: Path) -> Path | None:
         folder / f"{model_path.stem}.residual.json",
         folder / "residual.json",
         folder.parent / "residual.json",
-        folder / "Pour-v0" / "config.yml",  # an rl-zoo3 log folder's saved hyperparameters
+        # An rl-zoo3 log folder's saved hyperparameters.
+        *(folder / env_id / "config.yml" for env_id in ENV_IDS),
     ]
     return next((c for c in cands if c.is_file()), None)
 

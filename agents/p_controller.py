@@ -1,4 +1,4 @@
-"""The baseline controllers for Pour-v0.
+"""The baseline controllers for Pour-v1.
 
 :class:`PController` is the paper's (Do & Burgard, Sec. 3.3), read literally: proportional
 control of the wrist on the remaining height, i.e. the wrist's angular velocity is ``kp`` x

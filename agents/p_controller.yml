@@ -5,20 +5,20 @@ paper:
     search_speed: 0.08
     flow_rate_mm_s: 1.0
     hold_timeout_s: 2.0
-  score_mm: 5.257
-  opaque_signed_mm: 1.951
-  transparent_signed_mm: 8.563
-  mean_pour_s: 27.96
+  score_mm: 3.839
+  opaque_signed_mm: 2.312
+  transparent_signed_mm: 5.366
+  mean_pour_s: 28.92
   command: pour-gym tune --calibrate-latency --liquid-model flow --workers 2 --out
-    runs/tune/latency.yml (the gains tuned at the chosen 0.6 s sensing + 0.1 s actuation)
+    runs/tune/latency.yml (the gains tuned at the chosen 0.3 s sensing + 0.1 s actuation)
 rate:
   gains:
     kh: 0.6
     kv: 0.005
     search_speed: 0.08
-  score_mm: 3.6366
-  mean_signed_mm: 3.6366
-  mean_pour_s: 26.03
+  score_mm: 2.0209
+  mean_signed_mm: 2.0209
+  mean_pour_s: 26.76
   max_mean_pour_s: 30.0
   command: pour-gym tune --agent p-controller-rate --liquid-model flow
   grid:
@@ -87,13 +87,13 @@ rate:
     - 55.0
 lead:
   gains:
-    kh: 0.3
+    kh: 0.6
     kv: 0.01
     lead_s: 0.3
     search_speed: 0.08
-  score_mm: 3.9292
-  mean_signed_mm: -0.1922
-  mean_pour_s: 29.92
+  score_mm: 4.7969
+  mean_signed_mm: -2.4482
+  mean_pour_s: 24.55
   max_mean_pour_s: 30.0
   command: pour-gym tune --agent p-controller-lead --liquid-model flow
   grid:

@@ -1,6 +1,6 @@
 """Residual policies: a learned correction on top of a baseline controller.
 
-A policy trained from scratch in Pour-v0 first has to learn what the rate cascade already does
+A policy trained from scratch in Pour-v1 first has to learn what the rate cascade already does
 (search, pour, stop, rotate back), and cloned from it, it loses the cascade's precision (held-out
 error 1.2 mm after cloning against the cascade's 0.3). A residual policy starts *as* the
 baseline: the wrist command is ``clip(base + scale * a, -1, 1)``, where ``base`` is the baseline
@@ -16,7 +16,7 @@ it until the time limit, and PPO learned to pour faster and less precisely (docs
 Limitations). The residual policy (``--agent ppo-residual``) therefore has no correction
 (``scale`` 0): it is the offset alone, on the rate cascade with the paper's slow search
 (``p-controller-rate:kh=0.3,kv=0.02,search_speed=0.08``,
-``agents/ppo_residual/Pour-v0.residual.json``).
+``agents/ppo_residual/Pour-v1.residual.json``).
 
 With ``target_offset_mm`` > 0 the policy has an offset action (after the correction, or alone
 with ``scale`` 0): it moves the baseline's target
@@ -88,7 +88,7 @@ def _offset_obs(obs: np.ndarray, residual, target_offset_mm: float) -> np.ndarra
 
 
 class ResidualAction(gym.Wrapper):
-    """Pour-v0 whose action corrects a baseline controller's.
+    """Pour-v1 whose action corrects a baseline controller's.
 
     Observation: the env's ``Box(9)`` followed by the baseline's action for it (fraction of the
     maximum wrist speed; with a target offset, the action at the offset of the previous step),
@@ -101,7 +101,7 @@ class ResidualAction(gym.Wrapper):
     with ``base_action`` and ``target_offset_mm`` added.
 
     Args:
-        env: A Pour-v0 env (vector observation).
+        env: A Pour-v1 env (vector observation).
         base: Spec of the baseline controller (:func:`agents.p_controller.controller`), e.g.
             ``"p-controller"``.
         scale: Largest correction, fraction of the maximum wrist speed (0: no correction
@@ -226,7 +226,7 @@ class ResidualAgent:
         self.base = controller(base)
 
     def predict(self, observation, state=None, episode_start=None, deterministic=True):
-        """Action(s) for observation(s) of Pour-v0: (9,) -> (1,), (n, 9) -> (n, 1).
+        """Action(s) for observation(s) of Pour-v1: (9,) -> (1,), (n, 9) -> (n, 1).
 
         ``state`` is the baseline's latch and the last residual action (pass back what was
         returned).

@@ -1,6 +1,6 @@
-# PPO hyperparameters for Pour-v0 in rl-baselines3-zoo's format (keyed by env id): the residual
+# PPO hyperparameters for Pour-v1 in rl-baselines3-zoo's format (keyed by env id): the residual
 # policy (--agent ppo-residual, agents/ppo_residual/), trained in one run from scratch. Read by `pour-gym train` and, unmodified, by
-#   python -m rl_zoo3.train --algo ppo --env Pour-v0 --gym-packages pour_gym --conf-file configs/ppo.yml
+#   python -m rl_zoo3.train --algo ppo --env Pour-v1 --gym-packages pour_gym --conf-file configs/ppo.yml
 # Trained on the fast flow liquid; evaluate on either liquid.
 #
 # A residual policy (agents/residual.py) whose one action is an offset of its base controller's
@@ -17,13 +17,13 @@
 # bottle's volume, which liquid, bottle and cup) after the policy's 10 entries, and
 # AsymmetricPolicy zeroes those entries before its actor's layers, so only the critic sees
 # them. The policy that ships is the actor alone on the 10 entries
-# (`python -m agents.export RUN/best_model.zip agents/ppo_residual/Pour-v0`).
+# (`python -m agents.export RUN/best_model.zip agents/ppo_residual/Pour-v1`).
 # use_sde: gSDE, a perturbation of the action held for sde_sample_freq steps (~one pour).
 # gamma 1 and gae_lambda 0.99: the outcome (the final error) is at the pour's end, 150-350 steps
 # after the choices that make it. lr 5e-5, one worker with rollouts of 8192 steps.
 # The previous release's policy (on the paper's controller, a correction and an offset, four
 # stages): configs/ppo_velocity.yml, configs/ppo_offset.yml and `git show ada038a:configs/ppo.yml`.
-Pour-v0:
+Pour-v1:
   policy: "agents.asymmetric.AsymmetricPolicy"
   n_envs: 1
   n_timesteps: !!float 3e5

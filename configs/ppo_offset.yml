@@ -1,7 +1,7 @@
-# PPO hyperparameters for Pour-v0 in rl-baselines3-zoo's format (keyed by env id): the residual
+# PPO hyperparameters for Pour-v1 in rl-baselines3-zoo's format (keyed by env id): the residual
 # policy's stage 2 (configs/ppo.yml is its stages 3 and 4). Read by `pour-gym train` and,
 # unmodified, by
-#   python -m rl_zoo3.train --algo ppo --env Pour-v0 --gym-packages pour_gym --conf-file configs/ppo_offset.yml
+#   python -m rl_zoo3.train --algo ppo --env Pour-v1 --gym-packages pour_gym --conf-file configs/ppo_offset.yml
 # Trained on the fast flow liquid; evaluate on either liquid.
 #
 # A residual policy (agents/residual.py) on the paper's controller with two actions: a
@@ -20,7 +20,7 @@
 # outcome (the final error) is at the pour's end, 150-350 steps after the choices that make it.
 # lr 5e-5 (stage 1: 1e-4, which made stage 2's checkpoints swing by 0.3 mm on the held-out
 # tasks); one worker with rollouts of 8192 steps, the batch of stage 1's two workers.
-Pour-v0:
+Pour-v1:
   policy: "MlpPolicy"
   n_envs: 1
   n_timesteps: !!float 3e5

@@ -1,7 +1,7 @@
 # PPO hyperparameters for fine-tuning the residual policy (configs/ppo.yml, agents/ppo_residual/) on the
 # particle liquid, in rl-baselines3-zoo's format (keyed by env id); the policy it made
 # (ppo-particles) is retired (docs/lab/results/ppo_particles/). Read by
-#   pour-gym train --config configs/ppo_particles.yml --init agents/ppo_residual/Pour-v0.zip \
+#   pour-gym train --config configs/ppo_particles.yml --init agents/ppo_residual/Pour-v1.zip \
 #       --backend ray --workers 2 --critic-warmup 6144 --eval-tasks 6 --eval-freq 12288 \
 #       --out runs/ppo_particles
 # The residual wrapper, the policy and its inputs are the residual policy's, so the run starts
@@ -12,7 +12,7 @@
 # higher (1e-4): a budget of ~30k steps is ~80 pours. The critic that ships is the flow run's
 # cut to the policy's 10 entries; --critic-warmup refits it (with the privileged entries, which
 # start at zero weight) before the policy moves.
-Pour-v0:
+Pour-v1:
   policy: "agents.asymmetric.AsymmetricPolicy"
   n_envs: 2
   n_timesteps: !!float 3e4

@@ -1,5 +1,5 @@
 # Stage 1 of a residual policy (configs/ppo_offset.yml is stage 2, configs/ppo.yml stages 3
-# and 4): PPO hyperparameters for Pour-v0 in rl-baselines3-zoo's format (keyed by env id),
+# and 4): PPO hyperparameters for Pour-v1 in rl-baselines3-zoo's format (keyed by env id),
 # read by `pour-gym train --config` and, unmodified, by rl_zoo3.train --conf-file. Trained on
 # the fast flow liquid.
 #
@@ -15,7 +15,7 @@
 # std at log_std_init -4.5 is ~0.05 of the correction's scale. gamma 1 and gae_lambda 0.99: the
 # outcome (the final error) is at the pour's end, 150-350 steps after the choices that make it.
 # `pour-gym train --critic-warmup 40000` fits the value function before the policy moves.
-Pour-v0:
+Pour-v1:
   policy: "MlpPolicy"
   n_envs: 2
   n_timesteps: !!float 1e6

@@ -27,14 +27,17 @@ experiments:
     conditions: [25, 35, 45, 55]
     fixed: {initial_volume_ml: 425}
   bottle_opening:
+    paired_with: liquids  # the same volumes, targets and seeds as its pours
     liquids: [water, milk]
     vary: bottle
     conditions: [wide_opening]
   cups:
+    paired_with: liquids  # the same volumes, targets and seeds as its pours
     liquids: [water, milk]
     vary: cup
     conditions: [text, patterned]
   prefilled:
+    paired_with: liquids  # the same volumes, targets and seeds as its pours
     liquids: [water, milk]
     vary: initial_cup_height_mm
     conditions: [{uniform: [12, 28]}]

@@ -28,7 +28,7 @@ __version__ = "0.4.0"
 _lock_numba_cache()
 
 gym.register(
-    id="Pour-v0",
+    id="Pour-v1",
     entry_point="pour_gym.env:PourEnv",
     max_episode_steps=600,
 )

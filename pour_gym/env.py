@@ -1,4 +1,4 @@
-"""Pour-v0: pour a liquid from a wrist-held bottle into a cup to a target height."""
+"""Pour-v1: pour a liquid from a wrist-held bottle into a cup to a target height."""
 
 from __future__ import annotations
 
@@ -71,7 +71,7 @@ RENDER_VIEWS = ("side", "camera")
 #: ``pour-gym tune --calibrate-latency`` (``pour_gym/data/latency.yml``): the smallest sensing
 #: latency at which the paper's controller, tuned at it, over-pours opaque liquids by the paper's
 #: ~2 mm (Sec. 4.1) within the tuning pours' resolution.
-SENSING_LATENCY_S = 0.6
+SENSING_LATENCY_S = 0.3
 ACTUATION_LATENCY_S = 0.1
 
 
@@ -122,7 +122,7 @@ class PourEnv(gym.Env):
       truncates (``time_limit_steps``, default the registration's 600 steps), falling by one
       control period each step.
 
-    With K covering the loop delays (the actuation's and the sensing's: 0.1 + 0.6 s = 7 steps
+    With K covering the loop delays (the actuation's and the sensing's: 0.1 + 0.4 s = 5 steps
     at 10 Hz by default) and the time left, the observation holds what the delays and the
     time limit hide from the current frame (the filter's state aside).
     ``pour_gym.env.obs_spec(obs_mode, obs_action_history, obs_time_left)`` lists the entries.
@@ -177,9 +177,9 @@ class PourEnv(gym.Env):
       rounded to whole control steps (camera, point cloud processing, filter); counted in
       ``measurement_age``. ``actuation_latency_s``: time from an action to the wrist acting on
       it, s, rounded to whole control steps (the arm's command path). 0 turns either off.
-      Defaults 0.6 s and 0.1 s: the paper's robot, calibrated to its ~2 mm opaque over-pour
-      (``pour_gym/data/latency.yml``; the stream the camera sees falling into an opaque liquid
-      reads high, so the controller stops early and only a longer delay over-pours by 2 mm).
+      Defaults 0.4 s and 0.1 s: the paper's robot, calibrated to its ~2 mm opaque over-pour
+      (``pour_gym/data/latency.yml``; with no delay the liquid still falling when the wrist
+      turns back over-pours by ~1.1 mm, unseen: the thinning stream is lost to the camera).
     * ``observe_depth``: add the depth crop to the observation (default False).
     * ``particle_spacing``: liquid resolution, m (default 0.005).
     * ``liquid_model``: ``"particles"`` (default: Position Based Fluids, ~10 env steps/s on
@@ -224,9 +224,14 @@ class PourEnv(gym.Env):
     * v0 (pour_gym 0.4.0): ``randomize`` (randomised physics and perception per episode) and
       ``info["physics"]``; without it, the episodes of 0.3.0 step for step. Unset volumes and
       targets are drawn continuously, off the grid's pairs (0.3.0 drew the grid's values).
-    * v0 (pour_gym 0.5.0): ``obs_mode``, ``obs_action_history``, ``obs_time_left`` and the
-      ``wrist_angle_rad`` reset option, all off by default; without them, the episodes of 0.4.0
-      step for step.
+    * v1 (pour_gym 0.5.0): the camera sees a structured-light device's view of the pour: the
+      stream as thick as its flow and returned only where it fills the device's correlation
+      window, a disturbed surface matched over that window (no longer on/off); liquid is
+      present when the height exceeds five of its standard errors (was 1.5 mm of raw height);
+      the filter's rate starts from its first two readings; the filter and the loop delay
+      refitted (``sensing_latency_s`` 0.4 s). New, off by default: ``obs_mode``,
+      ``obs_action_history``, ``obs_time_left`` and the ``wrist_angle_rad`` reset option.
+      ``Pour-v0`` is no longer registered (``gym.make`` says to use ``Pour-v1``).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
@@ -405,7 +410,7 @@ class PourEnv(gym.Env):
         reading = self.sensing.reset(self.np_random)
         if not self.sensing.cup_found:
             warnings.warn(
-                f"Pour-v0: the cup was not found in {self.sensing.detect_tries} frames; the "
+                f"Pour-v1: the cup was not found in {self.sensing.detect_tries} frames; the "
                 f"episode runs without measurements ({self._where()})",
                 RuntimeWarning,
                 stacklevel=3,
@@ -475,7 +480,7 @@ class PourEnv(gym.Env):
         try:
             yield
         except Exception as err:
-            raise RuntimeError(f"Pour-v0 {what} failed: {err!r} ({self._where()})") from err
+            raise RuntimeError(f"Pour-v1 {what} failed: {err!r} ({self._where()})") from err
 
     def step(self, action):
         if self.world is None:

@@ -1,4 +1,4 @@
-"""Randomised physics and perception: the parameters ``Pour-v0(randomize=...)`` draws per episode.
+"""Randomised physics and perception: the parameters ``Pour-v1(randomize=...)`` draws per episode.
 
 Every parameter has a nominal value (the env without randomisation), a default range (what
 ``randomize=True`` draws from) and the range the physics allows (a range asked for outside it is

@@ -54,11 +54,25 @@ BREAKS = [
         "tests/test_surface.py -k stands_at_the_volume_height",
     ),
     (
-        "a rough surface does not return the pattern",
-        "pour_gym/sensing/camera.py",
-        "        liquid_kernels.rough_nodes(field.z, k, cfg.rough_mm * 1e-3, field.floor_z, out)",
-        "        liquid_kernels.rough_nodes(field.z, k, 1e9, field.floor_z, out)",
-        "tests/test_surface.py -k rough",
+        "a surface that lenses the pattern does not match",
+        "pour_gym/sensing/liquid_kernels.py",
+        "            if q3 - q1 > 1.349 * spread_px:",
+        "            if q3 - q1 > 1e9:",
+        "tests/test_surface.py -k rippled",
+    ),
+    (
+        "a stream is returned only where it fills the correlation window",
+        "pour_gym/sensing/liquid_kernels.py",
+        "            elif frac >= lost_frac:",
+        "            elif frac >= 1e9:",
+        "tests/test_sensing.py -k fills_the_correlation_window",
+    ),
+    (
+        "a stream is as thick as its flow",
+        "pour_gym/liquid/flow.py",
+        "        q = self._vol * 1e-6 / self._dt_sub",
+        "        q = np.full(len(p), 1e-5)",
+        "tests/test_sensing.py -k as_thick_as_their_flow",
     ),
     (
         "the flow liquid's crater is forced by the stream that lands",
@@ -162,8 +176,8 @@ BREAKS = [
     (
         "the per-step window holds the liquid region",
         "pour_gym/sensing/height.py",
-        "_WINDOW_MARGIN_PX = 5",
-        "_WINDOW_MARGIN_PX = -4",
+        "_WINDOW_MARGIN_PX = 9",
+        "_WINDOW_MARGIN_PX = -8",
         "tests/test_sensing.py -k window",
     ),
     (
@@ -652,8 +666,8 @@ BREAKS = [
     (
         "a run folder loads its chosen checkpoint first",
         "agents/loader.py",
-        '        cands = [path / "best_model.zip", path / "model.zip", path / "Pour-v0.zip"]',
-        '        cands = [path / "model.zip", path / "Pour-v0.zip", path / "best_model.zip"]',
+        '        cands = [path / "best_model.zip", path / "model.zip"]',
+        '        cands = [path / "model.zip", path / "best_model.zip"]',
         "tests/test_agents.py -k chosen_checkpoint",
     ),
     (

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 
 def _warm_kernels() -> None:
-    """A short particle pour and a short flow pour through Pour-v0: every kernel the
+    """A short particle pour and a short flow pour through Pour-v1: every kernel the
     default suite's envs run compiled into (or loaded from) numba's cache."""
     import gymnasium as gym
     import numpy as np
@@ -19,7 +19,7 @@ def _warm_kernels() -> None:
     import pour_gym  # noqa: F401
 
     for liquid_model, steps in (("flow", 40), ("particles", 20)):
-        env = gym.make("Pour-v0", liquid_model=liquid_model, liquid="water", cup="blue")
+        env = gym.make("Pour-v1", liquid_model=liquid_model, liquid="water", cup="blue")
         env.reset(seed=0)
         for k in range(steps):
             env.step(np.array([1.0 if k < steps - 4 else -1.0], np.float32))

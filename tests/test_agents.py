@@ -66,7 +66,11 @@ def test_papers_controller_pours_to_target_and_over_pours_milk(baseline_rows):
         # Every pour over-pours (Sec. 4.1: "in almost all cases"): the stop comes late (the
         # loop delay) and the bottle still pours at its angle.
         assert row["error_mm"] > 0.0, row
-        if cond.startswith("milk"):
+        if cond == "milk/text":
+            # The narrow cup shows the thick stream of a full pour against few floor points:
+            # the reading swings while it lands, and the level rises fastest per ml there.
+            assert row["error_mm"] <= 10.0, row
+        elif cond.startswith("milk"):
             assert row["error_mm"] <= 5.0, row
         elif cond == "water/text":
             # The narrow cup with its refracted floor: water is seen late and the late stop
@@ -95,17 +99,23 @@ def test_papers_controller_never_turns_back_before_the_target():
     assert rate.predict(rising_fast)[0][0] < 0.0  # ours: turns back so the flow dies down
 
 
-def test_anticipating_controller_pours_to_target_but_in_the_text_cup(baseline_rows):
+def test_anticipating_controller_pours_to_target_but_milk_in_the_text_cup(baseline_rows):
     for cond, row in baseline_rows["p-controller-lead"].items():
         assert row["terminated"] and row["spill_ml"] == 0.0, row
-        if cond != "water/text":
+        if cond != "milk/text":
             assert row["abs_error_mm"] <= 5.0, row
+        else:
+            # Its known failure: the thick milk stream the camera sees in the narrow cup reads
+            # high while it lands, and the anticipating law takes the jump for the level's
+            # rise and stops early (docs/fidelity.md, Limitations).
+            assert row["error_mm"] < -5.0, row
 
 
-#: The known bias of the anticipating cascade for water in the narrow text cup, mm (the mean of
-#: seeds 20-27; its standard error is ~1 mm): the camera sees water there late and the level
-#: rises fastest per ml. Held in a band on both sides, so a fix and a worse bias both show.
-TEXT_CUP_BIAS_MM = 6.3
+#: The bias of the anticipating cascade for water in the narrow text cup, mm (the mean of
+#: seeds 20-27; its standard error is ~0.6 mm): none since the camera sees water when it lands
+#: (Pour-v1; it was +6.3 mm with v0's camera, which saw water there late). Held in a band on
+#: both sides, so a worse bias and a bias of the other sign both show.
+TEXT_CUP_BIAS_MM = 0.07
 
 
 def test_anticipating_controller_bias_for_water_in_the_text_cup_is_the_known_one():

@@ -1,4 +1,4 @@
-"""The standard algorithms on Pour-v0 (``pour-gym train --algo``, rl-zoo3 with the benchmark's
+"""The standard algorithms on Pour-v1 (``pour-gym train --algo``, rl-zoo3 with the benchmark's
 configs unmodified) and ``pour-gym benchmark`` on a tiny budget."""
 
 from __future__ import annotations
@@ -60,13 +60,13 @@ def test_each_algorithm_trains_512_steps_with_pour_gym_train(algo, tmp_path):
 def test_rl_zoo3_trains_each_benchmark_config_unmodified(algo, tmp_path):
     zoo = ZOO_NAMES.get(algo, algo)
     cmd = [
-        sys.executable, "-m", "rl_zoo3.train", "--algo", zoo, "--env", "Pour-v0",
+        sys.executable, "-m", "rl_zoo3.train", "--algo", zoo, "--env", "Pour-v1",
         "--gym-packages", "pour_gym", "--conf-file", str(CONFIGS / f"{algo}.yml"), "-n", "512",
         "--log-folder", str(tmp_path / "logs"), "--eval-freq", "-1", "--seed", "0",
     ]  # fmt: skip
     r = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path)
     assert r.returncode == 0, r.stderr[-3000:]
-    run = next((tmp_path / "logs" / zoo).glob("Pour-v0_*"))
+    run = next((tmp_path / "logs" / zoo).glob("Pour-v1_*"))
     from agents.loader import load_agent
 
     agent = load_agent(f"{algo}:{run}")  # the zoo's log folder loads as our agent
@@ -96,7 +96,7 @@ def test_train_rejects_bad_algorithm_arguments(tmp_path, capsys):
     for argv, words in (
         (["--algo", "dqn"], "valid: ppo, sac, td3, tqc, recurrent_ppo"),
         (["--algo", "sac", "--critic-warmup", "100"], "--critic-warmup: for --algo ppo only"),
-        (["--algo", "td3", "--init", "agents/ppo/Pour-v0.zip"], "--init: for --algo ppo only"),
+        (["--algo", "td3", "--init", "agents/ppo/Pour-v1.zip"], "--init: for --algo ppo only"),
         (["--algo", "sac", "--eval-freq", "0"], "--eval-freq must be >= 1"),
         (["--algo", "ppo"], "PPO takes no buffer_size"),  # SAC's config
     ):

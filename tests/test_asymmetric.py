@@ -20,7 +20,7 @@ ONE_TASK = EVAL_TASKS[:1]
 
 def _asym_config(tmp_path) -> Path:
     cfg = yaml.safe_load((REPO / "configs" / "ppo.yml").read_text())
-    entry = cfg["Pour-v0"]
+    entry = cfg["Pour-v1"]
     entry.update(
         {
             "n_steps": 256,
@@ -38,7 +38,7 @@ def _asym_config(tmp_path) -> Path:
 
 def test_privileged_entries_are_the_simulation_state():
     env = ResidualAction(
-        gym.make("Pour-v0", liquid_model="flow"), base="p-controller", privileged=True
+        gym.make("Pour-v1", liquid_model="flow"), base="p-controller", privileged=True
     )
     obs, info = env.reset(seed=4, options={"liquid": "milk", "cup": "text", "target_height_mm": 40})
     assert obs.shape == env.observation_space.shape == (10 + n_privileged(),)
@@ -61,7 +61,7 @@ def test_privileged_entries_are_the_simulation_state():
     onehot = priv[len(PRIVILEGED) :]
     assert onehot.sum() == 3.0  # one liquid, one bottle, one cup
     # The policy's own entries are those of the plain wrapper on the same pour.
-    plain = ResidualAction(gym.make("Pour-v0", liquid_model="flow"), base="p-controller")
+    plain = ResidualAction(gym.make("Pour-v1", liquid_model="flow"), base="p-controller")
     o2, _ = plain.reset(seed=4, options={"liquid": "milk", "cup": "text", "target_height_mm": 40})
     o1, _ = env.reset(seed=4, options={"liquid": "milk", "cup": "text", "target_height_mm": 40})
     np.testing.assert_array_equal(o1[:10], o2)
@@ -97,22 +97,22 @@ def test_asymmetric_training_ships_an_actor_that_never_sees_the_state(tmp_path):
     # Written as a plain policy (what ships): PPO.load, no class of ours, the same actions.
     from agents.export import main as export_main
 
-    assert export_main([str(out / "model.zip"), str(tmp_path / "ship" / "Pour-v0")]) == 0
-    shipped = PPO.load(tmp_path / "ship" / "Pour-v0.zip", device="cpu")
+    assert export_main([str(out / "model.zip"), str(tmp_path / "ship" / "Pour-v1")]) == 0
+    shipped = PPO.load(tmp_path / "ship" / "Pour-v1.zip", device="cpu")
     assert type(shipped.policy).__name__ == "ActorCriticPolicy"
     assert shipped.num_timesteps == model.num_timesteps == 512  # the checkpoint's count
     np.testing.assert_array_equal(shipped.predict(x[:, :10], deterministic=True)[0], a_x)
-    kw = json.loads((tmp_path / "ship" / "Pour-v0.residual.json").read_text())
+    kw = json.loads((tmp_path / "ship" / "Pour-v1.residual.json").read_text())
     assert (
         "privileged" not in kw
         and kw["base"] == "p-controller-rate:kh=0.3,kv=0.02,search_speed=0.08"
     )
-    reloaded = load_sb3(tmp_path / "ship" / "Pour-v0.zip")
+    reloaded = load_sb3(tmp_path / "ship" / "Pour-v1.zip")
     np.testing.assert_array_equal(
         reloaded.policy.vecnormalize.obs_rms.mean, agent.policy.vecnormalize.obs_rms.mean
     )
     # A plain policy is refused (exit code 2), as is a missing file.
-    assert export_main([str(tmp_path / "ship" / "Pour-v0.zip"), str(tmp_path / "y")]) == 2
+    assert export_main([str(tmp_path / "ship" / "Pour-v1.zip"), str(tmp_path / "y")]) == 2
     assert export_main([str(tmp_path / "missing.zip"), str(tmp_path / "y")]) == 2
     # The replayed agent scores the run's last evaluation.
     last = (out / "progress.csv").read_text().splitlines()[-1].split(",")
@@ -132,7 +132,7 @@ def test_asymmetric_run_starts_from_a_plain_policy(tmp_path):
     from agents.loader import SHIPPED_RESIDUAL, load_agent
 
     cfg = yaml.safe_load(_asym_config(tmp_path).read_text())
-    cfg["Pour-v0"]["policy_kwargs"] = (
+    cfg["Pour-v1"]["policy_kwargs"] = (
         "dict(net_arch=[128, 128], log_std_init=-3.0, actor_inputs=10)"
     )
     path = tmp_path / "asym128.yml"

@@ -21,8 +21,8 @@ from pour_gym.commands.cli import main
 def test_history_is_gymnasiums_frame_stack_flattened():
     """Training in gymnasium's wrapper and acting through ObsHistory give the policy the same
     input, step for step, across an episode's start."""
-    stacked = FlattenObservation(FrameStackObservation(gym.make("Pour-v0", liquid_model="flow"), 4))
-    plain = gym.make("Pour-v0", liquid_model="flow")
+    stacked = FlattenObservation(FrameStackObservation(gym.make("Pour-v1", liquid_model="flow"), 4))
+    plain = gym.make("Pour-v1", liquid_model="flow")
     hist = ObsHistory(4)
     rng = np.random.default_rng(0)
     for episode in range(2):
@@ -61,7 +61,7 @@ def test_privileged_teacher_pours_where_the_camera_is_blind(task):
     """The teacher (true volumes, no camera) pours to the target within 1 mm, quickly, on the
     held-out pours the camera-fed cascades miss by 9-15 mm (shallow water in the text cup)."""
     liquid, bottle, cup, vol, tgt, pre, seed = task
-    env = gym.make("Pour-v0", liquid_model="flow")
+    env = gym.make("Pour-v1", liquid_model="flow")
     _, info = env.reset(
         seed=seed,
         options=dict(
@@ -168,7 +168,7 @@ def test_dagger_labels_are_the_teachers_while_the_student_acts():
         return 0.6 if x[-9 + 4] < 1.5 else -1.0
 
     got = _Episodes(cfg).run(seed=5, student=student)
-    env = gym.make("Pour-v0", liquid_model="flow", initial_cup_height_mm=None)
+    env = gym.make("Pour-v1", liquid_model="flow", initial_cup_height_mm=None)
     obs, info = env.reset(seed=5)
     world = env.unwrapped.world
     teacher = PrivilegedTeacher()

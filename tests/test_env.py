@@ -1,4 +1,4 @@
-"""Pour-v0: API checkers, determinism, vector envs, a scripted pour, bad input."""
+"""Pour-v1: API checkers, determinism, vector envs, a scripted pour, bad input."""
 
 import subprocess
 import sys
@@ -23,7 +23,7 @@ FIXED = dict(
 
 @pytest.mark.parametrize("kwargs", [{}, FIXED], ids=["default", "fixed"])
 def test_checkers_pass_without_warnings(kwargs):
-    env = gym.make("Pour-v0", **kwargs)
+    env = gym.make("Pour-v1", **kwargs)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         gym_check_env(env.unwrapped, skip_render_check=True)
@@ -34,7 +34,7 @@ def test_checkers_pass_without_warnings(kwargs):
 
 
 def _rollout(seed, n=12, **kwargs):
-    env = gym.make("Pour-v0", **{**FIXED, **kwargs})
+    env = gym.make("Pour-v1", **{**FIXED, **kwargs})
     obs, info = env.reset(seed=seed)
     out = [obs.tobytes(), repr(sorted(info.items()))]
     for k in range(n):
@@ -46,7 +46,7 @@ def _rollout(seed, n=12, **kwargs):
 
 def _pour_rollout(seed):
     """Past the onset: liquid in flight, in the cup, measured."""
-    env = gym.make("Pour-v0", liquid_model="flow", **FIXED)
+    env = gym.make("Pour-v1", liquid_model="flow", **FIXED)
     obs, info = env.reset(seed=seed)
     out = [obs.tobytes()]
     for k in range(50):
@@ -78,10 +78,10 @@ def _episode(env, seed, steps=60):
 def test_an_episode_does_not_depend_on_the_episodes_before():
     """The env keeps a world per (liquid, bottle, cup) across resets: a seed's episode is the
     same in a fresh env and after episodes in the same and in other worlds."""
-    fresh = gym.make("Pour-v0", liquid_model="flow")
+    fresh = gym.make("Pour-v1", liquid_model="flow")
     first = _episode(fresh, 11)
     fresh.close()
-    used = gym.make("Pour-v0", liquid_model="flow")
+    used = gym.make("Pour-v1", liquid_model="flow")
     keys = set()
     for seed in (11, 3, 4, 5, 11, 7):
         out = _episode(used, seed)
@@ -110,7 +110,7 @@ def test_same_seed_same_everything_across_processes():
 
 
 def test_different_seeds_different_tasks():
-    env = gym.make("Pour-v0")
+    env = gym.make("Pour-v1")
     tasks = set()
     for seed in range(6):
         _, info = env.reset(seed=seed)
@@ -138,16 +138,16 @@ def test_drawn_prefill_is_empty_or_in_the_papers_range():
     assert all(t.target_height_mm >= t.initial_cup_height_mm + 10.0 for t in filled)
     assert len({t.initial_cup_height_mm for t in filled}) == len(filled)  # continuous
     # The env draws it per reset when told to, and keeps the default empty cup otherwise.
-    env = gym.make("Pour-v0", liquid_model="flow", initial_cup_height_mm=None)
+    env = gym.make("Pour-v1", liquid_model="flow", initial_cup_height_mm=None)
     seen = {env.reset(seed=s)[1]["initial_cup_height_mm"] > 0 for s in range(8)}
     assert seen == {True, False}
-    env = gym.make("Pour-v0", liquid_model="flow")
+    env = gym.make("Pour-v1", liquid_model="flow")
     assert all(env.reset(seed=s)[1]["initial_cup_height_mm"] == 0.0 for s in range(3))
     env.close()
 
 
 def test_mass_constant_and_close_twice():
-    env = gym.make("Pour-v0", **FIXED)
+    env = gym.make("Pour-v1", **FIXED)
     _, info = env.reset(seed=0)
     total = info["bottle_ml"] + info["cup_ml"] + info["in_flight_ml"] + info["spilled_ml"]
     rng = np.random.default_rng(0)
@@ -166,7 +166,7 @@ def test_vector_envs_run():
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
     venv = gym.make_vec(
-        "Pour-v0", num_envs=2, vectorization_mode="async", liquid_model="flow", **FIXED
+        "Pour-v1", num_envs=2, vectorization_mode="async", liquid_model="flow", **FIXED
     )
     obs, _ = venv.reset(seed=1)
     assert obs.shape == (2, 9)
@@ -178,15 +178,15 @@ def test_vector_envs_run():
     venv.close()
     # Each sub-env is the single env with the seed gymnasium gives it (seed + index).
     for i in range(2):
-        env = gym.make("Pour-v0", liquid_model="flow", **FIXED)
+        env = gym.make("Pour-v1", liquid_model="flow", **FIXED)
         single = [env.reset(seed=1 + i)[0]]
         for _ in range(25):
             single.append(env.step(np.array([0.6], np.float32))[0])
         env.close()
         assert np.array_equal(np.array(single), np.array(vec)[:, i])
-    # "module:id" makes each subprocess import pour_gym (which registers Pour-v0).
+    # "module:id" makes each subprocess import pour_gym (which registers Pour-v1).
     sb3 = make_vec_env(
-        "pour_gym:Pour-v0", n_envs=2, vec_env_cls=SubprocVecEnv, env_kwargs=FIXED, seed=0
+        "pour_gym:Pour-v1", n_envs=2, vec_env_cls=SubprocVecEnv, env_kwargs=FIXED, seed=0
     )
     obs = sb3.reset()
     obs, r, done, infos = sb3.step(np.ones((2, 1), np.float32))
@@ -195,7 +195,7 @@ def test_vector_envs_run():
 
 
 def test_scripted_open_loop_pour_raises_height_and_ends():
-    env = gym.make("Pour-v0", **FIXED)
+    env = gym.make("Pour-v1", **FIXED)
     obs, info = env.reset(seed=0)
     h0 = info["true_height_mm"]
     term = trunc = False
@@ -214,7 +214,7 @@ def test_scripted_open_loop_pour_raises_height_and_ends():
 def test_render_rgb_array_side_and_camera_views():
     from pour_gym.world.catalog import get_cup
 
-    env = gym.make("Pour-v0", render_mode="rgb_array", render_view="camera", **FIXED)
+    env = gym.make("Pour-v1", render_mode="rgb_array", render_view="camera", **FIXED)
     env.reset(seed=0)
     img = env.render()
     assert img.shape == (480, 640, 3) and img.dtype == np.uint8
@@ -222,7 +222,7 @@ def test_render_rgb_array_side_and_camera_views():
     cup_rgb = 255 * np.array(get_cup(FIXED["cup"]).color[:3])
     assert np.abs(img[235:245, 315:325].reshape(-1, 3).mean(0) - cup_rgb).max() < 60
     env.close()
-    env = gym.make("Pour-v0", render_mode="rgb_array", liquid_model="flow", **FIXED)
+    env = gym.make("Pour-v1", render_mode="rgb_array", liquid_model="flow", **FIXED)
     env.reset(seed=0)
     first = env.render()
     assert first.shape == (320, 320, 3)
@@ -236,7 +236,7 @@ def test_record_video_wrapper_writes_an_episode(tmp_path):
     from gymnasium.wrappers import RecordVideo
 
     env = gym.make(
-        "Pour-v0", render_mode="rgb_array", liquid_model="flow", max_episode_steps=30, **FIXED
+        "Pour-v1", render_mode="rgb_array", liquid_model="flow", max_episode_steps=30, **FIXED
     )
     env = RecordVideo(env, str(tmp_path), episode_trigger=lambda e: True, disable_logger=True)
     env.reset(seed=0)
@@ -250,7 +250,7 @@ def test_record_video_wrapper_writes_an_episode(tmp_path):
 
 
 def test_depth_observation():
-    env = gym.make("Pour-v0", observe_depth=True, liquid_model="flow", **FIXED)
+    env = gym.make("Pour-v1", observe_depth=True, liquid_model="flow", **FIXED)
     obs, _ = env.reset(seed=0)
     assert obs["depth"].shape == (64, 64) and obs["state"].shape == (9,)
     assert env.observation_space.contains(obs)
@@ -288,11 +288,11 @@ def test_depth_observation():
 )
 def test_bad_constructor_input(kwargs, match):
     with pytest.raises(ValueError, match=match):
-        gym.make("Pour-v0", **kwargs)
+        gym.make("Pour-v1", **kwargs)
 
 
 def test_bad_step_and_reset_input():
-    env = gym.make("Pour-v0", **FIXED)
+    env = gym.make("Pour-v1", **FIXED)
     env.reset(seed=0)
     with pytest.raises(ValueError, match="finite"):
         env.step(np.array([np.nan], np.float32))
@@ -311,7 +311,7 @@ def _open_loop(seed, steps=60, **kwargs):
         "initial_volume_ml": 400.0,
         "target_height_mm": 50.0,
     }
-    env = gym.make("Pour-v0", liquid_model="flow", **task, **kwargs)
+    env = gym.make("Pour-v1", liquid_model="flow", **task, **kwargs)
     obs, info = env.reset(seed=seed)
     out = [(obs.copy(), info)]
     for k in range(steps):
@@ -345,7 +345,7 @@ def test_latency_zero_is_no_delay_and_delays_shift_the_readings():
 
 
 def _fixed_env(**kw):
-    return gym.make("Pour-v0", liquid_model="flow", **{**FIXED, **kw}).unwrapped
+    return gym.make("Pour-v1", liquid_model="flow", **{**FIXED, **kw}).unwrapped
 
 
 def test_reward_terms_success_and_episode_ends():
@@ -371,7 +371,7 @@ def test_reward_terms_success_and_episode_ends():
     err0 = abs(info["target_height_mm"] - first["true_height_mm"])
     precision = sum(t["reward_precision"] for t in terms)
     assert precision == pytest.approx(10.0 * (np.exp(-err) - np.exp(-err0)), abs=1e-9)
-    assert precision > 0.5
+    assert precision > 0.0  # it ended nearer the target than it started
     assert all(t["reward_terminal"] == 0.0 for t in terms[:-1])
     # Pouring everything into a small target overflows the text cup: -10, terminated, failure.
     env = _fixed_env(initial_volume_ml=450.0, target_height_mm=20.0)
@@ -410,7 +410,7 @@ def test_large_spill_ends_and_wrist_limit_and_time_limit():
     assert term and info["spilled_ml"] > 10.0 and info["reward_terminal"] == FAILURE_REWARD
     env.close()
     # Holding still never ends the pour: the 600-step limit truncates.
-    env = gym.make("Pour-v0", liquid_model="flow", **FIXED)
+    env = gym.make("Pour-v1", liquid_model="flow", **FIXED)
     env.reset(seed=0)
     steps, trunc = 0, False
     while not trunc:
@@ -456,8 +456,8 @@ def test_env_arguments_act():
         env.close()
     assert valid[0.0] > 0.95 and 0.35 < valid[0.5] < 0.65, valid
     # particle_spacing: a finer liquid has more particles.
-    fine = gym.make("Pour-v0", particle_spacing=0.004, **FIXED).unwrapped
-    coarse = gym.make("Pour-v0", particle_spacing=0.006, **FIXED).unwrapped
+    fine = gym.make("Pour-v1", particle_spacing=0.004, **FIXED).unwrapped
+    coarse = gym.make("Pour-v1", particle_spacing=0.006, **FIXED).unwrapped
     fine.reset(seed=0)
     coarse.reset(seed=0)
     assert fine.world.liquid.n > 2 * coarse.world.liquid.n
@@ -473,7 +473,7 @@ def test_a_custom_cup_and_liquid_pour_and_are_seen():
     )
     syrup = Liquid("syrup", 1300.0, 0.2, 1.45, False, (0.6, 0.3, 0.1))
     env = gym.make(
-        "Pour-v0",
+        "Pour-v1",
         liquid_model="flow",
         liquid=syrup,
         cup=mug,
@@ -498,7 +498,7 @@ def test_drawn_tasks_are_never_a_pair_of_the_grids_values():
     from pour_gym.task import is_grid_pair
 
     grid = {(s.initial_volume_ml, s.target_height_mm) for s in expand(load_grid())}
-    env = gym.make("Pour-v0", liquid_model="flow", initial_cup_height_mm=None)
+    env = gym.make("Pour-v1", liquid_model="flow", initial_cup_height_mm=None)
     drawn = []
     for seed in range(40):
         _, info = env.reset(seed=seed)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import pour_gym  # noqa: F401  (registers Pour-v0)
+import pour_gym  # noqa: F401  (registers Pour-v1)
 from pour_gym.env import OBS_INDEX, obs_spec
 
 TASK = dict(liquid="water", bottle="small_opening", cup="blue", initial_volume_ml=400.0,
@@ -15,7 +15,7 @@ ACTIONS = (0.3, -0.2, 1.0, 1.0, 0.5, 0.0, -1.0)
 
 
 def _make(**kw):
-    return gym.make("Pour-v0", **{**TASK, **kw})
+    return gym.make("Pour-v1", **{**TASK, **kw})
 
 
 def test_action_history_holds_the_actions_given_oldest_first():
@@ -44,7 +44,7 @@ def test_time_left_falls_by_one_control_period_each_step_from_the_time_limit():
         assert obs[-1] == pytest.approx(60.0 - 0.1 * k, abs=1e-5)
     env.close()
     short = gym.make(
-        "Pour-v0", **TASK, obs_time_left=True, time_limit_steps=50, max_episode_steps=50
+        "Pour-v1", **TASK, obs_time_left=True, time_limit_steps=50, max_episode_steps=50
     )
     obs, _ = short.reset(seed=0)
     assert obs[-1] == pytest.approx(5.0)

@@ -276,27 +276,93 @@ def test_findings_table_from_a_grid_run(tmp_path):
 
     verdicts = {f.key: v.verdict for f, v in check_all(_grid_rows(paper_like))}
     assert len(FINDINGS) == 13
-    assert verdicts["over-pour"] == "reproduced" and verdicts["opaque delay"] == "reproduced"
+    assert verdicts["over-pour"] == "reproduced" and verdicts["opaque delay"] == "calibrated"
     assert verdicts["transparent worse"] == "reproduced"
     assert verdicts["volume rise"] == "reproduced" and verdicts["alike in mm"] == "reproduced"
     assert verdicts["worst trials"] == "reproduced"
     # A run that under-pours milk by 4 mm in the text cup, and everything else by 1 mm.
     under = check_all(_grid_rows(lambda s: -4.0 if s.cup == "text" else -1.0))
     v = {f.key: x.verdict for f, x in under}
-    assert (
-        v["over-pour"] == "not" and v["opaque delay"] == "not" and v["cups alike"] != "reproduced"
-    )
+    assert v["over-pour"] == "not" and v["cups alike"] != "reproduced"
+    assert v["opaque delay"] == "calibrated"  # shown, never counted
     assert v["volume rise"] != "reproduced"
     # report writes findings.md for a run, and --findings puts runs side by side.
     cfg = {"args": {"agent": "p-controller", "workers": 1, "liquid_model": "flow"}}
     write_outputs(tmp_path / "a", _grid_rows(paper_like), cfg, "pour-gym evaluate", 1.0)
     text = (tmp_path / "a" / "findings.md").read_text()
     assert text.count("\n| ") == 1 + 13 and "reproduced" in text
+    assert "of 12 (the calibrated one aside)" in text
     write_outputs(tmp_path / "b", _grid_rows(lambda s: -1.0), cfg, "pour-gym evaluate", 1.0)
     r = _cli("report", tmp_path / "a", "--findings", tmp_path / "b")
     assert r.returncode == 0, r.stderr
     assert "p-controller, flow (a)" in r.stdout and "p-controller, flow (b)" in r.stdout
     assert "**not**: 0 % above target" in r.stdout
+
+
+def _seeded_rows(error_of, grid_seeds):
+    """:func:`_grid_rows` over ``grid_seeds`` draws of the grid; ``error_of(spec)``."""
+    rows = []
+    for s in expand(load_grid(), grid_seeds=grid_seeds):
+        err = float(error_of(s))
+        rows.append({**s.__dict__, "final_true_height_mm": s.target_height_mm + err,
+                     "error_mm": err, "abs_error_mm": abs(err), "error_ml": 5 * err,
+                     "abs_error_ml": abs(5 * err), "spill_ml": 0.0, "duration_s": 12.0,
+                     "success": abs(err) <= 5, "steps": 120, "terminated": True})  # fmt: skip
+    return rows
+
+
+def test_findings_compare_paired_pours_with_errors_over_grid_draws():
+    """A comparison's pours are each other's pair (same volume, target and seed); with several
+    grid draws a finding carries a standard error, and one the draws cannot decide is
+    undecided, not refuted."""
+    from pour_gym.commands.evaluate.findings import FINDINGS, check
+
+    specs = expand(load_grid(), grid_seeds=3)
+    assert len(specs) == 3 * 290 and len({s.grid_seed for s in specs}) == 3
+    ref = {(s.grid_seed, s.liquid, s.seed): s for s in specs if s.experiment == "liquids"}
+    for s in specs:
+        if s.experiment in ("bottle_opening", "cups", "prefilled"):
+            r = ref[(s.grid_seed, s.liquid, s.seed)]
+            assert s.target_height_mm == r.target_height_mm
+            if s.experiment == "bottle_opening":
+                assert s.initial_volume_ml == r.initial_volume_ml and s.bottle == "wide_opening"
+    vol = [s for s in specs if s.experiment == "initial_volume"]
+    by_seed = {}
+    for s in vol:
+        by_seed.setdefault((s.grid_seed, s.liquid, s.seed), set()).add(s.initial_volume_ml)
+    assert all(v == {350.0, 400.0, 450.0, 500.0} for v in by_seed.values())  # one set each
+    wide = next(f for f in FINDINGS if f.key == "wide opening")
+    # The wide bottle 0.7 mm worse on every pour: reproduced, with no scatter at all.
+    v = check(wide, _seeded_rows(lambda s: 2.0 + 0.7 * (s.bottle == "wide_opening"), 3))
+    assert v.verdict == "reproduced" and "+0.70 +- 0.00 mm" in v.value
+
+    # 6 mm worse on one draw of three, no different on the others: +2 +- 2 mm, outside the
+    # claim but within two standard errors of it: too scattered to refute.
+    def one_draw(s):
+        return 2.0 + (6.0 if s.grid_seed == 2024 else 0.0) * (s.bottle == "wide_opening")
+
+    assert check(wide, _seeded_rows(one_draw, 3)).verdict == "undecided"
+    # 3 mm worse on every draw: refuted.
+    assert (
+        check(wide, _seeded_rows(lambda s: 2.0 + 3 * (s.bottle == "wide_opening"), 3)).verdict
+        == "not"
+    )
+    rise = next(f for f in FINDINGS if f.key == "volume rise")
+
+    # +0.2 mm from 350 to 500 ml: under +0.5 mm and within noise-free draws... exactly +0.2 on
+    # every draw (no scatter): two standard errors above zero, so reproduced.
+    def rising(s):
+        return 2.0 + 0.2 * (s.initial_volume_ml >= 500) * (s.experiment == "initial_volume")
+
+    assert check(rise, _seeded_rows(rising, 3)).verdict == "reproduced"
+
+    # The same +0.2 mm on one draw only: neither +0.5 mm nor two standard errors.
+    def once(s):
+        return 2.0 + 0.2 * (s.initial_volume_ml >= 500) * (s.grid_seed == 2025) * (
+            s.experiment == "initial_volume"
+        )
+
+    assert check(rise, _seeded_rows(once, 3)).verdict != "reproduced"
 
 
 def test_interrupted_run_resumes_to_the_same_rows(tmp_path):
@@ -348,9 +414,9 @@ def test_resume_refuses_another_policy_under_the_same_agent_spec(tmp_path):
     shutil.copytree(SHIPPED_RESIDUAL.parent, pol)
     spec = f"ppo:{pol}"
     assert [f.name for f in agent_files(spec)][:3] == [
-        "Pour-v0.zip",
-        "Pour-v0.vecnormalize.pkl",
-        "Pour-v0.residual.json",
+        "Pour-v1.zip",
+        "Pour-v1.vecnormalize.pkl",
+        "Pour-v1.residual.json",
     ]
     before = agent_sha1(spec)
     assert before == agent_sha1("ppo-residual")  # the same files: the same agent
@@ -362,10 +428,10 @@ def test_resume_refuses_another_policy_under_the_same_agent_spec(tmp_path):
     (out / "pours.partial.csv").write_text(header + "\n")
     info = run_info(spec, "flow", load_grid(), before)
     (out / "pours.partial.csv.json").write_text(json.dumps(info))
-    model = PPO.load(pol / "Pour-v0.zip", device="cpu")
+    model = PPO.load(pol / "Pour-v1.zip", device="cpu")
     with torch.no_grad():
         model.policy.action_net.bias += 0.5  # other weights, the same file name
-    model.save(pol / "Pour-v0.zip")
+    model.save(pol / "Pour-v1.zip")
     assert agent_sha1(spec) != before
     r = _cli(
         "evaluate", "--agent", spec, "--experiment", "liquids", "--pours", "1",

@@ -162,7 +162,7 @@ def test_pour_v0_with_flow_passes_checker_and_is_deterministic():
         initial_volume_ml=300.0,
         target_height_mm=30.0,
     )
-    env = gym.make("Pour-v0", **kw)
+    env = gym.make("Pour-v1", **kw)
     gym_check_env(env.unwrapped, skip_render_check=True)
     runs = []
     for _ in range(2):
@@ -179,7 +179,7 @@ def test_pour_v0_with_flow_passes_checker_and_is_deterministic():
 
 def test_bad_liquid_model_and_config():
     with pytest.raises(ValueError, match="valid: particles, flow"):
-        gym.make("Pour-v0", liquid_model="sph")
+        gym.make("Pour-v1", liquid_model="sph")
     with pytest.raises(ValueError, match="discharge"):
         FlowConfig(discharge=-1.0)
     world = PourWorld("water", "small_opening", "blue", FLOW)
@@ -203,7 +203,7 @@ def test_a_missing_fitted_constants_file_is_an_error_naming_it(monkeypatch):
     with pytest.raises(FileNotFoundError, match="pour_gym/data/no_such_flow.yml"):
         FlowConfig.fitted()
     with pytest.raises(FileNotFoundError, match="fitted constants"):
-        gym.make("Pour-v0", liquid_model="flow")
+        gym.make("Pour-v1", liquid_model="flow")
 
 
 def test_fit_flow_recovers_known_constants(tmp_path):

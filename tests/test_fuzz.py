@@ -84,7 +84,7 @@ def _fuzz(liquid_model: str, episodes: int, short_steps: int, seed: int = 0) -> 
     rng = np.random.default_rng(seed)
     envs = {
         (drop, full): gym.make(
-            "Pour-v0",
+            "Pour-v1",
             liquid_model=liquid_model,
             sensor_dropout=drop,
             max_episode_steps=600 if full else short_steps,
@@ -116,7 +116,7 @@ def _fuzz(liquid_model: str, episodes: int, short_steps: int, seed: int = 0) -> 
     [(956138368, {}), (100085, {}), (753513108, {"sensor_dropout": 0.3})],
 )
 def test_seeds_that_crashed_the_cup_detection_run_to_the_end(seed, kwargs):
-    env = gym.make("Pour-v0", liquid_model="flow", **kwargs)
+    env = gym.make("Pour-v1", liquid_model="flow", **kwargs)
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # the cup is found: no "not found" warning either
         obs, info = env.reset(seed=seed)
@@ -163,7 +163,7 @@ def test_soak_subproc_vec_env_2e4_steps():
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
     venv = make_vec_env(
-        "pour_gym:Pour-v0",
+        "pour_gym:Pour-v1",
         n_envs=2,
         seed=3,
         vec_env_cls=SubprocVecEnv,
@@ -189,7 +189,7 @@ def test_cup_out_of_view_starts_an_episode_without_measurements(monkeypatch):
         raise perception.CupNotFound("no cup rim found")
 
     monkeypatch.setattr(perception.LiquidHeightEstimator, "find_cup", blind)
-    env = gym.make("Pour-v0", liquid_model="flow", liquid="milk", cup="blue")
+    env = gym.make("Pour-v1", liquid_model="flow", liquid="milk", cup="blue")
     with pytest.warns(RuntimeWarning, match="cup was not found") as rec:
         obs, info = env.reset(seed=0)
     assert len(rec) == 1 and "milk" in str(rec[0].message) and "seed 0" in str(rec[0].message)

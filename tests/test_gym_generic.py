@@ -1,5 +1,5 @@
 """Gymnasium's own generic env tests (its ``tests/envs/test_envs.py``: the env checker, the
-determinism of a seeded rollout, the render modes, pickling) run on Pour-v0, and a pickled env
+determinism of a seeded rollout, the render modes, pickling) run on Pour-v1, and a pickled env
 that had already stepped stepping on identically."""
 
 import copy
@@ -27,7 +27,7 @@ SCRIPT = [1.0] * 16 + [0.3] * 6 + [-1.0] * 4
 
 @pytest.mark.parametrize("liquid_model", ["flow", "particles"])
 def test_the_env_checker_passes_without_warnings(liquid_model):
-    env = gym.make("Pour-v0", liquid_model=liquid_model, disable_env_checker=True)
+    env = gym.make("Pour-v1", liquid_model=liquid_model, disable_env_checker=True)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         check_env(env.unwrapped)
@@ -38,7 +38,7 @@ def test_the_env_checker_passes_without_warnings(liquid_model):
 def test_a_seeded_rollout_is_deterministic():
     """gymnasium's ``test_env_determinism_rollout``: two envs, one seed, the same sampled
     actions: the same observations, rewards, ends and infos, step for step."""
-    envs = [gym.make("Pour-v0", liquid_model="flow") for _ in range(2)]
+    envs = [gym.make("Pour-v1", liquid_model="flow") for _ in range(2)]
     first = [e.reset(seed=7) for e in envs]
     assert data_equivalence(first[0], first[1], exact=True)
     envs[0].action_space.seed(7)
@@ -54,7 +54,7 @@ def test_a_seeded_rollout_is_deterministic():
 
 @pytest.mark.parametrize("mode", [None, "rgb_array"])
 def test_each_render_mode_renders(mode):
-    env = gym.make("Pour-v0", liquid_model="flow", render_mode=mode)
+    env = gym.make("Pour-v1", liquid_model="flow", render_mode=mode)
     assert mode in [None, *env.metadata["render_modes"]]
     env.reset(seed=0)
     env.step(env.action_space.sample())
@@ -68,7 +68,7 @@ def test_each_render_mode_renders(mode):
 
 
 def _stepped(liquid_model: str, steps: int):
-    env = gym.make("Pour-v0", liquid_model=liquid_model, **TASK)
+    env = gym.make("Pour-v1", liquid_model=liquid_model, **TASK)
     env.reset(seed=3)
     for a in SCRIPT[:steps]:
         env.step(np.array([a], np.float32))
@@ -99,7 +99,7 @@ def test_a_pickled_stepped_env_steps_on_identically(liquid_model, steps):
 
 def test_gymnasiums_pickle_check_resets_alike():
     """gymnasium's ``test_pickle_env``: a fresh env and its pickle reset and step alike."""
-    env = gym.make("Pour-v0", liquid_model="flow")
+    env = gym.make("Pour-v1", liquid_model="flow")
     clone = pickle.loads(pickle.dumps(env))
     assert data_equivalence(env.reset(seed=1), clone.reset(seed=1))
     action = env.action_space.sample()

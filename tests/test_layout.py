@@ -261,17 +261,17 @@ for spec in AGENTS:
         agent = load_agent(spec)
         assert all(f.is_file() for f in agent_files(spec)), spec
         print(spec, type(agent).__name__)
-env = gym.make("Pour-v0")
+env = gym.make("Pour-v1")
 obs, info = env.reset(seed=0)
 assert env.observation_space.contains(obs)
-print("Pour-v0", info["liquid"], pour_gym.__version__)
+print("Pour-v1", info["liquid"], pour_gym.__version__)
 """
 
 
 @pytest.mark.heavy
 def test_wheel_installs_and_runs_every_shipped_agent_outside_the_repo(tmp_path):
     """Build the wheel, install it into a fresh venv, and from a folder outside the repository:
-    ``load_agent`` for every shipped agent, ``gym.make("Pour-v0")``, and ``pour-gym evaluate``
+    ``load_agent`` for every shipped agent, ``gym.make("Pour-v1")``, and ``pour-gym evaluate``
     with every shipped agent (one pour per condition of the liquids experiment)."""
     sys.path.insert(0, str(REPO))
     from agents.loader import AGENTS
@@ -286,7 +286,7 @@ def test_wheel_installs_and_runs_every_shipped_agent_outside_the_repo(tmp_path):
     )
     assert r.returncode == 0, r.stderr[-2000:]
     assert str(REPO) not in r.stdout, r.stdout  # the wheel's copy, not the checkout
-    assert [line.split()[0] for line in r.stdout.splitlines()] == [*shipped, "Pour-v0"]
+    assert [line.split()[0] for line in r.stdout.splitlines()] == [*shipped, "Pour-v1"]
     for agent in shipped:
         out = work / agent
         r = subprocess.run(

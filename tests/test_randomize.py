@@ -1,4 +1,4 @@
-"""Randomised physics and perception (``Pour-v0(randomize=...)``, ``evaluate --randomize``)."""
+"""Randomised physics and perception (``Pour-v1(randomize=...)``, ``evaluate --randomize``)."""
 
 import csv
 from pathlib import Path
@@ -30,7 +30,7 @@ SCRIPT = [0.8] * 25 + [0.0] * 20 + [-1.0] * 15
 
 
 def _scripted(seed=3, steps=None, **kw):
-    env = gym.make("Pour-v0", **TASK, **kw)
+    env = gym.make("Pour-v1", **TASK, **kw)
     obs, info = env.reset(seed=seed)
     out = [(obs, info)]
     for a in SCRIPT[: len(SCRIPT) if steps is None else steps]:
@@ -58,7 +58,7 @@ def test_the_same_seed_draws_the_same_physics_and_the_same_episode():
 
 
 def test_every_draw_lies_in_its_range_and_covers_every_parameter_of_the_model():
-    env = gym.make("Pour-v0", liquid_model="flow", randomize=True)
+    env = gym.make("Pour-v1", liquid_model="flow", randomize=True)
     ranges = rnd.parse(True, "flow")
     assert "wall_shear_scale" not in ranges and "discharge_scale" in ranges  # the flow model's
     for seed in range(8):
@@ -253,7 +253,7 @@ def test_the_cup_draw_keeps_the_floor_and_scales_depth_and_flare():
 )
 def test_bad_randomize_input_is_one_clear_error(spec, words):
     with pytest.raises(ValueError, match=None) as err:
-        gym.make("Pour-v0", liquid_model="flow", randomize=spec)
+        gym.make("Pour-v1", liquid_model="flow", randomize=spec)
     assert words in str(err.value)
     assert "\n" not in str(err.value)
 
@@ -294,7 +294,7 @@ def test_a_randomised_env_passes_the_env_checkers():
     from gymnasium.utils.env_checker import check_env
     from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
-    env = gym.make("Pour-v0", liquid_model="flow", randomize=True)
+    env = gym.make("Pour-v1", liquid_model="flow", randomize=True)
     check_env(env.unwrapped, skip_render_check=True)
     sb3_check_env(env.unwrapped, warn=False)
     env.close()
@@ -305,7 +305,7 @@ def test_the_particle_liquid_takes_its_own_parameters():
     kw = dict(TASK, liquid_model="particles")
     envs = {}
     for k in (1.0, 2.0):
-        env = gym.make("Pour-v0", **kw, **_fixed(viscosity_scale=k, wall_shear_scale=k))
+        env = gym.make("Pour-v1", **kw, **_fixed(viscosity_scale=k, wall_shear_scale=k))
         _, info = env.reset(seed=1)
         assert info["physics"] == {"viscosity_scale": k, "wall_shear_scale": k}
         env.step(np.array([0.5], np.float32))

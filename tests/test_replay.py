@@ -152,7 +152,7 @@ def test_the_grid_runs_pours_of_one_fill_together():
         pre = s.initial_cup_height_mm
         return (s.liquid, s.bottle, s.initial_volume_ml, pre, s.cup if pre > 0 else None)
 
-    assert len(groups) == len({fill(s) for s in specs}) == 59
+    assert len(groups) == len({fill(s) for s in specs}) == 52
     assert any(len({j[0].cup for j in g}) == 3 for g in groups)
     # A pre-filled cup holds liquid near its walls from the start: no group across cups.
     pre = [replace(specs[0], initial_cup_height_mm=15.0, cup=c) for c in ("blue", "text")]

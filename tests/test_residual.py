@@ -22,7 +22,7 @@ OPTIONS = dict(zip(TASK_KEYS, TASK[:6], strict=True))
 
 def _residual_config(tmp_path, scale=0.3):
     cfg = yaml.safe_load(CONFIG.read_text())
-    entry = cfg["Pour-v0"]
+    entry = cfg["Pour-v1"]
     entry.pop("env_wrapper", None)
     entry.update({"n_steps": 256, "batch_size": 64, "n_epochs": 2})
     entry["env_wrapper"] = [
@@ -69,16 +69,16 @@ class _Constant:
 
 
 def test_zero_residual_pours_exactly_as_the_baseline():
-    env = gym.make("Pour-v0", liquid_model="flow")
+    env = gym.make("Pour-v1", liquid_model="flow")
     ref, *_ = _episode(env, _acting(load_agent("p-controller-rate")))
-    wrapped = ResidualAction(gym.make("Pour-v0", liquid_model="flow"), scale=0.3)
+    wrapped = ResidualAction(gym.make("Pour-v1", liquid_model="flow"), scale=0.3)
     assert wrapped.observation_space.shape == (10,)
     got, last, _ = _episode(wrapped, lambda obs: np.zeros(1, np.float32))
     np.testing.assert_array_equal(got, ref)
     assert last.shape == (10,) and last[-1] == -1.0  # the baseline's rotate-back, observed
     # The agent that replays a residual policy is the same pour.
     agent = ResidualAgent(_Constant(0.0), "p-controller-rate", 0.3)
-    got, *_ = _episode(gym.make("Pour-v0", liquid_model="flow"), _acting(agent))
+    got, *_ = _episode(gym.make("Pour-v1", liquid_model="flow"), _acting(agent))
     np.testing.assert_array_equal(got, ref)
 
 
@@ -92,9 +92,9 @@ def test_residual_moves_the_command_by_scale_and_clips():
     agent = ResidualAgent(_Constant(1.0), "p-controller-rate", 2.0)
     assert agent.predict(obs)[0][0] == 1.0
     with pytest.raises(ValueError, match=r"scale must be in \[0, 2\]"):
-        ResidualAction(gym.make("Pour-v0", liquid_model="flow"), scale=2.5)
+        ResidualAction(gym.make("Pour-v1", liquid_model="flow"), scale=2.5)
     with pytest.raises(ValueError, match="needs scale > 0 or target_offset_mm > 0"):
-        ResidualAction(gym.make("Pour-v0", liquid_model="flow"), scale=0.0)
+        ResidualAction(gym.make("Pour-v1", liquid_model="flow"), scale=0.0)
 
 
 def test_target_offset_moves_the_baselines_target_exactly():
@@ -105,37 +105,37 @@ def test_target_offset_moves_the_baselines_target_exactly():
     low = {**OPTIONS, "target_height_mm": TASK[4] - 1.5}
     wrist = "wrist_angle_rad"
     ref, _, ref_info = _episode(
-        gym.make("Pour-v0", liquid_model="flow"), _acting(load_agent("p-controller")), low, wrist
+        gym.make("Pour-v1", liquid_model="flow"), _acting(load_agent("p-controller")), low, wrist
     )
-    env = ResidualAction(gym.make("Pour-v0", liquid_model="flow"), "p-controller", 0.3, 1.0, 3.0)
+    env = ResidualAction(gym.make("Pour-v1", liquid_model="flow"), "p-controller", 0.3, 1.0, 3.0)
     assert env.action_space.shape == (2,)
     got, _, info = _episode(env, lambda obs: np.array([0.0, 0.5], np.float32), OPTIONS, wrist)
     np.testing.assert_allclose(got, ref, rtol=0, atol=1e-7)
     assert info["true_height_mm"] == pytest.approx(ref_info["true_height_mm"], abs=1e-5)
     assert info["target_height_mm"] == TASK[4] and info["target_offset_mm"] == 1.5
     agent = ResidualAgent(_Constant(0.0, 0.5), "p-controller", 0.3, 3.0)
-    got, *_ = _episode(gym.make("Pour-v0", liquid_model="flow"), _acting(agent), OPTIONS, wrist)
+    got, *_ = _episode(gym.make("Pour-v1", liquid_model="flow"), _acting(agent), OPTIONS, wrist)
     np.testing.assert_allclose(got, ref, rtol=0, atol=1e-7)
     # Offset only (scale 0): one action, the offset; the wrist command is the baseline's.
-    env = ResidualAction(gym.make("Pour-v0", liquid_model="flow"), "p-controller", 0.0, 1.0, 3.0)
+    env = ResidualAction(gym.make("Pour-v1", liquid_model="flow"), "p-controller", 0.0, 1.0, 3.0)
     assert env.action_space.shape == (1,)
     got, _, info = _episode(env, lambda obs: np.array([0.5], np.float32), OPTIONS, wrist)
     np.testing.assert_allclose(got, ref, rtol=0, atol=1e-7)
     assert info["target_offset_mm"] == 1.5
     agent = ResidualAgent(_Constant(0.5), "p-controller", 0.0, 3.0)
-    got, *_ = _episode(gym.make("Pour-v0", liquid_model="flow"), _acting(agent), OPTIONS, wrist)
+    got, *_ = _episode(gym.make("Pour-v1", liquid_model="flow"), _acting(agent), OPTIONS, wrist)
     np.testing.assert_allclose(got, ref, rtol=0, atol=1e-7)
-    plain = ResidualAction(gym.make("Pour-v0", liquid_model="flow"), "p-controller")
+    plain = ResidualAction(gym.make("Pour-v1", liquid_model="flow"), "p-controller")
     assert plain.action_space.shape == (1,)
     with pytest.raises(ValueError, match=r"target_offset_mm must be in \[0, 20\] mm"):
-        ResidualAction(gym.make("Pour-v0", liquid_model="flow"), target_offset_mm=-1.0)
+        ResidualAction(gym.make("Pour-v1", liquid_model="flow"), target_offset_mm=-1.0)
 
 
 def test_time_weight_reweights_only_the_time_term():
     from pour_gym.task import REWARD_TERMS
 
     for w in (1.0, 0.25):
-        env = ResidualAction(gym.make("Pour-v0", liquid_model="flow"), time_weight=w)
+        env = ResidualAction(gym.make("Pour-v1", liquid_model="flow"), time_weight=w)
         env.reset(seed=1, options=OPTIONS)
         done, others = False, 0.0
         while not done:  # the whole pour: the other terms move too
@@ -148,7 +148,7 @@ def test_time_weight_reweights_only_the_time_term():
             done = term or trunc
         assert others > 1.0
     with pytest.raises(ValueError, match=r"time_weight must be in \[0, 1\]"):
-        ResidualAction(gym.make("Pour-v0", liquid_model="flow"), time_weight=1.5)
+        ResidualAction(gym.make("Pour-v1", liquid_model="flow"), time_weight=1.5)
 
 
 def test_train_residual_run_loads_as_an_agent(tmp_path):
@@ -174,7 +174,7 @@ def test_train_residual_run_loads_as_an_agent(tmp_path):
         tasks=[TASK],
         residual={"base": "p-controller-rate", "scale": 0.2},
     )
-    heights, *_ = _episode(gym.make("Pour-v0", liquid_model="flow"), _acting(agent))
+    heights, *_ = _episode(gym.make("Pour-v1", liquid_model="flow"), _acting(agent))
     assert abs(heights[-1] - TASK[4]) == pytest.approx(res["eval_mean_abs_error_mm"], abs=1e-3)
     # Without its residual.json the policy cannot be replayed: one clear error.
     (out / "residual.json").unlink()
@@ -195,7 +195,7 @@ def test_residual_config_errors(tmp_path):
         train(cfg, tmp_path / "a", timesteps=256, pretrain="p-controller-rate")
     assert not (tmp_path / "a").exists()
     bad = yaml.safe_load(cfg.read_text())
-    bad["Pour-v0"]["env_wrapper"][0]["agents.residual.ResidualAction"]["base"] = "teacher"
+    bad["Pour-v1"]["env_wrapper"][0]["agents.residual.ResidualAction"]["base"] = "teacher"
     cfg.write_text(yaml.safe_dump(bad))
     with pytest.raises(ValueError, match="unknown controller 'teacher'; valid: p-controller,"):
         train(cfg, tmp_path / "b", timesteps=256)

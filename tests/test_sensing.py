@@ -210,11 +210,36 @@ def test_kalman_filter_tracks_a_pour():
 
 
 def test_kalman_parameters_fitted_per_class():
+    from importlib import resources
+
+    import yaml
+
     t, o = load_params(True), load_params(False)
-    assert t.r > o.r > 0  # Eq. 1 magnifies the transparent noise
+    assert t.r > 0 and o.r > 0 and t != o
+    # The packaged fit: the filter beats the raw readings on its recordings, in both classes.
+    fit = yaml.safe_load(resources.files("pour_gym.data").joinpath("kalman.yml").read_text())
+    for cls in ("transparent", "opaque"):
+        assert fit[cls]["filtered_rms_mm"] < fit[cls]["measurement_rms_mm"]
     f = HeightFilter(o, 0.1)
     assert f.step(None) == (0.0, 0.0)
     assert f.step(10.0) == (10.0, 0.0)
+
+
+def test_kalman_filter_starts_its_rate_from_its_first_two_readings():
+    """Two-point differencing: the first reading sets the height, the second the height and the
+    rate (their difference over the time between them, a missed frame counted), with the
+    covariance of that estimate; after that the filter predicts and updates."""
+    p = load_params(True)
+    f = HeightFilter(p, 0.1)
+    assert f.step(None) == (0.0, 0.0)
+    assert f.step(4.0) == (4.0, 0.0) and not f.initialized
+    f.step(None)  # a frame with no height
+    h, rate = f.step(5.0)
+    assert f.initialized and h == 5.0 and rate == pytest.approx(1.0 / 0.2)
+    t = 0.2
+    np.testing.assert_allclose(f.kf.P, [[p.r, p.r / t], [p.r / t, 2 * p.r / t**2]])
+    h2, _ = f.step(None)
+    assert h2 == pytest.approx(5.0 + 0.1 * rate)  # predicted on at the rate
 
 
 @pytest.mark.parametrize("cup", ["blue", "text", "patterned"])
@@ -334,53 +359,93 @@ def test_compiled_liquid_compositing_is_the_numpy_one(liquid):
     world.close()
 
 
-@pytest.mark.parametrize("liquid", ["water", "milk"])
-def test_compiled_stream_splat_draws_the_numpy_ones_pixels(liquid):
-    world = _flow_world(liquid, "blue", 0.0)
-    for _ in range(25):
-        world.step(1.0)
-    view = world.liquid.view()
-    assert len(view.stream) > 5
-    s = RGBDSensor(world.scene, world.liquid_props, CameraConfig(noise=False))
-    win = s.crop
-    rays = s._rays_of(win)
-    rgb, z, normal = s._cast(win, s._rays_of(win, -0.5, 0.5), rays)
-    z0 = z.copy()
-    frames = []
-    for compiled in (True, False):
-        zz, nn, cc = z.copy(), normal.copy(), rgb.copy()
-        inv, de = ~np.isfinite(zz), np.zeros_like(zz)
-        if compiled:
-            u, v, d = s.project(view.stream)
-            from pour_gym.sensing import liquid_kernels
+def _stream_frame(liquid: str, radius_m: float):
+    """A noise-free crop of the empty blue cup with one straight, vertical stream of
+    ``radius_m`` falling through the middle of the cup, and the crop without it, at pixels
+    along the stream's image axis; their axis points' depths, m; the stream's width, px; the
+    rays' vertical component."""
+    from pour_gym.liquid.base import LiquidView
 
-            liquid_kernels.splat_stream(
-                u,
-                v,
-                d,
-                np.maximum(1, np.round(view.particle_radius * 570.3 / d)),
-                win.u0,
-                win.v0,
-                world.liquid_props.transparent,
-                (255 * np.asarray(world.liquid_props.color)).astype(np.uint8),
-                -s.R[:, 2],
-                zz,
-                nn,
-                cc,
-                inv,
-                de,
-            )
-        else:
-            s._splat_stream(view, win, zz, nn, cc, inv, de)
-        frames.append((zz, inv))
-    (za, ia), (zb, ib) = frames
-    if world.liquid_props.transparent:
-        assert np.array_equal(ia, ib) and np.count_nonzero(ia & np.isfinite(z0)) > 5
-    else:
-        touched = za != z0
-        assert np.array_equal(touched, zb != z0) and touched.sum() > 5
-        assert np.all(za <= zb)  # where splats overlap, the nearest is kept
+    world = _flow_world(liquid, "blue", 0.0)
+    s = RGBDSensor(world.scene, world.liquid_props, CameraConfig(noise=False))
+    cp = world.scene.cup_pose.position
+    top, bottom = cp[2] + 0.20, cp[2] + world.cup.floor_z + 0.002
+    zs = np.linspace(bottom, top, 40)
+    half = 0.5 * (zs[1] - zs[0])
+    stream = np.column_stack([np.full(40, cp[0]), np.full(40, cp[1]), zs])
+    view = LiquidView(None, stream, 0.0025, None, np.full(40, radius_m),
+                      np.tile([0.0, 0.0, half], (40, 1)))  # fmt: skip
+    bare = LiquidView(None, np.zeros((0, 3)), 0.0025)
+    rng = np.random.default_rng(0)
+    with_stream = s.capture(view, rng).depth
+    without = s.capture(bare, rng).depth
+    # The stream's axis on the image, between the rim and the floor (inside the cup).
+    pts = np.column_stack([np.full(12, cp[0]), np.full(12, cp[1]),
+                           np.linspace(cp[2] + 0.03, cp[2] + 0.06, 12)])  # fmt: skip
+    u, v, d = s.project(pts)
+    ij = (np.round(v).astype(int) - s.crop.v0, np.round(u).astype(int) - s.crop.u0)
+    width_px = 2 * radius_m * s.config.focal_px / d.mean()
+    ray = pts - s.C
     world.close()
+    return with_stream[ij], without[ij], d, width_px, ray[:, 2] / np.linalg.norm(ray, axis=1)
+
+
+@pytest.mark.parametrize("liquid", ["milk", "water"])
+def test_a_stream_is_seen_where_it_fills_the_correlation_window(liquid):
+    """The device matches 9x9 px windows: a stream wide enough to fill half of them returns its
+    depth (opaque) or scatters the pattern (transparent: invalid); one under a quarter of
+    them is lost to what lies behind it; in between the pixels are invalid."""
+    thick, thick_bg, d, w_thick, s_ray_z = _stream_frame(liquid, 0.004)
+    assert w_thick > 4.5
+    if liquid == "milk":
+        # The stream's depth: its near side, which a ray at angle t to the (vertical) axis meets
+        # up to r / sin(t) before its closest approach to the axis; within a depth step.
+        sin_t = np.sin(np.arccos(abs(s_ray_z)))
+        assert np.all(thick > 0)
+        assert np.all(thick <= d + 0.002) and np.all(thick >= d - 0.004 / sin_t - 0.002)
+        assert np.all(thick < thick_bg - 0.02)  # well in front of the floor behind it
+    else:
+        assert np.all(thick == 0)
+    thin, thin_bg, _, w_thin, _ = _stream_frame(liquid, 0.0006)
+    assert w_thin < 0.25 * 9
+    np.testing.assert_array_equal(thin, thin_bg)  # the floor behind it, as without it
+    assert np.all(thin_bg > 0)
+    mid, _, _, w_mid, _ = _stream_frame(liquid, 0.0017)
+    assert 0.25 * 9 < w_mid < 0.5 * 9
+    assert np.all(mid == 0)
+
+
+def test_stream_pieces_hold_their_volume_as_thick_as_their_flow():
+    """Continuity: each piece of a falling stream is a capsule of its own volume whose
+    cross-section is its flow over its speed (flow parcels: Q = volume / substep), so a
+    faster stream is thinner."""
+    from pour_gym.liquid.particles import stream_pieces
+
+    world = _flow_world("water", "blue", 0.0)
+    for _ in range(22):
+        world.step(1.0)
+    liq = world.liquid
+    view = liq.view()
+    r, half = view.radii(), np.linalg.norm(view.axes(), axis=1)
+    assert len(r) > 10
+    vol = liq._vol * 1e-6
+    speed = np.linalg.norm(liq._v, axis=1)
+    free = (r < world.bottle.opening_radius) & (speed > 0.05)
+    assert free.sum() > 10
+    np.testing.assert_allclose(np.pi * r[free] ** 2 * 2 * half[free], vol[free], rtol=1e-9)
+    fast, slow = np.argmax(np.where(free, speed, 0)), np.argmin(np.where(free, speed, 1e9))
+    assert r[fast] < r[slow]
+    world.close()
+    # Particles: a line of particles 2 mm apart, falling at 2 m/s.
+    x = np.column_stack([np.zeros(50), np.zeros(50), np.arange(50) * 0.002])
+    v = np.tile([0.0, 0.0, -2.0], (50, 1))
+    radius, axis = stream_pieces(x, v, 1e-8, 0.011)  # 11 particles within reach
+    inner = slice(10, 40)  # the line's ends have half the neighbours
+    length = 2 * np.linalg.norm(axis[inner], axis=1)
+    np.testing.assert_allclose(np.pi * radius[inner] ** 2 * length, 1e-8, rtol=1e-9)
+    np.testing.assert_allclose(length, 0.002, rtol=1e-9)  # their spacing
+    lone, lone_axis = stream_pieces(x[:1], v[:1], 1e-8, 0.01)
+    assert lone[0] == pytest.approx((3e-8 / (4 * np.pi)) ** (1 / 3)) and not lone_axis.any()
 
 
 def test_full_frame_at_rest_is_the_whole_device_model():
@@ -463,7 +528,7 @@ def test_device_model_kept_per_window_is_the_one_redone(monkeypatch):
 
     monkeypatch.setattr(RGBDSensor, "_device", both)
     for liquid in ("water", "milk"):
-        env = gym.make("Pour-v0", liquid_model="flow", liquid=liquid, target_height_mm=40.0)
+        env = gym.make("Pour-v1", liquid_model="flow", liquid=liquid, target_height_mm=40.0)
         obs, _ = env.reset(seed=2)
         agent, state, done = PController(), None, False
         while not done:
@@ -519,3 +584,24 @@ def test_bottle_cast_in_its_pixel_box_is_the_whole_windows_cast():
         empty += size == 0
     world.close()
     assert hit > 40 and partial > 40 and empty > 100
+
+
+@pytest.mark.parametrize("cup", ["blue", "text", "patterned"])
+def test_liquid_is_present_only_where_it_is_told_from_the_noise(cup):
+    """The 'liquid present' test (the height over five of its standard errors) takes no frame
+    of an empty cup for liquid, and finds 4 mm of water at rest in most frames (the old
+    threshold, 1.5 mm of raw height, needed ~5.6 mm of water)."""
+    from pour_gym.commands.static import empty_cup_readings
+    from pour_gym.sensing.perception import PerceptionConfig
+
+    cfg = PerceptionConfig()
+    ms = [m for m in empty_cup_readings("water", cup, 300, seed=3) if m.raw_mm is not None]
+    assert len(ms) == 300
+    se = cfg.noise_correlation * cfg.static_spread * 1e3
+    z = [m.raw_mm / (se / np.sqrt(m.n_points)) for m in ms]
+    assert max(z) < cfg.detect_sigmas
+    if cup == "blue":
+        world = _settled("water", cup, 4.0)
+        _, got = _estimate(world, frames=20, seed=4)
+        assert sum(m.detected for m in got) >= 15
+        world.close()

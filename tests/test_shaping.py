@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import yaml
 
-import pour_gym  # noqa: F401  (registers Pour-v0)
+import pour_gym  # noqa: F401  (registers Pour-v1)
 from agents.training.shaping import (
     SearchShaping,
     TiltedStarts,
@@ -38,8 +38,8 @@ def _scripted(env, seed=0):
 def test_the_shapings_discounted_sum_is_the_potentials_difference_and_the_task_reward_is_kept(
     gamma,
 ):
-    plain = gym.make("Pour-v0", **TASK)
-    shaped = SearchShaping(gym.make("Pour-v0", **TASK), gamma=gamma)
+    plain = gym.make("Pour-v1", **TASK)
+    shaped = SearchShaping(gym.make("Pour-v1", **TASK), gamma=gamma)
     _, task, shaping, phis, term = _scripted(shaped)
     assert term  # the scripted pour ends
     # The potential rose with the tilt, then held once liquid left the bottle.
@@ -56,11 +56,11 @@ def test_the_shapings_discounted_sum_is_the_potentials_difference_and_the_task_r
 
 
 def test_tilted_starts_decay_to_upright_and_are_seeded():
-    env = TiltedStarts(gym.make("Pour-v0", **TASK), max_angle_rad=1.0, decay_steps=20)
+    env = TiltedStarts(gym.make("Pour-v1", **TASK), max_angle_rad=1.0, decay_steps=20)
     obs, info = env.reset(seed=5)
     first = info["start_angle_rad"]
     assert 0.0 <= first <= 1.0 and info["wrist_angle_rad"] == pytest.approx(first, abs=2e-3)
-    again = TiltedStarts(gym.make("Pour-v0", **TASK), max_angle_rad=1.0, decay_steps=20)
+    again = TiltedStarts(gym.make("Pour-v1", **TASK), max_angle_rad=1.0, decay_steps=20)
     assert again.reset(seed=5)[1]["start_angle_rad"] == first  # the same seed, the same start
     for _ in range(10):
         env.step(np.array([0.0], np.float32))
@@ -71,7 +71,7 @@ def test_tilted_starts_decay_to_upright_and_are_seeded():
         env.step(np.array([0.0], np.float32))
     assert env.bound_rad == 0.0 and env.reset()[1]["wrist_angle_rad"] == pytest.approx(0.0)
     with pytest.raises(ValueError, match="max_angle_rad must be in"):
-        TiltedStarts(gym.make("Pour-v0", **TASK), max_angle_rad=2.0)
+        TiltedStarts(gym.make("Pour-v1", **TASK), max_angle_rad=2.0)
 
 
 def test_a_config_names_the_devices_and_the_shaping_takes_the_learners_gamma():
@@ -99,7 +99,7 @@ def test_privileged_entries_follow_the_observation_for_the_critic_alone():
     from agents.privileged import n_privileged
     from agents.training.shaping import PrivilegedEntries
 
-    env = PrivilegedEntries(gym.make("Pour-v0", **TASK, obs_action_history=2))
+    env = PrivilegedEntries(gym.make("Pour-v1", **TASK, obs_action_history=2))
     n = 11 + n_privileged()
     assert env.observation_space.shape == (n,)
     obs, info = env.reset(seed=0)

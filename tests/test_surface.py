@@ -5,6 +5,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from scipy import ndimage
 from scipy.optimize import minimize
 
 from pour_gym.liquid.base import LiquidModel, LiquidView
@@ -106,6 +107,20 @@ def _field_frame(s: RGBDSensor, field: HeightField):
     return rgb, z, normal, disp, invalid
 
 
+def _trace_frame(s: RGBDSensor, field: HeightField):
+    """:func:`_field_frame` with each pixel's own view only (no window matching); the opaque
+    surface's depth in place of the disparity."""
+    win = s.crop
+    rays = s._rays_of(win)
+    rgb, z, normal = s._cast(win, s._rays_of(win, -0.5, 0.5), rays)
+    z0 = z.copy()
+    disp, invalid = np.zeros_like(z), ~np.isfinite(z)
+    s._trace_field(field, win, rays, z, normal, rgb, disp, invalid)
+    if not s.liquid.transparent:
+        disp = np.where(z != z0, z, np.nan)
+    return rgb, z, normal, disp, invalid
+
+
 def _plane(world, slope_x: float, slope_y: float, height_mm: float) -> HeightField:
     cp = world.scene.cup_pose.position
     floor = cp[2] + world.cup.floor_z
@@ -130,14 +145,29 @@ def test_a_flat_field_gives_the_flat_surfaces_frames(liquid):
     rgb, z, normal = (a.copy() for a in base)
     disp = np.zeros_like(z)
     s._surface_compiled(zs, win, rays, z, normal, rgb, disp)
-    rgb2, z2, normal2, disp2, invalid2 = _field_frame(s, field)
+    rgb2, z2, normal2, own, invalid2 = _trace_frame(s, field)
     on = (disp > 0) if liquid == "water" else (z != base[1])
     assert on.sum() > 500
     assert not invalid2[on].any()
     np.testing.assert_allclose(z2, z, rtol=0, atol=1e-9)
     np.testing.assert_allclose(normal2, normal, rtol=0, atol=1e-9)
-    np.testing.assert_allclose(disp2, disp, rtol=0, atol=1e-6)
+    if liquid == "water":
+        np.testing.assert_allclose(own, disp, rtol=0, atol=1e-6)  # each pixel's own trace
     assert np.abs(rgb2.astype(int) - rgb.astype(int)).max() <= 1
+    # Matched over the window: the pixel's own disparity wherever the window sees a smooth
+    # part of the refracted image (5 px from the surface's edge and from the rays that reach
+    # the wall, where the refracted image jumps); valid there, and all but a few pixels at the
+    # jumps valid.
+    *_, matched, invalid3 = _field_frame(s, field)
+    assert invalid3[on].sum() <= 0.01 * on.sum()
+    if liquid == "water":
+        jumps = ~on | (np.abs(normal[..., 2]) < 0.5)
+        smooth = on & ~ndimage.binary_dilation(jumps, iterations=5)
+        assert smooth.sum() > 300 and not invalid3[smooth].any()
+        np.testing.assert_allclose(matched[smooth], disp[smooth], rtol=0, atol=0.01)
+    else:
+        fb = s.config.focal_px * s.config.baseline
+        np.testing.assert_allclose(matched[on], fb / z[on], rtol=0, atol=1e-9)
     world.close()
 
 
@@ -196,16 +226,34 @@ def test_refraction_on_a_tilted_plane_is_snells_law_in_closed_form():
     world.close()
 
 
-def test_a_rough_surface_is_invalid_where_it_is_rough():
-    world, s = _sensor("milk")
-    field = _plane(world, 0.0, 0.0, 35.0)
-    z = field.z.copy()
+@pytest.mark.parametrize("liquid", ["milk", "water"])
+def test_a_rippled_surface_is_matched_over_the_window_and_lost_where_it_lenses(liquid):
+    """The disparity of a pixel on a surface that is not flat is its correlation window's mean
+    (a gentle slope: the pixel's own to within a few hundredths of a pixel, valid), and a pit
+    in water, which lenses the pattern so that the window's sub-ray disparities spread by more
+    than a pixel, leaves the pixels around it invalid; in milk the same pit still matches."""
+    world, s = _sensor(liquid)
+    slope = _plane(world, 0.02, 0.0, 35.0)
+    *_, disp, invalid = _field_frame(s, slope)
+    _, _, normal, own, own_invalid = _trace_frame(s, slope)
+    on = own > 0 if liquid == "water" else np.isfinite(own)
+    # Away from where the refracted image jumps (the surface's edge, the rays to the wall).
+    jumps = ~on | own_invalid | (np.abs(normal[..., 2]) < 0.5)
+    smooth = on & ~ndimage.binary_dilation(jumps, iterations=5)
+    assert smooth.sum() > 500 and not invalid[smooth].any()
+    assert invalid[on].sum() <= 0.01 * on.sum()
+    if liquid == "water":
+        # The pixel's own disparity, well under the device's 1/8 px step.
+        assert np.abs(disp[smooth] - own[smooth]).max() < 0.05
+    z = slope.z.copy()
     z[19:22, 19:22] -= 0.006  # a 6 mm pit 7.5 mm wide at the axis
-    _, _, _, _, invalid = _field_frame(s, dataclasses.replace(field, z=z))
-    rough = s._rough(dataclasses.replace(field, z=z))
-    assert rough[20, 20] and not rough[5:10, 5:10].any()
-    _, _, _, _, invalid_flat = _field_frame(s, field)
-    assert invalid.sum() > invalid_flat.sum() + 10
+    *_, invalid_pit = _field_frame(s, dataclasses.replace(slope, z=z))
+    if liquid == "water":
+        assert invalid_pit.sum() > invalid.sum() + 10  # the pit lenses the pattern
+    else:
+        # An opaque pit shifts the pattern by under half a pixel: it still matches (all but a
+        # few pixels on its rim, where the slope turns within the window).
+        assert invalid_pit.sum() <= invalid.sum() + 4
     world.close()
 
 
@@ -250,7 +298,7 @@ def test_the_sensor_does_not_read_the_score(monkeypatch, liquid_model):
         with monkeypatch.context() as m:
             if perturb:
                 _perturbed_scoring(m)
-            env = gym.make("Pour-v0", liquid="milk", liquid_model=liquid_model)
+            env = gym.make("Pour-v1", liquid="milk", liquid_model=liquid_model)
             obs, info = env.reset(seed=4)
             out, true = [obs], [info["true_height_mm"]]
             for _ in range(steps):

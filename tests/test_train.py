@@ -25,10 +25,10 @@ def _small_config(tmp_path, plain: bool = False, source: Path = OFFSET) -> Path:
     ``env_wrapper`` and gSDE (a plain policy with one action noise, as the pretraining sets
     it)."""
     cfg = yaml.safe_load(source.read_text())
-    cfg["Pour-v0"].update({"n_steps": 256, "batch_size": 64, "n_epochs": 2})
+    cfg["Pour-v1"].update({"n_steps": 256, "batch_size": 64, "n_epochs": 2})
     if plain:
         for key in ("env_wrapper", "use_sde", "sde_sample_freq"):
-            cfg["Pour-v0"].pop(key, None)
+            cfg["Pour-v1"].pop(key, None)
     path = tmp_path / "ppo.yml"
     path.write_text(yaml.safe_dump(cfg))
     return path
@@ -150,7 +150,7 @@ def test_train_init_starts_from_a_policy(tmp_path):
 
     # The shipped policy's own config (its base, scale and offset), with a plain critic.
     plain = yaml.safe_load(_small_config(tmp_path, source=CONFIG).read_text())
-    entry = plain["Pour-v0"]
+    entry = plain["Pour-v1"]
     entry["policy"] = "MlpPolicy"
     entry["policy_kwargs"] = "dict(net_arch=[128, 128], log_std_init=-3.0)"
     entry["env_wrapper"][0]["agents.residual.ResidualAction"].pop("privileged")
@@ -192,7 +192,7 @@ def test_train_init_grows_a_policy_by_a_target_offset(tmp_path):
     train(one_cfg, tmp_path / "stage1", timesteps=256, workers=1, seed=3, eval_tasks=ONE_TASK)
     cfg_path = _small_config(tmp_path)
     cfg = yaml.safe_load(cfg_path.read_text())
-    wrapper = cfg["Pour-v0"]["env_wrapper"][0]["agents.residual.ResidualAction"]
+    wrapper = cfg["Pour-v1"]["env_wrapper"][0]["agents.residual.ResidualAction"]
     wrapper["target_offset_mm"] = 3.0
     cfg_path.write_text(yaml.safe_dump(cfg))
     model = train(
@@ -354,11 +354,11 @@ def test_train_bad_input(tmp_path):
     with pytest.raises(ValueError, match="unknown algo 'dqn'; valid: ppo"):
         train(CONFIG, tmp_path / "a", algo="dqn")
     bad = tmp_path / "bad.yml"
-    bad.write_text(yaml.safe_dump({"Pour-v0": {"policy": "MlpPolicy"}}))
+    bad.write_text(yaml.safe_dump({"Pour-v1": {"policy": "MlpPolicy"}}))
     with pytest.raises(ValueError, match="lacks n_timesteps, n_envs"):
         train(bad, tmp_path / "b")
     bad.write_text(yaml.safe_dump({"CartPole-v1": {}}))
-    with pytest.raises(ValueError, match="no 'Pour-v0' entry"):
+    with pytest.raises(ValueError, match="no 'Pour-v1' entry"):
         train(bad, tmp_path / "c")
     (tmp_path / "d").mkdir()
     (tmp_path / "d" / "model.zip").write_text("x")
@@ -391,7 +391,7 @@ def _zoo_train(conf: Path, tmp_path: Path) -> Path:
         "--algo",
         "ppo",
         "--env",
-        "Pour-v0",
+        "Pour-v1",
         "--gym-packages",
         "pour_gym",
         "--conf-file",
@@ -407,21 +407,21 @@ def _zoo_train(conf: Path, tmp_path: Path) -> Path:
     ]
     r = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path)
     assert r.returncode == 0, r.stderr[-3000:]
-    return next((tmp_path / "logs" / "ppo").glob("Pour-v0_*"))
+    return next((tmp_path / "logs" / "ppo").glob("Pour-v1_*"))
 
 
 @pytest.mark.heavy
 @pytest.mark.skipif(importlib.util.find_spec("rl_zoo3") is None, reason="rl_zoo3 not installed")
 def test_rl_zoo3_trains_with_the_repo_config_as_a_plain_policy(tmp_path):
     cfg = yaml.safe_load(CONFIG.read_text())
-    cfg["Pour-v0"].update({"n_envs": 1, "n_steps": 128, "batch_size": 64, "n_epochs": 1})
-    cfg["Pour-v0"].pop("env_wrapper")  # no wrapper, no privileged entries: a plain policy
-    cfg["Pour-v0"]["policy"] = "MlpPolicy"
-    cfg["Pour-v0"]["policy_kwargs"] = "dict(net_arch=[128, 128], log_std_init=-3.0)"
+    cfg["Pour-v1"].update({"n_envs": 1, "n_steps": 128, "batch_size": 64, "n_epochs": 1})
+    cfg["Pour-v1"].pop("env_wrapper")  # no wrapper, no privileged entries: a plain policy
+    cfg["Pour-v1"]["policy"] = "MlpPolicy"
+    cfg["Pour-v1"]["policy_kwargs"] = "dict(net_arch=[128, 128], log_std_init=-3.0)"
     conf = tmp_path / "ppo.yml"
     conf.write_text(yaml.safe_dump(cfg))
     run = _zoo_train(conf, tmp_path)
-    assert (run / "Pour-v0.zip").exists() and (run / "Pour-v0" / "vecnormalize.pkl").exists()
+    assert (run / "Pour-v1.zip").exists() and (run / "Pour-v1" / "vecnormalize.pkl").exists()
     # Our loader takes the zoo's log folder.
     from agents.loader import load_agent
 
@@ -440,12 +440,12 @@ def test_rl_zoo3_trains_a_residual_policy_and_our_loader_replays_it(tmp_path):
     from agents.residual import ResidualAgent
 
     cfg = yaml.safe_load(CONFIG.read_text())
-    cfg["Pour-v0"].update({"n_envs": 1, "n_steps": 128, "batch_size": 64, "n_epochs": 1})
+    cfg["Pour-v1"].update({"n_envs": 1, "n_steps": 128, "batch_size": 64, "n_epochs": 1})
     conf = tmp_path / "res.yml"
     conf.write_text(yaml.safe_dump(cfg))
     run = _zoo_train(conf, tmp_path)
     agent = load_agent(f"ppo:{run}")
-    wrapper = cfg["Pour-v0"]["env_wrapper"][0]["agents.residual.ResidualAction"]
+    wrapper = cfg["Pour-v1"]["env_wrapper"][0]["agents.residual.ResidualAction"]
     assert isinstance(agent, ResidualAgent) and agent.scale == wrapper["scale"]
     assert (
         agent.base_spec == wrapper["base"] == "p-controller-rate:kh=0.3,kv=0.02,search_speed=0.08"
@@ -518,7 +518,7 @@ def test_a_ray_actor_failing_to_build_its_env_shuts_the_local_ray_down():
 
     from agents.training.ray_vec_env import RayVecEnv
 
-    bad = functools.partial(gym.make, "pour_gym:Pour-v0", liquid_model="sph")
+    bad = functools.partial(gym.make, "pour_gym:Pour-v1", liquid_model="sph")
     assert not ray.is_initialized()
     with pytest.raises(Exception, match="unknown liquid_model 'sph'"):
         RayVecEnv([bad, bad])
@@ -565,10 +565,10 @@ def test_a_policy_trained_with_observation_options_evaluates_in_an_env_made_with
 
     cfg = _small_config(tmp_path, source=REPO / "configs" / "trials" / "ppo_markov.yml")
     used = yaml.safe_load(cfg.read_text())
-    used["Pour-v0"].update({"n_steps": 32, "batch_size": 64})  # 4 envs x 32 a rollout
-    used["Pour-v0"]["n_envs"] = 4
+    used["Pour-v1"].update({"n_steps": 32, "batch_size": 64})  # 4 envs x 32 a rollout
+    used["Pour-v1"]["n_envs"] = 4
     # With the training devices: the run trains in them, its record names them.
-    used["Pour-v0"]["env_wrapper"] = [
+    used["Pour-v1"]["env_wrapper"] = [
         {"agents.training.shaping.TiltedStarts": {"decay_steps": 64}},
         "agents.training.shaping.SearchShaping",
     ]
@@ -604,8 +604,8 @@ def test_a_state_rung_policy_is_evaluated_only_when_the_rung_is_asked_for(tmp_pa
 
     cfg = _small_config(tmp_path, source=REPO / "configs" / "trials" / "ppo_markov.yml")
     used = yaml.safe_load(cfg.read_text())
-    used["Pour-v0"].update({"n_steps": 64, "batch_size": 64, "n_envs": 1})
-    used["Pour-v0"]["env_kwargs"]["obs_mode"] = "state"
+    used["Pour-v1"].update({"n_steps": 64, "batch_size": 64, "n_envs": 1})
+    used["Pour-v1"]["env_kwargs"]["obs_mode"] = "state"
     cfg.write_text(yaml.safe_dump(used))
     run = tmp_path / "run"
     train(cfg, run, timesteps=64, workers=1, seed=0, eval_tasks=ONE_TASK)

@@ -1,5 +1,5 @@
 """``pour-gym train``: PPO, SAC, TD3 (stable-baselines3), TQC or RecurrentPPO (sb3-contrib) on
-Pour-v0, with the hyperparameters of an rl-baselines3-zoo file (``configs/benchmark/ALGO.yml``,
+Pour-v1, with the hyperparameters of an rl-baselines3-zoo file (``configs/benchmark/ALGO.yml``,
 each algorithm on the wrist from scratch, the default; ``configs/ppo.yml``, the residual
 policy's, ``--agent ppo-residual``),
 the one source for ``pour-gym train`` and rl-zoo3 both.

@@ -1,4 +1,4 @@
-"""A run's hyperparameters: the ``Pour-v0`` entry of an rl-baselines3-zoo file
+"""A run's hyperparameters: the ``Pour-v1`` entry of an rl-baselines3-zoo file
 (``configs/benchmark/ALGO.yml``, ``configs/ppo.yml``, ...), read as ``pour-gym train`` and
 rl-zoo3 both read it."""
 
@@ -34,7 +34,7 @@ ZOO_KEYS = (
     "noise_type",
     "noise_std",
 )
-ENV_ID = "Pour-v0"
+ENV_ID = "Pour-v1"
 
 
 def algo_class(algo: str):
@@ -83,11 +83,11 @@ def check_hyperparameters(algo: str, cfg: dict, path: str | Path) -> None:
 
 
 def load_config(path: str | Path) -> dict:
-    """The ``Pour-v0`` entry of an rl-zoo3 hyperparameter file.
+    """The ``Pour-v1`` entry of an rl-zoo3 hyperparameter file.
 
     Raises:
         FileNotFoundError: if the file does not exist.
-        ValueError: if it has no ``Pour-v0`` entry or lacks a required key.
+        ValueError: if it has no ``Pour-v1`` entry or lacks a required key.
     """
     path = Path(path)
     if not path.is_file():

@@ -109,7 +109,7 @@ def plot_learning_curve(out: Path) -> None:
     ax2.set_ylim(-5, 105)
     used = out / "config.yml"
     algo = (yaml.safe_load(used.read_text()) or {}).get("algo", "ppo") if used.is_file() else "ppo"
-    ax.set_title(f"{algo.upper()} on Pour-v0: deterministic policy on the held-out tasks")
+    ax.set_title(f"{algo.upper()} on Pour-v1: deterministic policy on the held-out tasks")
     fig.tight_layout()
     fig.savefig(out / "learning_curve.png", dpi=110)
     plt.close(fig)

@@ -113,7 +113,7 @@ def train(
     outputs.
 
     Args:
-        config: rl-zoo3 hyperparameter file with a ``Pour-v0`` entry.
+        config: rl-zoo3 hyperparameter file with a ``Pour-v1`` entry.
         out: Run folder.
         timesteps: Total timesteps (default: the config's ``n_timesteps``).
         workers: Processes of the envs (see :func:`agents.training.spec.env_layout`: the

@@ -1,7 +1,7 @@
 """Training devices that leave the task's optimum unchanged: potential-based shaping of the
 search, and a curriculum of tilted starts. Each is a Gymnasium wrapper, named in a config's
 ``env_wrapper`` (rl-zoo3's format), off unless named, and never used by evaluation (which
-makes ``Pour-v0`` itself).
+makes ``Pour-v1`` itself).
 
 * :class:`SearchShaping` adds ``F = gamma * Phi(s') - Phi(s)`` (Ng, Harada & Russell 1999) with
   the learner's own ``gamma``: a potential that grows with the wrist's tilt toward the stream's
@@ -40,7 +40,7 @@ class SearchShaping(gym.Wrapper):
     terminated episode's discounted shaping sums to ``-Phi(s_0)``.
 
     Args:
-        env: A ``Pour-v0`` env.
+        env: A ``Pour-v1`` env.
         gamma: The learner's discount (the config's ``gamma``).
         scale: The potential at the onset (reward units).
         onset_rad: The tilt at which the potential is full, rad.
@@ -137,7 +137,7 @@ class TiltedStarts(gym.Wrapper):
     ``decay_steps`` on.
 
     Args:
-        env: A ``Pour-v0`` env.
+        env: A ``Pour-v1`` env.
         max_angle_rad: The first bound, rad (at most the env's 1.2 rad).
         decay_steps: Steps of this env over which the bound falls to 0.
     """

@@ -25,7 +25,7 @@ class RunSpec:
     config: str | Path
     """The hyperparameter file, as given."""
     cfg: dict
-    """Its ``Pour-v0`` entry."""
+    """Its ``Pour-v1`` entry."""
     out: Path
     """The run folder."""
     total: int

@@ -1,10 +1,10 @@
-# `pour-gym benchmark`'s PPO (stable-baselines3): a plain policy on Pour-v0's 9 observations
+# `pour-gym benchmark`'s PPO (stable-baselines3): a plain policy on Pour-v1's 9 observations
 # acting on the wrist velocity directly (no controller in the loop), from scratch, in
 # rl-baselines3-zoo's format (keyed by env id). Read by `pour-gym train --algo ppo --config
 # configs/benchmark/ppo.yml` and, unmodified, by
-#   python -m rl_zoo3.train --algo ppo --env Pour-v0 --gym-packages pour_gym --conf-file configs/benchmark/ppo.yml
-# SB3's and the zoo's usual continuous-control settings, not tuned on Pour-v0's held-out tasks.
-Pour-v0:
+#   python -m rl_zoo3.train --algo ppo --env Pour-v1 --gym-packages pour_gym --conf-file configs/benchmark/ppo.yml
+# SB3's and the zoo's usual continuous-control settings, not tuned on Pour-v1's held-out tasks.
+Pour-v1:
   policy: "MlpPolicy"
   n_envs: 1
   n_timesteps: !!float 1e5

@@ -1,12 +1,12 @@
 # `pour-gym benchmark`'s RecurrentPPO (sb3-contrib: pip install 'pour_gym[contrib]'): an LSTM
-# policy on Pour-v0's 9 observations acting on the wrist velocity directly (no controller in
+# policy on Pour-v1's 9 observations acting on the wrist velocity directly (no controller in
 # the loop), from scratch, in rl-baselines3-zoo's format (keyed by env id). Its memory can hold
 # what one observation lacks (the sensing delay, the liquid in flight). Read by `pour-gym train
 # --algo recurrent_ppo --config configs/benchmark/recurrent_ppo.yml` and, unmodified, by
-#   python -m rl_zoo3.train --algo ppo_lstm --env Pour-v0 --gym-packages pour_gym --conf-file configs/benchmark/recurrent_ppo.yml
-# configs/benchmark/ppo.yml's settings with a 64-unit LSTM, not tuned on Pour-v0's held-out
+#   python -m rl_zoo3.train --algo ppo_lstm --env Pour-v1 --gym-packages pour_gym --conf-file configs/benchmark/recurrent_ppo.yml
+# configs/benchmark/ppo.yml's settings with a 64-unit LSTM, not tuned on Pour-v1's held-out
 # tasks.
-Pour-v0:
+Pour-v1:
   policy: "MlpLstmPolicy"
   n_envs: 1
   n_timesteps: !!float 1e5

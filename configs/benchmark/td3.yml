@@ -1,11 +1,11 @@
-# `pour-gym benchmark`'s TD3 (stable-baselines3): a plain policy on Pour-v0's 9 observations
+# `pour-gym benchmark`'s TD3 (stable-baselines3): a plain policy on Pour-v1's 9 observations
 # acting on the wrist velocity directly (no controller in the loop), from scratch, in
 # rl-baselines3-zoo's format (keyed by env id). Read by `pour-gym train --algo td3 --config
 # configs/benchmark/td3.yml` and, unmodified, by
-#   python -m rl_zoo3.train --algo td3 --env Pour-v0 --gym-packages pour_gym --conf-file configs/benchmark/td3.yml
+#   python -m rl_zoo3.train --algo td3 --env Pour-v1 --gym-packages pour_gym --conf-file configs/benchmark/td3.yml
 # SB3's and the zoo's usual continuous-control settings (Gaussian action noise of 0.1, smaller
-# networks, for a CPU), not tuned on Pour-v0's held-out tasks.
-Pour-v0:
+# networks, for a CPU), not tuned on Pour-v1's held-out tasks.
+Pour-v1:
   policy: "MlpPolicy"
   n_envs: 1
   n_timesteps: !!float 1e5

@@ -1,11 +1,11 @@
 # `pour-gym benchmark`'s TQC (sb3-contrib: pip install 'pour_gym[contrib]'): a plain policy on
-# Pour-v0's 9 observations acting on the wrist velocity directly (no controller in the loop),
+# Pour-v1's 9 observations acting on the wrist velocity directly (no controller in the loop),
 # from scratch, in rl-baselines3-zoo's format (keyed by env id). Read by `pour-gym train --algo
 # tqc --config configs/benchmark/tqc.yml` and, unmodified, by
-#   python -m rl_zoo3.train --algo tqc --env Pour-v0 --gym-packages pour_gym --conf-file configs/benchmark/tqc.yml
+#   python -m rl_zoo3.train --algo tqc --env Pour-v1 --gym-packages pour_gym --conf-file configs/benchmark/tqc.yml
 # SAC's settings (configs/benchmark/sac.yml) with TQC's defaults for its quantile critics, not
-# tuned on Pour-v0's held-out tasks.
-Pour-v0:
+# tuned on Pour-v1's held-out tasks.
+Pour-v1:
   policy: "MlpPolicy"
   n_envs: 1
   n_timesteps: !!float 1e5

@@ -1,10 +1,10 @@
 # A trial of PPO from scratch on the camera rung with the observation made Markov for the loop
-# delays and the time limit (Pour-v0's obs_action_history and obs_time_left), 8 envs in one
+# delays and the time limit (Pour-v1's obs_action_history and obs_time_left), 8 envs in one
 # process batched by the policy, gSDE, gamma 0.995, rewards normalised, a linear learning rate.
 # Settings as a new user would try them (not searched, not tuned on any test set); rl-zoo3's
 # format, keyed by env id:
 #   pour-gym train --algo ppo --config configs/trials/ppo_markov.yml --workers 1 --seed S --out runs/...
-Pour-v0:
+Pour-v1:
   policy: "MlpPolicy"
   n_envs: 8
   n_timesteps: !!float 2e6

@@ -2,7 +2,7 @@
 # ones over each env's first 50k steps (the run's first 400k), and the search's potential-based shaping with the
 # config's gamma (agents/training/shaping.py). Not searched, not tuned on any test set.
 #   pour-gym train --algo ppo --config configs/trials/ppo_markov_shaped.yml --workers 1 --seed S --out runs/...
-Pour-v0:
+Pour-v1:
   policy: "MlpPolicy"
   n_envs: 8
   n_timesteps: !!float 2e6

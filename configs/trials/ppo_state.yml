@@ -2,7 +2,7 @@
 # rate and liquid in flight): control without perception. Not searched, not tuned on any test
 # set. Its policies are evaluated with `pour-gym evaluate --state-rung`.
 #   pour-gym train --algo ppo --config configs/trials/ppo_state.yml --workers 1 --seed S --out runs/...
-Pour-v0:
+Pour-v1:
   policy: "MlpPolicy"
   n_envs: 8
   n_timesteps: !!float 2e6

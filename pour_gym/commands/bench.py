@@ -171,13 +171,13 @@ def bench_sensing(frames: int = 50) -> dict:  # the sensor sees the same view of
 
 
 def bench_reset(resets: int = 20, liquid_model: str = "flow", seed: int = 0) -> dict:
-    """``Pour-v0.reset`` over random tasks, once every world has been built (and, for the
+    """``Pour-v1.reset`` over random tasks, once every world has been built (and, for the
     particles, every settled fill is cached), ms."""
     import gymnasium as gym
 
     import pour_gym  # noqa: F401
 
-    env = gym.make("Pour-v0", liquid_model=liquid_model)
+    env = gym.make("Pour-v1", liquid_model=liquid_model)
     for k in range(resets):  # the same tasks, first visit: worlds built, settles cached
         env.reset(seed=seed + k)
     times = []
@@ -197,7 +197,7 @@ def bench_reset(resets: int = 20, liquid_model: str = "flow", seed: int = 0) -> 
 
 
 def print_reset(r: dict) -> None:
-    print(f"reset: Pour-v0 liquid_model={r['liquid_model']}, {r['resets']} random tasks, warm")
+    print(f"reset: Pour-v1 liquid_model={r['liquid_model']}, {r['resets']} random tasks, warm")
     print(
         f"  reset ms (mean, median, max) {r['mean_ms']:.1f}, {r['median_ms']:.1f}, "
         f"{r['max_ms']:.1f}"
@@ -245,13 +245,13 @@ def _episodes(env, episodes: int, seed: int, policy: str) -> tuple[int, float, l
 def bench_env(
     episodes: int = 2, seed: int = 0, liquid_model: str = "particles", policy: str = "p-controller"
 ) -> dict:
-    """Env steps/s of Pour-v0 (random tasks) over whole episodes, with the P-controller or
+    """Env steps/s of Pour-v1 (random tasks) over whole episodes, with the P-controller or
     uniform random actions; reset time apart; the share of the sensing in a step."""
     import gymnasium as gym
 
     import pour_gym  # noqa: F401
 
-    env = gym.make("Pour-v0", liquid_model=liquid_model)
+    env = gym.make("Pour-v1", liquid_model=liquid_model)
     env.reset(seed=seed + 10_000)  # compile and load the kernels and caches outside the timing
     for _ in range(30):
         env.step(np.array([1.0], np.float32))
@@ -282,8 +282,8 @@ def bench_randomize(episodes: int = 10, seed: int = 0) -> dict:
     import pour_gym  # noqa: F401
 
     envs = {
-        "nominal": gym.make("Pour-v0", liquid_model="flow"),
-        "randomized": gym.make("Pour-v0", liquid_model="flow", randomize=True),
+        "nominal": gym.make("Pour-v1", liquid_model="flow"),
+        "randomized": gym.make("Pour-v1", liquid_model="flow", randomize=True),
     }
     tot = {k: [0, 0.0, []] for k in envs}  # steps, step time, reset times
     for env in envs.values():  # load the kernels and caches outside the timing
@@ -310,7 +310,7 @@ def bench_randomize(episodes: int = 10, seed: int = 0) -> dict:
 
 
 def print_randomize(r: dict) -> None:
-    print(f"randomize: Pour-v0 flow, P-controller, {r['episodes']} episodes each, alternated")
+    print(f"randomize: Pour-v1 flow, P-controller, {r['episodes']} episodes each, alternated")
     print(
         f"  env steps/s nominal / randomize=True   {r['nominal_steps_per_s']:.2f} / "
         f"{r['randomized_steps_per_s']:.2f}  (cost {r['cost_percent']:+.1f} %)"
@@ -410,7 +410,7 @@ def bench_learners(liquid_model: str = "flow", steps: int = 4096, seed: int = 0)
 
 def print_learners(r: dict) -> None:
     print(
-        f"train: learners on Pour-v0 liquid_model={r['liquid_model']}, {r['steps']} env steps "
+        f"train: learners on Pour-v1 liquid_model={r['liquid_model']}, {r['steps']} env steps "
         "timed after as many, updates included"
     )
     for s in r["learners"]:
@@ -419,7 +419,7 @@ def print_learners(r: dict) -> None:
 
 def print_train(r: dict) -> None:
     print(
-        f"train: PPO's rollouts on Pour-v0 liquid_model={r['liquid_model']}, "
+        f"train: PPO's rollouts on Pour-v1 liquid_model={r['liquid_model']}, "
         f"{r['steps_per_env']} steps per env and rollout, two rollouts timed"
     )
     for s in r["setups"]:
@@ -448,7 +448,7 @@ def bench_replay(
     from agents.p_controller import PController
 
     env = gym.make(
-        "Pour-v0", liquid="water", bottle="small_opening", cup="blue", initial_volume_ml=volume_ml
+        "Pour-v1", liquid="water", bottle="small_opening", cup="blue", initial_volume_ml=volume_ml
     )
     for cup in dict.fromkeys(cups):  # build each world and load the kernels outside the timing
         env.reset(seed=0, options={"cup": cup})
@@ -473,7 +473,7 @@ def bench_replay(
 
 def print_replay(r: dict) -> None:
     print(
-        f"replay: Pour-v0 particles, paper's controller, {r['volume_ml']:.0f} ml water, "
+        f"replay: Pour-v1 particles, paper's controller, {r['volume_ml']:.0f} ml water, "
         "small_opening, the same fill in turn"
     )
     for cup, target, steps, hits, wall in r["pours"]:
@@ -503,12 +503,12 @@ def _every_world() -> list[dict]:
 
 
 def _warm_env(liquid_model: str, seed: int):
-    """A Pour-v0 with every world built and ``WARM_STEPS`` random steps taken."""
+    """A Pour-v1 with every world built and ``WARM_STEPS`` random steps taken."""
     import gymnasium as gym
 
     import pour_gym  # noqa: F401
 
-    env = gym.make("Pour-v0", liquid_model=liquid_model)
+    env = gym.make("Pour-v1", liquid_model=liquid_model)
     for k, options in enumerate(_every_world()):  # the steady state of a long run
         env.reset(seed=seed + k, options=options)
     env.reset(seed=seed)  # back to random tasks
@@ -566,7 +566,7 @@ def bench_vec(steps: int = 3000, liquid_model: str = "flow", seed: int = 0) -> d
     out = {}
     for n in (1, 2):
         venv = gym.make_vec(
-            "Pour-v0", num_envs=n, vectorization_mode="async", liquid_model=liquid_model
+            "Pour-v1", num_envs=n, vectorization_mode="async", liquid_model=liquid_model
         )
         for k, options in enumerate(_every_world()):  # every world built in every process
             venv.reset(seed=seed + n * k, options=options)
@@ -630,8 +630,8 @@ def print_sensing(r: dict) -> None:
 
 #: The speed targets ``pour-gym bench`` checks: (label, result key, value key, bound, at least).
 TARGETS = (
-    ("Pour-v0 flow, P-controller, env steps/s", "env_flow_p-controller", "steps_per_s", 1000, True),
-    ("Pour-v0 flow, random actions, env steps/s", "env_flow_random", "steps_per_s", 1000, True),
+    ("Pour-v1 flow, P-controller, env steps/s", "env_flow_p-controller", "steps_per_s", 1000, True),
+    ("Pour-v1 flow, random actions, env steps/s", "env_flow_random", "steps_per_s", 1000, True),
     ("reset, flow, ms (mean)", "reset_flow", "mean_ms", 50, False),
     ("reset, particles, ms (mean, settle cached)", "reset_particles", "mean_ms", 300, False),
     ("particle liquid, control steps/s", "physics_particles", "control_steps_per_s", 13.5, True),
@@ -658,7 +658,7 @@ def print_targets(results: dict) -> None:
 
 def print_env(r: dict) -> None:
     print(
-        f"env: Pour-v0 liquid_model={r['liquid_model']} (random tasks), {r['policy']}, "
+        f"env: Pour-v1 liquid_model={r['liquid_model']} (random tasks), {r['policy']}, "
         f"{r['episodes']} episodes"
     )
     print(f"  env steps/s                 {r['steps_per_s']:.2f}  ({r['steps']} steps)")

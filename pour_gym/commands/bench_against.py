@@ -5,7 +5,7 @@ round, each in a fresh process with a numba cache of its own (so neither tree lo
 other's compiled code, and the first round's compile is outside every timing). Every probe is
 this tree's measurement code, run against either tree's package (``sys.path`` puts the tree
 first), so both are measured alike; it uses only the APIs both sides have (``PourWorld``,
-``Pour-v0``, the paper's controller). For each figure the run prints REV's and this tree's
+``Pour-v1``, the paper's controller). For each figure the run prints REV's and this tree's
 median over the rounds, the ratio of the medians (this tree / REV, higher is faster), and the
 ratios' spread (lowest and highest of the rounds' ratios), so a slowdown is seen the day it
 is made.
@@ -16,7 +16,7 @@ Probes:
   pours: the bottle is tilted untimed until the stream has started, then held at 95 deg for
   the measured window, in which every control step pours (the probe reports whether it did);
   microseconds per particle-substep and control steps/s. ``POUR_GYM_THREADS`` passes through.
-* ``env``: ``Pour-v0`` on the flow liquid with the paper's controller, env steps/s over a few
+* ``env``: ``Pour-v1`` on the flow liquid with the paper's controller, env steps/s over a few
   seeded episodes.
 """
 
@@ -67,7 +67,9 @@ import gymnasium as gym
 import numpy as np
 import pour_gym
 from agents.p_controller import PController
-env = gym.make("Pour-v0", liquid_model="flow")
+# The env id of the tree under test (older trees register Pour-v0).
+env_id = "Pour-v1" if "Pour-v1" in gym.registry else "Pour-v0"
+env = gym.make(env_id, liquid_model="flow")
 agent = PController()
 env.reset(seed=99)
 env.step(np.array([0.5], np.float32))  # the kernels loaded outside the timing

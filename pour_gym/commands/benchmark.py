@@ -1,4 +1,4 @@
-"""``pour-gym benchmark``: standard algorithms trained from scratch on Pour-v0, several seeds
+"""``pour-gym benchmark``: standard algorithms trained from scratch on Pour-v1, several seeds
 each, scored on held-out tasks.
 
 Each (algorithm, seed) is one ``pour-gym train`` run (:func:`agents.training.train`) of
@@ -345,7 +345,7 @@ def plot_curves(out: Path, algos, seeds: int, references: list[dict]) -> Path:
     for ax in (ax_e, ax_s):
         ax.set_xlabel("timesteps")
     ax_e.legend(fontsize=8)
-    fig.suptitle(f"Pour-v0 from scratch: mean of {seeds} seeds, band = their range")
+    fig.suptitle(f"Pour-v1 from scratch: mean of {seeds} seeds, band = their range")
     fig.tight_layout()
     path = out / "learning_curves.png"
     fig.savefig(path, dpi=110)
@@ -358,7 +358,7 @@ def write_table(out: Path, settings: dict, rows: list[dict], references: list[di
     then the references on the same tasks."""
     head = "| agent | seeds | " + " | ".join(h for _, h, _ in METRICS) + " |"
     lines = [
-        "# Pour-v0 benchmark: standard algorithms from scratch",
+        "# Pour-v1 benchmark: standard algorithms from scratch",
         "",
         f"Command: `{settings.get('command', 'pour-gym benchmark')}`  ",
         f"Budget: {settings['timesteps']} timesteps per run, {settings['seeds']} seeds, one env "

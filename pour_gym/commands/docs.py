@@ -1,6 +1,6 @@
 """``python -m pour_gym.commands.docs [DOCS]``: write the pages that are read off the code.
 
-``docs/env.md`` is the env's docstring (the spec of ``Pour-v0``), ``docs/commands.md`` the
+``docs/env.md`` is the env's docstring (the spec of ``Pour-v1``), ``docs/commands.md`` the
 help of every ``pour-gym`` command, as its parser prints it, and ``docs/speed.md``'s figures
 the bench records in ``docs/bench/`` (``pour-gym bench --out``); ``tests/test_docs.py`` checks
 that the committed pages equal what this writes.
@@ -25,7 +25,7 @@ def env_page() -> str:
     doc = inspect.getdoc(PourEnv)
     summary, _, body = doc.partition("\n")
     return (
-        "# Pour-v0\n\n"
+        "# Pour-v1\n\n"
         "The env's specification: the docstring of `pour_gym.env.PourEnv` "
         "(`help(pour_gym.env.PourEnv)`), written here by `python -m pour_gym.commands.docs`.\n\n"
         f"{summary}\n{body}\n\n{randomize_table()}"
@@ -33,7 +33,7 @@ def env_page() -> str:
 
 
 def randomize_table() -> str:
-    """The parameters of ``Pour-v0(randomize=...)`` (:data:`pour_gym.randomize.PARAMS`)."""
+    """The parameters of ``Pour-v1(randomize=...)`` (:data:`pour_gym.randomize.PARAMS`)."""
     from pour_gym.randomize import PARAMS
 
     lines = [

@@ -45,7 +45,7 @@ def record(
     Args:
         out: Output file; its extension picks the format.
         agent: An agent spec (:func:`agents.loader.load_agent`).
-        task: Task keys for ``Pour-v0`` (None entries are sampled).
+        task: Task keys for ``Pour-v1`` (None entries are sampled).
         liquid_model: ``flow`` or ``particles``.
         seed: Reset seed.
         fps: Frames per second of the video.
@@ -72,7 +72,7 @@ def record(
         raise ValueError(f"--out must end in {' or '.join(FORMATS)}, got {out.name!r}")
     policy = load_agent(agent)
     env = gym.make(
-        "Pour-v0",
+        "Pour-v1",
         liquid_model=liquid_model,
         **{k: v for k, v in (task or {}).items() if v is not None},
     )

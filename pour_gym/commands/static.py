@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from pour_gym.sensing.camera import RGBDSensor
-from pour_gym.sensing.perception import LiquidHeightEstimator, eq1_factor
+from pour_gym.sensing.perception import LiquidHeightEstimator, PerceptionConfig, eq1_factor
 from pour_gym.sim.world import PourWorld
 
 #: Table 1 of Do & Burgard: (mean, std) in mm at 60 mm in the blue cup.
@@ -56,6 +56,70 @@ def static_error(
         "factor": eq1_factor(props.refractive_index, a) if props.transparent else 1.0,
         "cup_radius_mm": est.cup.radius * 1e3,
     }
+
+
+def empty_cup_readings(liquid: str, cup: str = "blue", frames: int = 500, seed: int = 0) -> list:
+    """What the pipeline reads of an empty cup at rest, frame by frame, with no "liquid
+    present" test: the :class:`~pour_gym.sensing.perception.Measurement` of each frame (the
+    device's noise alone)."""
+    world = PourWorld(liquid, "small_opening", cup)
+    world.reset(0.0, 0.0)
+    rng = np.random.default_rng(seed)
+    sensor = RGBDSensor(world.scene, world.liquid_props)
+    props = world.liquid_props
+    est = LiquidHeightEstimator(props.refractive_index, props.transparent, world.cup.floor_z)
+    view = world.liquid.view()
+    est.find_cup(sensor.capture(view, rng, full=True), rng)
+    out = [est.measure(sensor.capture(view, rng), bare=True) for _ in range(frames)]
+    world.close()
+    return out
+
+
+def empty_table(liquids, cups, frames: int, seed: int) -> list[dict]:
+    """:func:`empty_cup_readings` per liquid and cup: the raw height's mean and std over the
+    frames (mm), the points' scatter over sqrt(points) (the standard error were the points
+    independent, mm), their ratio (the noise's correlation factor, which
+    ``PerceptionConfig.noise_correlation`` holds), the points' scatter itself
+    (``PerceptionConfig.static_spread``), the largest reading in the packaged test's standard
+    errors, and the frames the packaged test takes for liquid (false detections)."""
+    cfg = PerceptionConfig()
+    rows = []
+    for liq in liquids:
+        for cup in cups:
+            ms = [m for m in empty_cup_readings(liq, cup, frames, seed) if m.raw_mm is not None]
+            raw = np.array([m.raw_mm for m in ms])
+            naive = np.array([m.spread_mm / np.sqrt(m.n_points) for m in ms])
+            z = raw / (
+                cfg.noise_correlation * cfg.static_spread * 1e3 / np.sqrt([m.n_points for m in ms])
+            )
+            rows.append({
+                "liquid": liq, "cup": cup, "frames": frames, "points": float(np.mean(
+                    [m.n_points for m in ms])), "raw_mean": float(raw.mean()),
+                "raw_std": float(raw.std()), "naive_se": float(naive.mean()),
+                "spread": float(np.mean([m.spread_mm for m in ms])),
+                "correlation": float(raw.std() / naive.mean()), "max_sigmas": float(z.max()),
+                "false_detections": int(np.sum(z >= cfg.detect_sigmas)),
+                "detect_sigmas": cfg.detect_sigmas,
+            })  # fmt: skip
+    return rows
+
+
+def print_empty(rows: list[dict]) -> None:
+    print(
+        f"Empty cups at rest, {rows[0]['frames']} frames each: the pipeline's raw height with "
+        f"no test (mm); liquid present at {rows[0]['detect_sigmas']:.0f} standard errors"
+    )
+    head = ("liquid", "cup", "points", "mean", "std", "scatter", "naive SE", "factor", "max SEs",
+            "false")  # fmt: skip
+    print("".join(f"{h:>11}" for h in head))
+    for r in rows:
+        vals = (r["points"], r["raw_mean"], r["raw_std"], r["spread"], r["naive_se"],
+                r["correlation"], r["max_sigmas"])  # fmt: skip
+        print(
+            f"{r['liquid']:>11}{r['cup']:>11}"
+            + "".join(f"{v:>11.2f}" for v in vals)
+            + f"{r['false_detections']:>11}"
+        )
 
 
 def print_table(results: list[dict]) -> None:

@@ -24,14 +24,17 @@ experiments:
     conditions: [30, 40, 50, 60]
     fixed: {initial_volume_ml: 400}
   bottle_opening:
+    paired_with: liquids  # the same volumes, targets and seeds as its pours
     liquids: [water, milk]
     vary: bottle
     conditions: [wide_opening]
   cups:
+    paired_with: liquids  # the same volumes, targets and seeds as its pours
     liquids: [water, milk]
     vary: cup
     conditions: [text, patterned]
   prefilled:
+    paired_with: liquids  # the same volumes, targets and seeds as its pours
     liquids: [water, milk]
     vary: initial_cup_height_mm
     conditions: [{uniform: [10, 30]}]

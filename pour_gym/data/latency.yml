@@ -2,90 +2,90 @@
 # (then copied here): the paper's controller tuned at each sensing latency (actuation 0.1 s) on the
 # tuning pours, its mean signed error there, and the standard error of the opaque mean. `chosen` is
 # the smallest latency whose opaque over-pour is within one standard error of the paper's +2 mm:
-# 0.6 s, the env's default (SENSING_LATENCY_S; see docs/fidelity.md).
+# 0.3 s, the env's default (SENSING_LATENCY_S; see docs/fidelity.md).
 chosen: &id001
-  sensing_latency_s: 0.6
+  sensing_latency_s: 0.3
   actuation_latency_s: 0.1
   gains:
     kp: 0.0002
     search_speed: 0.08
-  score_mm: 5.257
-  opaque_signed_mm: 1.951
-  opaque_signed_se_mm: 0.315
-  transparent_signed_mm: 8.563
-  mean_pour_s: 27.96
+  score_mm: 3.839
+  opaque_signed_mm: 2.312
+  opaque_signed_se_mm: 1.007
+  transparent_signed_mm: 5.366
+  mean_pour_s: 28.92
 candidates:
 - sensing_latency_s: 0.0
   actuation_latency_s: 0.1
   gains:
-    kp: 0.0002
+    kp: 0.0005
     search_speed: 0.08
-  score_mm: 1.479
-  opaque_signed_mm: 0.23
-  opaque_signed_se_mm: 0.284
-  transparent_signed_mm: 2.459
-  mean_pour_s: 29.79
+  score_mm: 1.777
+  opaque_signed_mm: 1.226
+  opaque_signed_se_mm: 0.279
+  transparent_signed_mm: 2.328
+  mean_pour_s: 28.14
 - sensing_latency_s: 0.1
   actuation_latency_s: 0.1
   gains:
-    kp: 0.0002
+    kp: 0.0005
     search_speed: 0.08
-  score_mm: 1.812
-  opaque_signed_mm: 0.454
-  opaque_signed_se_mm: 0.202
-  transparent_signed_mm: 3.143
-  mean_pour_s: 29.53
+  score_mm: 2.41
+  opaque_signed_mm: 1.4
+  opaque_signed_se_mm: 0.37
+  transparent_signed_mm: 3.42
+  mean_pour_s: 27.69
 - sensing_latency_s: 0.2
   actuation_latency_s: 0.1
   gains:
     kp: 0.0002
     search_speed: 0.08
-  score_mm: 2.483
-  opaque_signed_mm: 0.707
-  opaque_signed_se_mm: 0.346
-  transparent_signed_mm: 4.235
-  mean_pour_s: 29.2
-- sensing_latency_s: 0.3
-  actuation_latency_s: 0.1
-  gains:
-    kp: 0.0002
-    search_speed: 0.08
-  score_mm: 2.883
-  opaque_signed_mm: 0.861
-  opaque_signed_se_mm: 0.264
-  transparent_signed_mm: 4.906
-  mean_pour_s: 28.72
+  score_mm: 2.778
+  opaque_signed_mm: 1.401
+  opaque_signed_se_mm: 0.272
+  transparent_signed_mm: 4.154
+  mean_pour_s: 29.65
+- *id001
 - sensing_latency_s: 0.4
   actuation_latency_s: 0.1
   gains:
     kp: 0.0002
     search_speed: 0.08
-  score_mm: 3.535
-  opaque_signed_mm: 1.049
-  opaque_signed_se_mm: 0.433
-  transparent_signed_mm: 6.02
-  mean_pour_s: 28.4
+  score_mm: 4.502
+  opaque_signed_mm: 2.748
+  opaque_signed_se_mm: 1.104
+  transparent_signed_mm: 6.256
+  mean_pour_s: 28.35
 - sensing_latency_s: 0.5
   actuation_latency_s: 0.1
   gains:
     kp: 0.0002
     search_speed: 0.08
-  score_mm: 4.29
-  opaque_signed_mm: 1.398
-  opaque_signed_se_mm: 0.494
-  transparent_signed_mm: 7.181
-  mean_pour_s: 28.4
-- *id001
+  score_mm: 5.162
+  opaque_signed_mm: 3.21
+  opaque_signed_se_mm: 1.153
+  transparent_signed_mm: 7.113
+  mean_pour_s: 27.97
+- sensing_latency_s: 0.6
+  actuation_latency_s: 0.1
+  gains:
+    kp: 0.0002
+    search_speed: 0.08
+  score_mm: 5.843
+  opaque_signed_mm: 3.453
+  opaque_signed_se_mm: 1.124
+  transparent_signed_mm: 8.233
+  mean_pour_s: 27.44
 - sensing_latency_s: 0.8
   actuation_latency_s: 0.1
   gains:
     kp: 0.0002
     search_speed: 0.08
-  score_mm: 7.215
-  opaque_signed_mm: 2.634
-  opaque_signed_se_mm: 0.524
-  transparent_signed_mm: 11.796
-  mean_pour_s: 27.46
+  score_mm: 7.956
+  opaque_signed_mm: 4.655
+  opaque_signed_se_mm: 1.343
+  transparent_signed_mm: 11.256
+  mean_pour_s: 26.9
 target_opaque_signed_mm: 2.0
 conditions:
 - - water

@@ -47,16 +47,37 @@ class LiquidView:
     Attributes:
         surface_z: World height of a flat liquid surface in the cup, m, or None (an empty cup,
             or a surface that is not flat: ``field``).
-        stream: (K, 3) world positions of the liquid the camera sees as drops: the falling
-            stream down to where it joins the cup's liquid, splashes, spilled liquid, m.
-        particle_radius: Radius of a stream particle, m.
+        stream: (K, 3) world positions of the liquid the camera sees outside the cup's body:
+            the falling stream down to where it joins the cup's liquid, splashes, spilled
+            liquid, m. Each is the centre of a capsule (:attr:`stream_axis`,
+            :attr:`stream_radius`).
+        particle_radius: Radius of a drop at rest (a stream piece without its own radius), m.
         field: The surface in the cup as a height field when it is not flat, else None.
+        stream_radius: (K,) radius of each piece, m, or None (all ``particle_radius``). A piece
+            of a falling stream is as thick as its flow: by continuity its cross-section is
+            A = Q / v (volume flow over speed), r = sqrt(A / pi).
+        stream_axis: (K, 3) half of each piece's length along its path, m (the capsule runs
+            from ``stream - axis`` to ``stream + axis``), or None (spheres).
     """
 
     surface_z: float | None
     stream: np.ndarray
     particle_radius: float
     field: HeightField | None = None
+    stream_radius: np.ndarray | None = None
+    stream_axis: np.ndarray | None = None
+
+    def radii(self) -> np.ndarray:
+        """(K,) radius of each stream piece, m."""
+        if self.stream_radius is None:
+            return np.full(len(self.stream), float(self.particle_radius))
+        return self.stream_radius
+
+    def axes(self) -> np.ndarray:
+        """(K, 3) half-length vector of each stream piece, m (zero: a sphere)."""
+        if self.stream_axis is None:
+            return np.zeros((len(self.stream), 3))
+        return self.stream_axis
 
 
 class LiquidModel(ABC):

@@ -19,8 +19,8 @@ then dominates), for training and for quick evaluation runs:
   speed plus the lip's own velocity and falls ballistically. A parcel that passes the cup's rim
   plane inside the rim goes to the cup when it reaches the surface (running down the wall if it
   meets it); outside, it is spilled when it reaches the table. Liquid above the cup's capacity
-  overflows (spilled). The camera sees the stream drawn like the particle liquid's, down to
-  the surface in the cup.
+  overflows (spilled). The camera sees each parcel as a piece of the stream as thick as its
+  flow (continuity: cross-section Q / v), down to the surface in the cup.
 * **Cup.** A volume; its level is that of the cup's height function. Under the stream the
   camera sees a crater whose depth follows the stream's momentum flux where it lands as a
   damped oscillator (:class:`~pour_gym.liquid.surface.CraterModel`), its constants fitted by
@@ -50,8 +50,12 @@ from pour_gym.world.transforms import Pose, pose_arrays
 FLOW_FILE = "flow.yml"
 G = 9.81
 NU_WATER = 1.0e-3 / 998.0  # m^2/s
-#: Radius of the drawn stream and clearance at the cup wall, m: the particle liquid's radius.
+#: Clearance of the stream at the cup wall, and the radius of a parcel drawn at rest, m (the
+#: particle liquid's radius).
 STREAM_RADIUS = 0.0025
+#: Below this speed, m/s, a parcel's thickness is taken at this speed (a parcel leaving the lip
+#: at rest would otherwise be drawn as wide as the opening).
+MIN_STREAM_SPEED = 0.05
 
 
 @dataclass(frozen=True)
@@ -214,6 +218,7 @@ class FlowLiquid(LiquidModel):
         self._vol = np.zeros(0)
         self._fate = np.zeros(0, np.int8)  # 0 undecided, 1 to the cup, 2 spilled
         self._lip_prev: np.ndarray | None = None
+        self._dt_sub = 1.0 / 240.0  # the substep, s (set by each advance)
         self._buf = (np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), np.zeros(0, np.int8))
         self.crater.reset()
 
@@ -273,6 +278,7 @@ class FlowLiquid(LiquidModel):
 
     # ------------------------------------------------------------------ stepping
     def _advance(self, bottle_poses: Sequence[Pose], dt: float) -> None:
+        self._dt_sub = float(dt)
         before = self.cup_ml
         self._advance_volumes(bottle_poses, dt)
         self._advance_crater((self.cup_ml - before) * 1e-6, len(bottle_poses) * dt)
@@ -423,29 +429,28 @@ class FlowLiquid(LiquidModel):
 
     def _view(self) -> LiquidView:
         """The cup's level (flat, or with the crater under the stream) and the stream."""
-        stream = self._stream()
+        stream, radius, axis = self._stream()
         surface_mm = self.cup_surface_mm()
         if surface_mm is None:
-            return LiquidView(None, stream, STREAM_RADIUS)
+            return LiquidView(None, stream, STREAM_RADIUS, None, radius, axis)
         z = self.surface_z()
         crater = self.crater.field(z, surface_mm)
-        return LiquidView(None if crater is not None else z, stream, STREAM_RADIUS, crater)
+        flat = None if crater is not None else z
+        return LiquidView(flat, stream, STREAM_RADIUS, crater, radius, axis)
 
-    def _stream(self) -> np.ndarray:
-        """The stream drawn as the particle liquid draws its own: spheres of the particles'
-        2.5 mm radius, 5 mm apart along the parcels' path (consecutive parcels left the bottle
-        one substep apart), down to the surface in the cup. A thicker drawn stream would cover
-        more of the cup's measuring region than the particles do and bias the opaque readings.
+    def _stream(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The stream as the parcels' capsules: centres (K, 3) m, radii (K,) m, half-length
+        vectors (K, 3) m.
+
+        Each parcel is the liquid that left the bottle in one substep (``dt`` s): a piece of the
+        stream ``v dt`` long along its velocity, and by continuity as thick as its flow,
+        A = Q / |v| with Q = its volume / dt (at most the bottle opening's radius). Consecutive
+        parcels left one substep apart, so their capsules join into the stream.
         """
         p = self._p
-        if len(p) < 2:
-            return p.copy()
-        a, b = p[:-1], p[1:]
-        gap = np.linalg.norm(b - a, axis=1)
-        pts = [p]
-        # Parcels of one stream are close; a larger gap is where the flow stopped and restarted.
-        for k in np.flatnonzero((gap < 0.03) & (gap > 2 * STREAM_RADIUS)):
-            m = int(gap[k] / (2 * STREAM_RADIUS))
-            t = (np.arange(1, m) / m)[:, None]
-            pts.append(a[k] + t * (b[k] - a[k]))
-        return np.concatenate(pts)
+        if not len(p):
+            return p.copy(), np.zeros(0), np.zeros((0, 3))
+        speed = np.maximum(np.linalg.norm(self._v, axis=1), MIN_STREAM_SPEED)
+        q = self._vol * 1e-6 / self._dt_sub
+        radius = np.minimum(np.sqrt(q / (np.pi * speed)), self.bottle.opening_radius)
+        return p.copy(), radius, 0.5 * self._v * self._dt_sub

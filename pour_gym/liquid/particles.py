@@ -11,6 +11,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from pour_gym.cache import BoundedCache
 from pour_gym.liquid import pbf_kernels as K
@@ -515,18 +516,33 @@ class ParticleLiquid(LiquidModel):
         return 0.5 * self._spacing
 
     def _view(self) -> LiquidView:
-        """The surface reconstructed from the cup's particles (:class:`ParticleSurface`), and
-        as drops every particle in flight, spilled, or in the cup but not yet its body."""
+        """The surface reconstructed from the cup's particles (:class:`ParticleSurface`); the
+        particles in flight and those in the cup but not yet its body (the stream plunging in,
+        a splash) as pieces of the stream (:func:`stream_pieces`); the spilled ones as drops of
+        the particle radius."""
         in_cup = self._region == K.REGION_CUP
         cup = self._x[in_cup]
-        drops = [self._x[(self._region == K.REGION_FLIGHT) | (self._region == K.REGION_SPILLED)]]
+        moving = [self._x[self._region == K.REGION_FLIGHT]]
+        speeds = [self._v[self._region == K.REGION_FLIGHT]]
         field = None
         if len(cup):
             field, loose = self._surface_model.split(cup, self._v[in_cup])
-            drops.append(cup[loose])
+            moving.append(cup[loose])
+            speeds.append(self._v[in_cup][loose])
             if not field.wet().any():
                 field = None
-        return LiquidView(None, np.concatenate(drops), 0.5 * self._spacing, field)
+        x, v = np.concatenate(moving), np.concatenate(speeds)
+        radius, axis = stream_pieces(x, v, self.particle_volume_ml * 1e-6, 2 * self._spacing)
+        rest = self._x[self._region == K.REGION_SPILLED]
+        r0 = 0.5 * self._spacing
+        return LiquidView(
+            None,
+            np.concatenate([x, rest]),
+            r0,
+            field,
+            np.concatenate([radius, np.full(len(rest), r0)]),
+            np.concatenate([axis, np.zeros((len(rest), 3))]),
+        )
 
 
 _SURFACES = BoundedCache(8)
@@ -540,3 +556,34 @@ def _surface_model(
     if key not in _SURFACES:
         _SURFACES[key] = ParticleSurface(cup, cup_pose.position, spacing, config.surface_offset)
     return _SURFACES[key]
+
+
+def stream_pieces(x: np.ndarray, v: np.ndarray, volume_m3: float, reach: float):
+    """The falling particles as pieces of a stream as thick as its flow.
+
+    Continuity: a stream's cross-section is its volume per unit length, A = Q / v. Around each
+    particle that is the volume of the particles within ``reach`` (m) over the 2 ``reach`` of
+    stream they occupy (a stream thinner than ``reach``); the particle is then a capsule of that
+    cross-section along its velocity, as long as its own volume fills (``volume_m3`` / A). A
+    particle alone within ``reach`` is a drop: a sphere of its volume.
+
+    Args:
+        x, v: (K, 3) positions, m, and velocities, m/s. volume_m3: One particle's volume, m^3.
+        reach: Radius of the neighbourhood, m.
+
+    Returns:
+        radius (K,) m and half-length vectors (K, 3) m.
+    """
+    k = len(x)
+    if not k:
+        return np.zeros(0), np.zeros((0, 3))
+    n = cKDTree(x).query_ball_point(x, reach, return_length=True)
+    area = n * volume_m3 / (2.0 * reach)
+    radius = np.sqrt(area / np.pi)
+    speed = np.linalg.norm(v, axis=1)
+    unit = v / np.maximum(speed, 1e-9)[:, None]
+    axis = 0.5 * (volume_m3 / area)[:, None] * unit
+    alone = (n <= 1) | (speed < 1e-9)
+    radius[alone] = (3.0 * volume_m3 / (4.0 * np.pi)) ** (1.0 / 3.0)
+    axis[alone] = 0.0
+    return radius, axis

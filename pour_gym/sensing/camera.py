@@ -16,9 +16,11 @@ device reports, and composites the liquid:
   sin a = n sin b); the device triangulates the two straight rays it believes in, so the
   bottom appears far higher than it is and the liquid far lower. Eq. 1 of Do & Burgard is
   *not* used here;
-* the falling stream is splatted as points for opaque liquids; a transparent stream scatters the
-  projected pattern and leaves its pixels invalid. Carbonated water is treated as water: bubbles
-  are not modelled.
+* the falling stream is drawn as capsules as thick as its flow and seen through the device's
+  9x9 px correlation window: where it fills at least half a pixel's window an opaque stream
+  returns its depth (a transparent one scatters the pattern: invalid), where it fills under a
+  quarter the window matches what lies behind it, in between the pixel is invalid. Carbonated
+  water is treated as water: bubbles are not modelled.
 
 Camera frame: x right, y down, z forward (optical axis). The projector sits ``baseline`` metres
 along the camera's +x. The world frame is the table frame of :mod:`pour_gym.world.scene`.
@@ -68,9 +70,16 @@ class CameraConfig:
         noise: False turns off all noise (ideal triangulation with quantisation only).
         correlation_px: Side of the window over which the device matches its pattern, px
             (9 on the Kinect v1 and the Xtion Pro).
-        rough_mm: A liquid surface that departs from its mean over the correlation window by
-            more than this, mm, does not return the pattern (the pixel is invalid): the crater
-            under a stream, splashes, the edge of a puddle.
+        match_spread_px: On a liquid surface that is not flat, a pixel's disparity is the
+            median of its correlation window's sub-ray disparities; where they spread by more
+            than this, px (a robust standard deviation), the pattern does not match (the pixel
+            is invalid): a crater under a stream that lenses the pattern, splashes, the edge
+            of a puddle.
+        stream_seen_frac: A pixel returns the stream's depth where the stream covers at least
+            this fraction of its correlation window (the window's matching peak is the
+            stream's); a transparent stream there scatters the pattern (invalid).
+        stream_lost_frac: Where the stream covers less than this fraction, the window matches
+            what lies behind it; in between the match is ambiguous and the pixel invalid.
         renderer: How the per-step crop is drawn: ``"raycast"`` (analytic ray caster of the
             cup, bottle and table, :mod:`pour_gym.sensing.raycast`) or ``"tinyrenderer"``
             (PyBullet's). Full frames (reset, ``render()``) always use TinyRenderer.
@@ -91,7 +100,9 @@ class CameraConfig:
     crop_margin: int = 6
     noise: bool = True
     correlation_px: int = 9
-    rough_mm: float = 1.5
+    match_spread_px: float = 1.0
+    stream_seen_frac: float = 0.5
+    stream_lost_frac: float = 0.25
     renderer: str = "raycast"
 
     def __post_init__(self) -> None:
@@ -119,7 +130,7 @@ class CameraConfig:
 @dataclass(frozen=True)
 class DeviceError:
     """The device's systematic depth error and noise level (one per episode under
-    ``Pour-v0(randomize=...)``; the default is none).
+    ``Pour-v1(randomize=...)``; the default is none).
 
     Attributes:
         depth_bias: Added to every valid depth, m.
@@ -250,7 +261,7 @@ class RGBDSensor(NumpyReference):
         #: The device's systematic error and noise level (none by default).
         self.error = DeviceError()
         #: Full frames by the ray caster too (a sensor placed once per episode, whose full
-        #: frames no render of another episode can serve: ``Pour-v0(randomize=...)``).
+        #: frames no render of another episode can serve: ``Pour-v1(randomize=...)``).
         self.cast_full_frames = False
         cfg = self.config
         self.R = cfg.rotation()
@@ -285,7 +296,6 @@ class RGBDSensor(NumpyReference):
         compiled = self.config.renderer == "raycast"
         self._draw_crop = self._cast_window if compiled else self._render
         self._draw_surface = self._surface_compiled if compiled else self._surface
-        self._draw_stream = self._splat_stream_compiled if compiled else self._splat_stream
         self._device_backend = self._device_compiled if compiled else self._device_numpy
 
     # ------------------------------------------------------------------ geometry
@@ -450,26 +460,28 @@ class RGBDSensor(NumpyReference):
         """:meth:`_cast` of ``win``, on the rays TinyRenderer samples."""
         return self._cast(win, self._rays_of(win, *_TINY_SAMPLE), rays)
 
-    def _splat_stream_compiled(self, view, win, z, normal, rgb, invalid, disp_extra) -> None:
-        """:meth:`_splat_stream` by the compiled kernel."""
+    def _draw_stream(self, view, win, z, normal, rgb, invalid, disp_extra) -> None:
+        """Composite the stream into the frame, in place, as the device's correlation window
+        sees it (:func:`~pour_gym.sensing.liquid_kernels.stream_window`): each piece a capsule
+        as thick as its flow (:class:`~pour_gym.liquid.base.LiquidView`), returned where it
+        fills enough of a pixel's window, else what lies behind it, or nothing. Both renderers
+        use the compiled kernels here (``tests/test_sensing.py`` holds them to the rule on
+        streams of known width)."""
         cfg = self.config
-        u, v, zz = self.project(view.stream)
-        liquid_kernels.splat_stream(
-            u,
-            v,
-            zz,
-            np.maximum(1, np.round(view.particle_radius * cfg.focal_px / zz)),
-            win.u0,
-            win.v0,
-            self.liquid.transparent,
-            (255 * np.asarray(self.liquid.color)).astype(np.uint8),
-            -self.R[:, 2],
-            z,
-            normal,
-            rgb,
-            invalid,
-            disp_extra,
+        axis = view.axes()
+        ua, va, za = self.project(view.stream - axis)
+        ub, vb, zb = self.project(view.stream + axis)
+        rad = view.radii()
+        zc = 0.5 * (za + zb)
+        cov, zst = np.empty(z.shape), np.empty(z.shape)
+        liquid_kernels.stream_coverage(
+            ua, va, za, ub, vb, zb, rad * cfg.focal_px / zc, rad, win.u0, win.v0, z, cov, zst
         )
+        liquid_kernels.stream_window(
+            cov, zst, cfg.correlation_px, cfg.stream_seen_frac, cfg.stream_lost_frac,
+            self.liquid.transparent, (255 * np.asarray(self.liquid.color)).astype(np.uint8),
+            -self.R[:, 2], z, normal, rgb, invalid, disp_extra,
+        )  # fmt: skip
 
     def _surface_compiled(self, zs, win, rays, z, normal, rgb, disp_extra) -> None:
         """:meth:`_surface` by the compiled kernels of :mod:`pour_gym.sensing.liquid_kernels`."""
@@ -527,11 +539,12 @@ class RGBDSensor(NumpyReference):
         )
 
     def _draw_field(self, field, win, rays, z, normal, rgb, disp_extra, invalid) -> None:
-        """Composite a surface that is not flat (a height field) into the frame, in place: an
-        opaque one returns its surface, a transparent one is traced through its local normals
-        (:func:`~pour_gym.sensing.liquid_kernels.field_refraction`); both renderers use the
-        compiled kernels here (``tests/test_sensing.py`` holds them to Snell's law on tilted
-        planes and to the flat path on a flat field)."""
+        """Composite a surface that is not flat (a height field) into the frame, in place: each
+        pixel's own disparity (:meth:`_trace_field`), then the disparity the device matches
+        over its correlation window (:func:`~pour_gym.sensing.liquid_kernels.match_window`):
+        the window's median, invalid where its sub-rays spread by more than
+        ``match_spread_px``.
+        """
         c = self.crop
         if win.width > c.width:  # the full frame: the cup and its liquid lie in the crop
             sl = (slice(c.v0, c.v0 + c.height), slice(c.u0, c.u0 + c.width))
@@ -539,6 +552,32 @@ class RGBDSensor(NumpyReference):
                 field, c, rays[sl], z[sl], normal[sl], rgb[sl], disp_extra[sl], invalid[sl]
             )
             return
+        before = invalid.copy()
+        on = self._trace_field(field, win, rays, z, normal, rgb, disp_extra, invalid)
+        if on is None:
+            return
+        cfg = self.config
+        surf = on > 0
+        if self.liquid.transparent:
+            own, ok = disp_extra, surf & ~invalid
+        else:
+            own = cfg.focal_px * cfg.baseline / np.where(surf, z, 1.0)
+            ok = surf & ~before
+        matched = np.zeros_like(disp_extra)
+        bad = np.empty(on.shape, np.bool_)
+        liquid_kernels.match_window(
+            on, own, ok, cfg.correlation_px, cfg.match_spread_px, matched, bad
+        )
+        disp_extra[surf] = matched[surf]
+        invalid[surf] = before[surf] | bad[surf]
+
+    def _trace_field(self, field, win, rays, z, normal, rgb, disp_extra, invalid):
+        """Each pixel's own view of a height-field surface, in place: an opaque one returns its
+        surface, a transparent one is traced through its local normals
+        (:func:`~pour_gym.sensing.liquid_kernels.field_refraction`; ``disp_extra`` then holds
+        each pixel's disparity); both renderers use the compiled kernels here
+        (``tests/test_surface.py`` holds them to Snell's law on tilted planes and to the flat
+        path on a flat field). Returns the (H, W) int8 pixels that meet it, or None."""
         cp = self.scene.cup_pose.position
         h, w = z.shape
         on = np.empty((h, w), np.int8)
@@ -548,31 +587,20 @@ class RGBDSensor(NumpyReference):
         floor = float(cp[2] + self.cup.floor_z)
         n_on = liquid_kernels.field_pixels(
             self.C, rays, z, field.z, field.x0, field.y0, field.cell, float(field.z.max()),
-            float(field.z.min()), floor, cp, pz, pr, float(pr.max()), self._rough(field), on,
-            hit, nrm,
+            float(field.z.min()), floor, cp, pz, pr, float(pr.max()), on, hit, nrm,
         )  # fmt: skip
         if not n_on:
-            return
+            return None
         if not self.liquid.transparent:
             color = (255 * np.asarray(self.liquid.color)).astype(np.uint8)
-            liquid_kernels.draw_field_opaque(on, hit, nrm, color, z, normal, rgb, invalid)
-            return
+            liquid_kernels.draw_field_opaque(on, hit, nrm, color, z, normal, rgb)
+            return on
         liquid_kernels.field_refraction(
             self.C, rays, on, hit, nrm, self.liquid.refractive_index, cp, floor,
             self.cup.bottom_radius, pz, pr, self.projector, self.R, self.config.focal_px,
             np.asarray(self.liquid.color, float), disp_extra, normal, rgb, invalid,
         )  # fmt: skip
-
-    def _rough(self, field) -> np.ndarray:
-        """(ny, nx) bool: the wet nodes where the surface departs from its mean over the
-        device's correlation window by more than ``rough_mm``
-        (:func:`~pour_gym.sensing.liquid_kernels.rough_nodes`)."""
-        cfg = self.config
-        dist = float(np.linalg.norm(self.C - self.scene.cup_pose.position))
-        k = max(1, int(round(cfg.correlation_px * dist / cfg.focal_px / field.cell)) // 2)
-        out = np.empty(field.z.shape, np.bool_)
-        liquid_kernels.rough_nodes(field.z, k, cfg.rough_mm * 1e-3, field.floor_z, out)
-        return out
+        return on
 
     def _cast(self, win: Window, cast_rays: np.ndarray, rays: np.ndarray):
         """The rigid scene by the analytic ray caster (:mod:`pour_gym.sensing.raycast`):

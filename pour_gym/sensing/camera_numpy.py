@@ -1,5 +1,5 @@
 """The numpy reference of the camera's per-pixel work: the device model, the liquid surface and
-its refraction trace, the falling stream and the normals of a rendered depth map.
+its refraction trace and the normals of a rendered depth map.
 
 :class:`~pour_gym.sensing.camera.RGBDSensor` uses it with ``CameraConfig(renderer="tinyrenderer")``
 and for full frames of a moving scene; by default the same steps run compiled
@@ -147,27 +147,6 @@ class NumpyReference:
         xc = (d @ r) / (d @ fwd)
         xp = (dp @ r) / (dp @ fwd)
         return cfg.focal_px * (xc - xp), nrm
-
-    def _splat_stream(self, view, win, z, normal, rgb, invalid, disp_extra) -> None:
-        u, v, zz = self.project(view.stream)
-        rad = np.maximum(1, np.round(view.particle_radius * self.config.focal_px / zz)).astype(int)
-        ui = np.round(u).astype(int) - win.u0
-        vi = np.round(v).astype(int) - win.v0
-        for du in (-1, 0, 1):
-            for dv in (-1, 0, 1):
-                uu, vv = ui + du, vi + dv
-                ok = (uu >= 0) & (uu < win.width) & (vv >= 0) & (vv < win.height)
-                ok &= (np.abs(du) <= rad) & (np.abs(dv) <= rad)
-                uu, vv, zk = uu[ok], vv[ok], zz[ok]
-                front = zk < z[vv, uu]
-                uu, vv, zk = uu[front], vv[front], zk[front]
-                if self.liquid.transparent:
-                    invalid[vv, uu] = True
-                else:
-                    z[vv, uu] = zk
-                    normal[vv, uu] = -self.R[:, 2]
-                    disp_extra[vv, uu] = 0.0
-                    rgb[vv, uu] = (255 * np.asarray(self.liquid.color)).astype(np.uint8)
 
     def _device_numpy(
         self, z, rays, normal, disp_extra, invalid, rng, w_out, win=None

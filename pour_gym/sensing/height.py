@@ -19,7 +19,7 @@ from pour_gym.sim.world import PourWorld
 
 #: Pixels around the liquid region that the per-step capture includes (see
 #: ``HeightSensing._measure_window``).
-_WINDOW_MARGIN_PX = 5
+_WINDOW_MARGIN_PX = 9
 
 
 @dataclass(frozen=True)
@@ -138,8 +138,9 @@ class HeightSensing:
 
     def _measure_window(self) -> Window:
         """The part of the crop the measurement reads: the liquid region's pixels, with the
-        margin the device model reaches from a pixel (lateral noise 1 px, then the depth-edge
-        test 1 px; 3 px more against rounding). The whole crop when no cup was found."""
+        margin the capture reaches from a pixel (the correlation window's half, 4 px, then the
+        device model's lateral noise 1 px and depth-edge test 1 px; 3 px more against
+        rounding). The whole crop when no cup was found."""
         crop = self.sensor.crop
         if self.estimator.cup is None:
             return crop

@@ -68,15 +68,34 @@ class HeightFilter:
         # The first measurement may come mid-pour: rate unknown up to ~20 mm/s.
         self.kf.P = np.diag([self.params.r, 400.0])
         self.initialized = False
+        self._first: float | None = None  # the first measurement, mm
+        self._since = 0  # predictions since it
 
     def step(self, measurement_mm: float | None) -> tuple[float, float]:
         """Predict one ``dt`` and fuse a measurement if there is one.
 
-        The first measurement initialises the height. Returns (height mm, rate mm/s).
+        The filter starts from its first two readings (two-point differencing): the first sets
+        the height, the second the height and the rate, their difference over the time between
+        them, with the covariance of that estimate (R and 2R / T^2 for a gap of T s). The
+        liquid is often first seen mid-pour, already rising. Returns (height mm, rate mm/s).
         """
-        if measurement_mm is not None and not self.initialized:
-            self.kf.x = np.array([[float(measurement_mm)], [0.0]])
-            self.kf.P = np.diag([self.params.r, 400.0])
+        if not self.initialized:
+            if self._first is not None:
+                self._since += 1
+            if measurement_mm is None:
+                if self._first is not None:
+                    self.kf.predict()
+                return self.height, self.rate
+            z = float(measurement_mm)
+            if self._first is None:
+                self._first = z
+                self.kf.x = np.array([[z], [0.0]])
+                self.kf.P = np.diag([self.params.r, 400.0])
+                return self.height, self.rate
+            t = self._since * self.dt
+            r = self.params.r
+            self.kf.x = np.array([[z], [(z - self._first) / t]])
+            self.kf.P = np.array([[r, r / t], [r / t, 2.0 * r / (t * t)]])
             self.initialized = True
             return self.height, self.rate
         self.kf.predict()

@@ -282,39 +282,126 @@ def _fermat(hit, zs, n_l, H1, projector, R, focal, disp):
 
 
 @njit(cache=True)
-def splat_stream(
-    u, v, zz, rad, u0, v0, transparent, color, facing, z, normal, rgb, invalid, disp_extra
-):
-    """Draw the falling stream's particles as up-to-3x3-pixel discs nearer than the scene.
+def stream_coverage(ua, va, za, ub, vb, zb, rp, rad, u0, v0, z, cov, zst):
+    """Rasterise the stream's capsules: per pixel, the fraction of it the stream covers in
+    front of the scene, and the stream's nearest depth there.
+
+    A capsule is the segment from end a to end b on the image, widened by its radius; a
+    pixel's coverage is that of a box-filtered edge, clip(rp + 0.5 - d, 0, 1) with d its
+    centre's distance to the segment, px; overlapping capsules keep the largest.
 
     Args:
-        u, v: (K,) full-frame pixel coordinates of the particles; zz: (K,) their depths, m.
-        rad: (K,) disc radius, px (1 px or more: a 3x3 square at most).
+        ua, va, za, ub, vb, zb: (K,) the capsules' ends as full-frame pixel coordinates and
+            depths along the optical axis, m.
+        rp: (K,) radius on the image, px. rad: (K,) radius, m.
         u0, v0: Full-frame pixel of the frame's (0, 0).
-        transparent: A transparent stream scatters the pattern (its pixels become invalid); an
-            opaque one returns its surface (depth, ``facing`` normal, flat colour).
-        color: (3,) uint8. facing: (3,) normal toward the camera.
-        z, normal, rgb, invalid, disp_extra: The frame, drawn into in place.
+        z: (H, W) the scene's depth, m (the stream counts only in front of it).
+        cov: (H, W) out, 0-1. zst: (H, W) out: the stream's depth, m (inf where none).
     """
     h, w = z.shape
-    for k in range(u.shape[0]):
-        ui = int(np.round(u[k])) - u0
-        vi = int(np.round(v[k])) - v0
-        for du in range(-1, 2):
-            for dv in range(-1, 2):
-                if abs(du) > rad[k] or abs(dv) > rad[k]:
+    for i in range(h):
+        for j in range(w):
+            cov[i, j] = 0.0
+            zst[i, j] = np.inf
+    for k in range(ua.shape[0]):
+        r = rp[k]
+        lo_u = int(math.floor(min(ua[k], ub[k]) - r - 1.0)) - u0
+        hi_u = int(math.ceil(max(ua[k], ub[k]) + r + 1.0)) - u0
+        lo_v = int(math.floor(min(va[k], vb[k]) - r - 1.0)) - v0
+        hi_v = int(math.ceil(max(va[k], vb[k]) + r + 1.0)) - v0
+        eu, ev = ub[k] - ua[k], vb[k] - va[k]
+        ee = eu * eu + ev * ev
+        for i in range(max(lo_v, 0), min(hi_v + 1, h)):
+            for j in range(max(lo_u, 0), min(hi_u + 1, w)):
+                pu, pv = j + u0 - ua[k], i + v0 - va[k]
+                t = min(max((pu * eu + pv * ev) / ee, 0.0), 1.0) if ee > 1e-12 else 0.0
+                du, dv = pu - t * eu, pv - t * ev
+                d = math.sqrt(du * du + dv * dv)
+                c = min(max(r + 0.5 - d, 0.0), 1.0)
+                if c <= 0.0:
                     continue
-                uu, vv = ui + du, vi + dv
-                if uu < 0 or uu >= w or vv < 0 or vv >= h or not zz[k] < z[vv, uu]:
+                # The capsule's near side over the axis point.
+                q = min(d / max(r, 1e-9), 1.0)
+                zk = za[k] + t * (zb[k] - za[k]) - rad[k] * math.sqrt(1.0 - q * q)
+                if not zk < z[i, j] - 1e-4:
                     continue
+                if c > cov[i, j]:
+                    cov[i, j] = c
+                if zk < zst[i, j]:
+                    zst[i, j] = zk
+
+
+@njit(cache=True)
+def stream_window(
+    cov, zst, win_px, seen_frac, lost_frac, transparent, color, facing, z, normal, rgb, invalid,
+    disp_extra,
+):  # fmt: skip
+    """What the device returns where the stream is, by its correlation window: the window's
+    matching peak belongs to the stream only where the stream fills enough of it.
+
+    Per pixel, W is the stream's coverage summed over the ``win_px`` x ``win_px`` window
+    centred on it, over the window's area (pixels beyond the frame count as none):
+
+    * W >= ``seen_frac``: the window matches the stream: an opaque stream's depth (the
+      coverage-weighted mean of the window's stream depths, in front of the pixel's scene),
+      a transparent one scatters the pattern (invalid);
+    * ``lost_frac`` <= W < ``seen_frac``: no clear peak: invalid;
+    * W < ``lost_frac``: the window matches what lies behind the stream: the scene's depth.
+
+    The colour image is not matched: an opaque stream colours the pixels it half covers.
+
+    The rule is that of local block matching, which gives a window the disparity of what
+    dominates it: a foreground strip narrower than about half the window is lost to its
+    background, a wider one is fattened onto it (Scharstein & Szeliski 2002, "A taxonomy and
+    evaluation of dense two-frame stereo correspondence algorithms", Sec. 5; Okutomi & Kanade
+    1992, "A locally adaptive window for signal matching"); the Kinect v1 and the Xtion Pro
+    match 9x9 px windows (Khoshelham & Oude Elberink 2012). The quarter below which the
+    background wins outright is this model's choice.
+
+    Args:
+        cov, zst: (H, W) from :func:`stream_coverage`.
+        win_px: Window side, px (odd). seen_frac, lost_frac: The two thresholds, 0-1.
+        transparent: Whether the liquid is transparent. color: (3,) uint8. facing: (3,) normal
+            toward the camera.
+        z, normal, rgb, invalid, disp_extra: The frame, drawn into in place.
+    """
+    h, w = cov.shape
+    half = win_px // 2
+    area = float(win_px * win_px)
+    sat = np.zeros((h + 1, w + 1))
+    satz = np.zeros((h + 1, w + 1))
+    for i in range(h):
+        row, rowz = 0.0, 0.0
+        for j in range(w):
+            c = cov[i, j]
+            row += c
+            if c > 0.0:
+                rowz += c * zst[i, j]
+            sat[i + 1, j + 1] = sat[i, j + 1] + row
+            satz[i + 1, j + 1] = satz[i, j + 1] + rowz
+    for i in range(h):
+        a, b = max(i - half, 0), min(i + half + 1, h)
+        for j in range(w):
+            c0, c1 = max(j - half, 0), min(j + half + 1, w)
+            s = sat[b, c1] - sat[a, c1] - sat[b, c0] + sat[a, c0]
+            if s <= 0.0:
+                continue
+            frac = s / area
+            if not transparent and cov[i, j] >= 0.5:
+                for ch in range(3):
+                    rgb[i, j, ch] = color[ch]
+            if frac >= seen_frac:
                 if transparent:
-                    invalid[vv, uu] = True
-                else:
-                    z[vv, uu] = zz[k]
-                    disp_extra[vv, uu] = 0.0
+                    invalid[i, j] = True
+                    continue
+                zm = (satz[b, c1] - satz[a, c1] - satz[b, c0] + satz[a, c0]) / s
+                if zm < z[i, j]:
+                    z[i, j] = zm
+                    disp_extra[i, j] = 0.0
                     for ch in range(3):
-                        normal[vv, uu, ch] = facing[ch]
-                        rgb[vv, uu, ch] = color[ch]
+                        normal[i, j, ch] = facing[ch]
+            elif frac >= lost_frac:
+                invalid[i, j] = True
 
 
 @njit(cache=True)
@@ -355,8 +442,8 @@ def _field_gradient(hz, x0, y0, cell, x, y):
 
 @njit(cache=True)
 def field_pixels(
-    C, rays, z, hz, x0, y0, cell, z_top, z_bot, floor, cup_pos, prof_z, prof_r, r_max, rough,
-    on, hit, nrm,
+    C, rays, z, hz, x0, y0, cell, z_top, z_bot, floor, cup_pos, prof_z, prof_r, r_max, on, hit,
+    nrm,
 ):  # fmt: skip
     """The pixels whose ray meets a height-field surface inside the cup before the rigid scene:
     where (depth along the optical axis, m) and the surface's normal there.
@@ -374,9 +461,7 @@ def field_pixels(
             inner floor, m.
         cup_pos: (3,) cup origin, world, m. prof_z, prof_r: The cup's inner profile, m.
         r_max: The cup's widest inner radius, m.
-        rough: (ny, nx) bool, nodes where the surface is too rough for the device's pattern.
-        on: (H, W) int8 out: 0 the ray misses the surface, 1 it meets it, 2 it meets it where
-            it is too rough (the pixel is invalid).
+        on: (H, W) int8 out: 1 where the ray meets the surface, else 0.
         hit: (H, W) out: depth of the crossing, m. nrm: (H, W, 3) out: unit normal there.
 
     Returns:
@@ -450,17 +535,15 @@ def field_pixels(
             ln = math.sqrt(gx * gx + gy * gy + 1.0)
             nrm[i, j, 0], nrm[i, j, 1], nrm[i, j, 2] = -gx / ln, -gy / ln, 1.0 / ln
             hit[i, j] = t
-            jn = min(max(int(round((px - x0) / cell)), 0), nx - 1)
-            iN = min(max(int(round((py - y0) / cell)), 0), ny - 1)
-            on[i, j] = 2 if rough[iN, jn] else 1
+            on[i, j] = 1
             count += 1
     return count
 
 
 @njit(cache=True)
-def draw_field_opaque(on, hit, nrm, color, z, normal, rgb, invalid):
-    """Draw an opaque height-field surface into the frame, in place: depth, normal, flat colour;
-    its rough pixels invalid."""
+def draw_field_opaque(on, hit, nrm, color, z, normal, rgb):
+    """Draw an opaque height-field surface into the frame, in place: depth, normal, flat
+    colour."""
     h, w = on.shape
     for i in range(h):
         for j in range(w):
@@ -469,8 +552,6 @@ def draw_field_opaque(on, hit, nrm, color, z, normal, rgb, invalid):
                 for ch in range(3):
                     normal[i, j, ch] = nrm[i, j, ch]
                     rgb[i, j, ch] = color[ch]
-                if on[i, j] == 2:
-                    invalid[i, j] = True
 
 
 @njit(cache=True)
@@ -503,7 +584,7 @@ def field_refraction(
     the surface where the camera ray entered: for a plane the path lies in the plane holding
     the projector, P and the plane's normal, so the flat surface's one-dimensional solve
     applies in the plane's own frame. A ray that refracts upward, a tangent plane the projector
-    does not see from above, or a rough surface leaves the pixel invalid.
+    does not see from above leaves the pixel invalid.
     """
     h, w = on.shape
     eta = 1.0 / n_l
@@ -513,9 +594,6 @@ def field_refraction(
                 continue
             for ch in range(3):
                 rgb[i, j, ch] = np.uint8(0.7 * rgb[i, j, ch] + 0.3 * 255 * color[ch])
-            if on[i, j] == 2:
-                invalid[i, j] = True
-                continue
             ln = math.sqrt(rays[i, j, 0] ** 2 + rays[i, j, 1] ** 2 + rays[i, j, 2] ** 2)
             dx, dy, dz = rays[i, j, 0] / ln, rays[i, j, 1] / ln, rays[i, j, 2] / ln
             t = hit[i, j]
@@ -583,43 +661,96 @@ def field_refraction(
 
 
 @njit(cache=True)
-def _odd_row(hz, i, j):
-    """hz[i, j] with row i continued beyond the grid by odd reflection (j inside)."""
-    ny = hz.shape[0]
-    if i < 0:
-        return 2.0 * hz[0, j] - hz[-i, j]
-    if i > ny - 1:
-        return 2.0 * hz[ny - 1, j] - hz[2 * (ny - 1) - i, j]
-    return hz[i, j]
+def match_window(on, disp, ok, win_px, spread_px, out, bad):
+    """The disparity the device matches for each pixel of a liquid surface: the median of the
+    sub-ray disparities over its correlation window, invalid where they spread.
+
+    A block matcher finds the shift that best aligns the pattern over a window. A slanted
+    surface shifts the pattern linearly across the window and still matches at the centre's
+    shift; a rippled, lensing one (a crater under a stream) shifts parts of it every which way,
+    and where those shifts spread by more than about a pixel there is no clear peak. So each
+    sub-ray's disparity is carried to the centre along the pixel's own gradient (central
+    differences of its neighbours' disparities), and the pixel takes their median; their
+    spread (interquartile range / 1.349, a standard deviation robust to a few stray sub-rays)
+    decides the match. The window's sub-rays are the 3 x 3 pixel rays at its centre, edges and
+    corners (``win_px // 2`` px apart) that meet the surface. Where the disparities vary
+    linearly (a flat or sloping surface) every carried sample is the centre's value, so the
+    pixel keeps its own.
+
+    Args:
+        on: (H, W) int8, the pixels whose ray meets the surface.
+        disp: (H, W) each such pixel's own disparity, px. ok: (H, W) bool, whether it has one
+            (a transparent ray refracted upward has none).
+        win_px: Window side, px (odd). spread_px: Largest spread that still matches, px.
+        out: (H, W) out: the matched disparity where ``on`` and not ``bad``.
+        bad: (H, W) bool out: the pixels of the surface with no match (fewer than half of the
+            window's surface sub-rays have a disparity, or they spread).
+    """
+    h, w = on.shape
+    step = win_px // 2
+    vals = np.empty(9)
+    for i in range(h):
+        for j in range(w):
+            bad[i, j] = False
+            if not on[i, j]:
+                continue
+            gu = _slope(disp, ok, i, j, 0, 1)
+            gv = _slope(disp, ok, i, j, 1, 0)
+            n = 0
+            m = 0
+            for di in range(-1, 2):
+                ii = i + di * step
+                if ii < 0 or ii >= h:
+                    continue
+                for dj in range(-1, 2):
+                    jj = j + dj * step
+                    if jj < 0 or jj >= w or not on[ii, jj]:
+                        continue
+                    m += 1
+                    if ok[ii, jj]:
+                        # Insertion into the sorted samples (at most 9).
+                        d = disp[ii, jj] - gu * (dj * step) - gv * (di * step)
+                        k = n
+                        while k > 0 and vals[k - 1] > d:
+                            vals[k] = vals[k - 1]
+                            k -= 1
+                        vals[k] = d
+                        n += 1
+            if n == 0 or 2 * n < m:
+                bad[i, j] = True
+                continue
+            # The median, and the interquartile range (linear interpolation, as np.percentile).
+            med = vals[n // 2] if n % 2 else 0.5 * (vals[n // 2 - 1] + vals[n // 2])
+            q1, q3 = _sorted_quantile(vals, n, 0.25), _sorted_quantile(vals, n, 0.75)
+            if q3 - q1 > 1.349 * spread_px:
+                bad[i, j] = True
+                continue
+            out[i, j] = med
 
 
 @njit(cache=True)
-def _odd(hz, i, j):
-    """hz continued beyond the grid by odd reflection, rows first, then columns (as
-    ``np.pad(mode="reflect", reflect_type="odd")`` pads): a plane stays a plane."""
-    nx = hz.shape[1]
-    if j < 0:
-        return 2.0 * _odd_row(hz, i, 0) - _odd_row(hz, i, -j)
-    if j > nx - 1:
-        return 2.0 * _odd_row(hz, i, nx - 1) - _odd_row(hz, i, 2 * (nx - 1) - j)
-    return _odd_row(hz, i, j)
+def _sorted_quantile(vals, n, q):
+    """The q-quantile of the first n values of a sorted array (linear interpolation)."""
+    x = q * (n - 1)
+    k = int(x)
+    if k >= n - 1:
+        return vals[n - 1]
+    return vals[k] + (x - k) * (vals[k + 1] - vals[k])
 
 
 @njit(cache=True)
-def rough_nodes(hz, k, limit, floor, out):
-    """Mark the wet nodes (above ``floor``) of a height field whose height departs from the
-    mean over the (2k+1) x (2k+1) nodes around them by more than ``limit`` m (out: (ny, nx)
-    bool); beyond the grid the field is continued by odd reflection (:func:`_odd`). The box
-    means come from a summed-area table of the continued field."""
-    ny, nx = hz.shape
-    m = 2 * k + 1
-    sat = np.zeros((ny + 2 * k + 1, nx + 2 * k + 1))
-    for a in range(ny + 2 * k):
-        row = 0.0
-        for b in range(nx + 2 * k):
-            row += _odd(hz, a - k, b - k)
-            sat[a + 1, b + 1] = sat[a, b + 1] + row
-    for i in range(ny):
-        for j in range(nx):
-            box = sat[i + m, j + m] - sat[i, j + m] - sat[i + m, j] + sat[i, j]
-            out[i, j] = hz[i, j] > floor and abs(hz[i, j] - box / (m * m)) > limit
+def _slope(disp, ok, i, j, di, dj):
+    """The disparity's gradient at (i, j) along (di, dj), px per px: the central difference of
+    its two neighbours, one-sided where one lacks a disparity, 0 where both do."""
+    h, w = disp.shape
+    ia, ja, ib, jb = i - di, j - dj, i + di, j + dj
+    a = 0 <= ia < h and 0 <= ja < w and ok[ia, ja]
+    b = 0 <= ib < h and 0 <= jb < w and ok[ib, jb]
+    c = ok[i, j]
+    if a and b:
+        return 0.5 * (disp[ib, jb] - disp[ia, ja])
+    if b and c:
+        return disp[ib, jb] - disp[i, j]
+    if a and c:
+        return disp[i, j] - disp[ia, ja]
+    return 0.0

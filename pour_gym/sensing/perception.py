@@ -43,7 +43,20 @@ class PerceptionConfig:
         circle_tol: Inlier distance for the circle, m.
         reduced_diameter: Fraction of the cup radius searched for the liquid.
         min_points: Fewer valid points than this in the region -> no detection.
-        min_height: Raw heights below this are "no liquid", m.
+        detect_sigmas: Liquid is present when the region's mean height above the floor exceeds
+            this many standard errors of an empty cup's reading (a one-sided test against the
+            empty floor; 5: no false detection in an empty cup over thousands of frames). The
+            standard error is the device's: ``noise_correlation`` x ``static_spread`` /
+            sqrt(points in the region), so a narrow cup, whose floor shows fewer points, needs
+            more. For a transparent liquid Eq. 1 multiplies the height and its error alike, so
+            the test says the same of the corrected height.
+        static_spread: Scatter of the region's point heights over an empty cup at rest, m
+            (the device's noise at the cup's distance; ``pour-gym static --empty``:
+            1.42-1.49 mm over the three cups).
+        noise_correlation: The standard error of the region's mean is this times the points'
+            scatter over sqrt(points): the device's noise is correlated over neighbouring
+            pixels, so the points are not independent (``pour-gym static --empty``: 2.7-3.1
+            over the three cups).
     """
 
     plane_iters: int = 60
@@ -54,7 +67,9 @@ class PerceptionConfig:
     circle_tol: float = 0.002
     reduced_diameter: float = 0.6
     min_points: int = 30
-    min_height: float = 0.0015
+    detect_sigmas: float = 5.0
+    static_spread: float = 0.0015
+    noise_correlation: float = 2.9
 
 
 @dataclass(frozen=True)
@@ -81,12 +96,14 @@ class Measurement:
         height_mm: After Eq. 1 for a transparent liquid (= raw for opaque), mm, or None.
         alpha_rad: Incidence angle used by Eq. 1, rad.
         n_points: Valid points in the region.
+        spread_mm: Standard deviation of the region's point heights, mm.
     """
 
     raw_mm: float | None
     height_mm: float | None
     alpha_rad: float
     n_points: int
+    spread_mm: float = 0.0
 
     @property
     def detected(self) -> bool:
@@ -263,16 +280,17 @@ class LiquidHeightEstimator:
         v = focal * pts[:, 1] / pts[:, 2] + cy
         return float(u.min()), float(v.min()), float(u.max()), float(v.max())
 
-    def measure(self, frame: DepthFrame) -> Measurement:
+    def measure(self, frame: DepthFrame, bare: bool = False) -> Measurement:
         """This frame's liquid height in the cup found by :meth:`find_cup` (no detection when
-        no cup was found)."""
+        no cup was found). ``bare`` skips the "liquid present" test (``detect_sigmas``): what the
+        pipeline reads of an empty cup, from which the test is set."""
         if self.cup is None:
             return Measurement(None, None, 0.0, 0)
         cfg = self.config
         cup = self.cup
         e1, e2 = self._basis
         win = frame.window
-        k, mean_h, ray = perception_kernels.liquid_region(
+        k, mean_h, spread, ray = perception_kernels.liquid_region(
             frame.depth,
             win.u0,
             win.v0,
@@ -292,8 +310,9 @@ class LiquidHeightEstimator:
         h_r = mean_h - self.floor_height
         # Incidence angle of the viewing ray on the surface normal (the table normal).
         alpha = float(np.arccos(abs(ray @ cup.normal) / np.linalg.norm(ray)))
-        if h_r < cfg.min_height:
-            return Measurement(None, None, alpha, k)
         raw = h_r * 1e3
         height = raw * eq1_factor(self.n, alpha) if self.transparent else raw
-        return Measurement(raw, height, alpha, k)
+        se = cfg.noise_correlation * cfg.static_spread / np.sqrt(k)
+        if h_r < cfg.detect_sigmas * se and not bare:
+            return Measurement(None, None, alpha, k, spread * 1e3)
+        return Measurement(raw, height, alpha, k, spread * 1e3)

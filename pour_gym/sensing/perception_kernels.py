@@ -28,12 +28,12 @@ def liquid_region(depth, u0, v0, cx, cy, focal, normal, offset, center, e1, e2, 
         r_max: Largest distance from the cup's axis, m. h_max: Rim height above the table, m.
 
     Returns:
-        (points selected, their mean height above the table in m, (3,) their mean point in the
-        camera frame in m); zeros when none.
+        (points selected, their mean height above the table in m, the standard deviation of
+        their heights in m, (3,) their mean point in the camera frame in m); zeros when none.
     """
     h, w = depth.shape
     k = 0
-    sh = sx = sy = sz = 0.0
+    sh = sh2 = sx = sy = sz = 0.0
     # hypot (a library call) only where the squared distance is within 1e-9 of r_max's:
     # elsewhere it decides the same, hypot being within an ulp of the square root.
     r_lo, r_hi = r_max * r_max * (1.0 - 1e-9), r_max * r_max * (1.0 + 1e-9)
@@ -55,14 +55,17 @@ def liquid_region(depth, u0, v0, cx, cy, focal, normal, offset, center, e1, e2, 
                 continue
             k += 1
             sh += hh
+            sh2 += hh * hh
             sx += x
             sy += y
             sz += z
     sp = np.array([sx, sy, sz])
+    sd = 0.0
     if k:
         sh /= k
         sp /= k
-    return k, sh, sp
+        sd = math.sqrt(max(sh2 / k - sh * sh, 0.0))
+    return k, sh, sd, sp
 
 
 @njit(cache=True)

@@ -96,6 +96,33 @@ def get_cup(cup: str | Container) -> Container:
     return _lookup("cup", CUPS, cup)
 
 
+def cup_with_depth(cup: str | Container, depth_mm: float) -> Container:
+    """A catalog cup made ``depth_mm`` deep inside (same name, floor and wall slope: the profile
+    cut, or its last piece continued, at the new depth), for sensitivity runs of a depth the
+    paper does not give.
+
+    Raises:
+        ValueError: on a depth outside (0, 300] mm.
+    """
+    import dataclasses
+
+    import numpy as np
+
+    base = get_cup(cup)
+    depth = float(depth_mm) * 1e-3
+    if not 0 < depth <= 0.3:
+        raise ValueError(f"cup depth must be in (0, 300] mm, got {depth_mm}")
+    z, r = np.asarray(base.profile_z, float), np.asarray(base.profile_r, float)
+    slope = (r[-1] - r[-2]) / (z[-1] - z[-2])
+    r_end = (
+        float(np.interp(depth, z, r)) if depth <= z[-1] else float(r[-1] + slope * (depth - z[-1]))
+    )
+    keep = z < depth - 1e-9
+    return dataclasses.replace(
+        base, profile_z=(*map(float, z[keep]), depth), profile_r=(*map(float, r[keep]), r_end)
+    )
+
+
 def get_bottle(bottle: str | Container) -> Container:
     """A bottle by catalog name, or a user's :class:`Container` passed through."""
     return _lookup("bottle", BOTTLES, bottle)

@@ -1,4 +1,4 @@
-"""``pour-gym benchmark``: standard algorithms from scratch on Pour-v0, several seeds each."""
+"""``pour-gym benchmark``: standard algorithms from scratch on Pour-v1, several seeds each."""
 
 from __future__ import annotations
 

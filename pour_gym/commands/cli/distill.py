@@ -46,7 +46,7 @@ def add_parser(sub) -> None:
         "--randomize",
         action="store_true",
         default=None,
-        help="train and score under randomised physics (Pour-v0's randomize=True)",
+        help="train and score under randomised physics (Pour-v1's randomize=True)",
     )
     d.add_argument("--out", default="runs/distill", help="output folder")
     d.add_argument(

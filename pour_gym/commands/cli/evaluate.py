@@ -37,6 +37,22 @@ def add_parser(sub) -> None:
         "test grid, configs/test_grid.yml: off-grid values, its own seed, never used for a "
         "choice) or a grid YAML file",
     )
+    e.add_argument(
+        "--grid-seeds",
+        type=int,
+        default=1,
+        help="draw the grid this many times (its seed, then the next ones) and run every draw: "
+        "the paper's findings then take their standard errors over the draws (3 for the "
+        "committed findings)",
+    )
+    e.add_argument(
+        "--cup-depth",
+        action="append",
+        default=None,
+        metavar="CUP=MM",
+        help="pour into a catalog cup made MM deep inside (repeatable; a sensitivity run, e.g. "
+        "text=80); the pours it cannot hold are left out",
+    )
     e.add_argument("--resume", action="store_true", help="finish an interrupted run in --out")
     e.add_argument(
         "--liquid-model",
@@ -58,7 +74,7 @@ def add_parser(sub) -> None:
         default=None,
         metavar="SET",
         help="draw the physics per pour from its seed (the same draws for every agent): "
-        "default (Pour-v0's randomize=True ranges), heldout (the packaged held-out set, wider) "
+        "default (Pour-v1's randomize=True ranges), heldout (the packaged held-out set, wider) "
         "or a YAML file of {name: [low, high]}",
     )
     e.add_argument(
@@ -86,5 +102,25 @@ def run(args: argparse.Namespace) -> int:
         args.address,
         args.randomize,
         args.state_rung,
+        args.grid_seeds,
+        _cup_depths(args.cup_depth),
     )
     return 0
+
+
+def _cup_depths(items: list[str] | None) -> dict[str, float] | None:
+    """``--cup-depth CUP=MM`` items as {cup: mm}.
+
+    Raises:
+        ValueError: on an item that is not CUP=MM with MM a number.
+    """
+    if not items:
+        return None
+    out = {}
+    for item in items:
+        name, _, mm = item.partition("=")
+        try:
+            out[name.strip()] = float(mm)
+        except ValueError:
+            raise ValueError(f"--cup-depth must be CUP=MM (e.g. text=80), got {item!r}") from None
+    return out

@@ -1,4 +1,4 @@
-"""``pour-gym train``: PPO (stable-baselines3) on Pour-v0."""
+"""``pour-gym train``: PPO (stable-baselines3) on Pour-v1."""
 
 from __future__ import annotations
 
@@ -8,9 +8,9 @@ import argparse
 def add_parser(sub) -> None:
     tr = sub.add_parser(
         "train",
-        help="train a policy (PPO, SAC, TD3, TQC, RecurrentPPO) on Pour-v0",
+        help="train a policy (PPO, SAC, TD3, TQC, RecurrentPPO) on Pour-v1",
         description="An algorithm of stable-baselines3 (ppo, sac, td3) or sb3-contrib (tqc, "
-        "recurrent_ppo) on Pour-v0 with an rl-zoo3 config (configs/benchmark/ALGO.yml: each on "
+        "recurrent_ppo) on Pour-v1 with an rl-zoo3 config (configs/benchmark/ALGO.yml: each on "
         "the wrist from scratch; configs/ppo.yml: the residual policy); with the config's "
         "env_wrapper a "
         "residual policy on a controller (optionally with a target offset and, with "
@@ -65,7 +65,7 @@ def add_parser(sub) -> None:
         "--init",
         metavar="PATH",
         default=None,
-        help="start from this SB3 PPO zip or run folder (e.g. agents/ppo_residual/Pour-v0.zip)",
+        help="start from this SB3 PPO zip or run folder (e.g. agents/ppo_residual/Pour-v1.zip)",
     )
     tr.add_argument(
         "--eval-tasks",

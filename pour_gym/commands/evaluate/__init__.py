@@ -59,6 +59,8 @@ def main(
     address: str | None = None,
     randomize: str | None = None,
     state_rung: bool = False,
+    grid_seeds: int = 1,
+    cup_depths: dict[str, float] | None = None,
 ) -> list[dict]:
     """Run an evaluation and write its outputs into ``out`` (see the module docstring).
 
@@ -78,6 +80,9 @@ def main(
             seed; None: the nominal physics.
         state_rung: Allow a policy trained on the simulator's true state (``obs_mode="state"``,
             read from its run) to act on it: a result of the state rung, recorded as such.
+        grid_seeds: Independent draws of the grid to run (its seed, then the next ones).
+        cup_depths: {cup name: depth mm}: pour into those cups made that deep inside (a
+            sensitivity run; the pours a cup so made cannot hold are left out, and counted).
     """
     from agents.loader import agent_sha1, load_agent
     from pour_gym.randomize import load_ranges
@@ -93,7 +98,9 @@ def main(
     ranges = None if randomize is None else load_ranges(randomize, liquid_model)
     grid = load_grid(grid_path)
     exps = None if experiment == "all" else [e.strip() for e in experiment.split(",")]
-    specs = expand(grid, exps, pours)
+    specs = expand(grid, exps, pours, grid_seeds)
+    if cup_depths:
+        specs = _fit_depths(specs, cup_depths)
     policy = load_agent(agent)  # fail early on a bad agent
     rung = getattr(policy, "env_kwargs", {}).get("obs_mode", "camera")
     if rung != "camera" and not state_rung:
@@ -111,6 +118,8 @@ def main(
     info = run_info(agent, liquid_model, grid, agent_sha1(agent), ranges)
     if state_rung:
         info["state_rung"] = True
+    if cup_depths:
+        info["cup_depths"] = {k: float(v) for k, v in sorted(cup_depths.items())}
     rows = run_grid(specs, agent, workers, partial, liquid_model, info, backend, address)
     wall = time.perf_counter() - t0
     command = " ".join(["pour-gym", *sys.argv[1:]]) if sys.argv[1:] else "pour-gym evaluate"
@@ -127,6 +136,8 @@ def main(
             "backend": backend,
             "randomize": randomize,
             "state_rung": bool(state_rung),
+            "grid_seeds": int(grid_seeds),
+            "cup_depths": dict(cup_depths or {}),
         },
         "observation_rung": rung,
         "agent_sha1": info["agent_sha1"],
@@ -138,3 +149,28 @@ def main(
     partial.with_name(partial.name + ".json").unlink(missing_ok=True)
     print(text)
     return rows
+
+
+def _fit_depths(specs: list, cup_depths: dict[str, float]) -> list:
+    """The pours that cups made ``cup_depths`` deep can hold (:func:`pour_gym.task.feasible`);
+    says how many were left out.
+
+    Raises:
+        ValueError: on a cup that is not in the catalog.
+    """
+    from pour_gym.task import feasible
+    from pour_gym.world.catalog import CUPS, cup_with_depth
+
+    unknown = [c for c in cup_depths if c not in CUPS]
+    if unknown:
+        raise ValueError(f"--cup-depth: unknown cup {unknown[0]!r}; valid: {', '.join(CUPS)}")
+    cups = {c: cup_with_depth(c, d) for c, d in cup_depths.items()}
+    kept = [
+        s
+        for s in specs
+        if s.cup not in cups
+        or feasible(cups[s.cup], s.initial_volume_ml, s.target_height_mm, s.initial_cup_height_mm)
+    ]
+    if len(kept) < len(specs):
+        print(f"--cup-depth: {len(specs) - len(kept)} pours left out (the cup cannot hold them)")
+    return kept

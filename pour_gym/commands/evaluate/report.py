@@ -122,23 +122,32 @@ def findings(folders: list[str | Path]) -> str:
     return findings_table(runs)
 
 
+def _pour_key(row: dict) -> tuple:
+    return (row["experiment"], row["condition"], row["liquid"], row["seed"], row["grid_seed"])
+
+
 def compare(a: str | Path, b: str | Path) -> str:
     """Side-by-side per-condition table of two finished runs (e.g. particles vs flow).
 
     Raises:
         FileNotFoundError: if either folder holds no ``pours.csv``.
     """
-    tables = []
+    runs = []
     for d in (a, b):
         path = Path(d) / "pours.csv"
         if not path.exists():
             raise FileNotFoundError(f"{path} not found: give the --out folder of a finished run")
-        tables.append(
-            {
-                (t["experiment"], t["liquid"], t["condition"]): t
-                for t in summarize(read_pours_csv(path))[0]
-            }
-        )
+        runs.append(read_pours_csv(path))
+    # The pours both runs hold (the same grid draw and seed), where they share any: a run over
+    # three grid draws against one over the first is compared on that draw.
+    keys = [{_pour_key(r) for r in rows} for rows in runs]
+    common = keys[0] & keys[1]
+    if common:
+        runs = [[r for r in rows if _pour_key(r) in common] for rows in runs]
+    tables = [
+        {(t["experiment"], t["liquid"], t["condition"]): t for t in summarize(rows)[0]}
+        for rows in runs
+    ]
     ta, tb = tables
     lines = [
         f"A: {a}  ",

@@ -19,12 +19,14 @@ import numpy as np
 
 from pour_gym.commands.evaluate.grid import PourSpec
 from pour_gym.task import TASK_KEYS
+from pour_gym.world.catalog import cup_with_depth
 
 CSV_COLUMNS = (
     "experiment",
     "condition",
     *TASK_KEYS,
     "seed",
+    "grid_seed",
     "final_true_height_mm",
     "error_mm",
     "abs_error_mm",
@@ -36,6 +38,8 @@ CSV_COLUMNS = (
     "steps",
     "terminated",
 )
+#: The key of ``run_pour``'s ``env_kwargs`` that names cups made deeper or shallower.
+CUP_DEPTHS = "_cup_depths"
 #: Prefix of a randomised run's columns of the drawn physics (``physics_discharge_scale``, ...).
 PHYSICS_PREFIX = "physics_"
 
@@ -60,11 +64,14 @@ def run_pour(
         agent: An agent spec (:func:`agents.loader.load_agent`).
         liquid_model: ``"particles"`` or ``"flow"`` (see
             :class:`~pour_gym.sim.world.WorldConfig`).
-        env_kwargs: Further ``Pour-v0`` arguments (e.g. the latencies, ``randomize``: the
+        env_kwargs: Further ``Pour-v1`` arguments (e.g. the latencies, ``randomize``: the
             physics is then drawn from the pour's seed, the same for every agent, and the row
             holds the draws as ``physics_*`` columns).
         state_rung: Allow ``obs_mode="state"`` in ``env_kwargs`` (the agent then sees the
             simulator's true state: a result of another rung, said so wherever it is shown).
+
+    ``env_kwargs[CUP_DEPTHS]``, a {cup name: depth mm} map, pours into those catalog cups made
+    that deep (:func:`pour_gym.world.catalog.cup_with_depth`; a sensitivity run).
 
     The pour always starts upright (``reset`` with its seed alone: no curriculum's start).
 
@@ -73,22 +80,24 @@ def run_pour(
     """
     import gymnasium as gym
 
-    import pour_gym  # noqa: F401  (registers Pour-v0)
+    import pour_gym  # noqa: F401  (registers Pour-v1)
     from agents.loader import load_agent
 
     policy = load_agent(agent)
     # A policy trained with observation options acts in an env made with them.
     env_kwargs = {**getattr(policy, "env_kwargs", {}), **(env_kwargs or {})}
+    depths = env_kwargs.pop(CUP_DEPTHS, None) or {}
+    cup = cup_with_depth(spec.cup, depths[spec.cup]) if spec.cup in depths else spec.cup
     if env_kwargs.get("obs_mode", "camera") != "camera" and not state_rung:
         raise ValueError(
             "obs_mode 'state' (the simulator's true state) is no evaluation of a pour seen by "
             "the camera: ask for the state rung by name (state_rung=True)"
         )
     env = gym.make(
-        "Pour-v0",
+        "Pour-v1",
         liquid=spec.liquid,
         bottle=spec.bottle,
-        cup=spec.cup,
+        cup=cup,
         initial_volume_ml=spec.initial_volume_ml,
         target_height_mm=spec.target_height_mm,
         initial_cup_height_mm=spec.initial_cup_height_mm,
@@ -130,7 +139,7 @@ def _worker(args):
 
 
 def _spec_key(row) -> tuple:
-    return tuple(str(row[k]) for k in ("experiment", "condition", "liquid", "seed"))
+    return tuple(str(row[k]) for k in ("experiment", "condition", "liquid", "seed", "grid_seed"))
 
 
 def run_info(
@@ -178,6 +187,7 @@ def read_pours_csv(path: Path) -> list[dict]:
                         continue
                     r[k] = v == "True" if v in ("True", "False") else float(v)
                 r["seed"], r["steps"] = int(r["seed"]), int(r["steps"])
+                r["grid_seed"] = int(r.get("grid_seed", 0))
             except ValueError:
                 continue
             rows.append(r)
@@ -350,6 +360,8 @@ def run_grid(
     ranges = info.get("randomize")
     cols = columns(ranges)
     env_kwargs = {"randomize": {k: tuple(v) for k, v in ranges.items()}} if ranges else None
+    if info.get("cup_depths"):
+        env_kwargs = {**(env_kwargs or {}), CUP_DEPTHS: dict(info["cup_depths"])}
     done = {}
     if partial is not None:
         partial.parent.mkdir(parents=True, exist_ok=True)
