@@ -477,3 +477,29 @@ def test_pour_duration_is_steps_times_the_control_period():
         row = run_pour(spec, "p-controller", "flow", {"control_hz": hz})
         assert row["steps"] > 50
         assert row["duration_s"] == pytest.approx(row["steps"] / hz, abs=0.006)
+
+
+def test_a_cup_made_deeper_or_shallower_keeps_its_floor_and_wall():
+    """``--cup-depth CUP=MM``: the catalog cup cut (or continued) at the new depth, its floor
+    and wall slope kept; the pours it cannot hold are left out; a bad item is one line and
+    exit code 2."""
+    from pour_gym.commands.evaluate import _fit_depths
+    from pour_gym.task import max_target_mm
+    from pour_gym.world.catalog import cup_with_depth, get_cup
+
+    text = get_cup("text")
+    short, deep = cup_with_depth("text", 80), cup_with_depth("text", 120)
+    assert short.inner_height == pytest.approx(0.08) and deep.inner_height == pytest.approx(0.12)
+    assert short.profile_r[0] == deep.profile_r[0] == text.profile_r[0]
+    slope = (text.profile_r[-1] - text.profile_r[0]) / text.inner_height
+    assert short.profile_r[-1] == pytest.approx(text.profile_r[0] + slope * 0.08)
+    assert deep.profile_r[-1] == pytest.approx(text.profile_r[0] + slope * 0.12)
+    assert short.volume_ml(40) == pytest.approx(text.volume_ml(40))  # the same cup below 8 cm
+    specs = [s for s in expand(load_grid(), ["cups"]) if s.cup == "text"]
+    kept = _fit_depths(specs, {"text": 60})  # targets of at most 40 mm fit
+    assert 0 < len(kept) < len(specs)
+    assert all(s.target_height_mm <= max_target_mm(cup_with_depth("text", 60)) for s in kept)
+    for item, msg in (("text=deep", "must be CUP=MM"), ("mug=80", "unknown cup 'mug'")):
+        r = _cli("evaluate", "--cup-depth", item, "--experiment", "cups", "--pours", "1")
+        errors = [line for line in r.stderr.splitlines() if "error" in line]
+        assert r.returncode == 2 and len(errors) == 1 and msg in errors[0]

@@ -605,3 +605,17 @@ def test_liquid_is_present_only_where_it_is_told_from_the_noise(cup):
         _, got = _estimate(world, frames=20, seed=4)
         assert sum(m.detected for m in got) >= 15
         world.close()
+
+
+def test_static_empty_prints_the_noise_the_presence_test_is_set_from():
+    import subprocess
+    import sys
+
+    cmd = [sys.executable, "-m", "pour_gym.commands.cli", "static", "--empty", "--frames", "30",
+           "--liquid", "water", "--cup", "blue"]  # fmt: skip
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    row = next(line for line in r.stdout.splitlines() if line.split()[:2] == ["water", "blue"])
+    points, mean, std, scatter, naive, factor, max_se, false = map(float, row.split()[2:])
+    assert points > 300 and abs(mean) < 0.2 and 1.2 < scatter < 1.8 and false == 0
+    assert max_se < 5.0

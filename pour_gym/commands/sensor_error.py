@@ -84,6 +84,26 @@ def summary(rows: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def first_seen(rows: list[dict]) -> str:
+    """The markdown table of when each pour's first height reaches the controller: the true
+    height then, mm, and the time since the liquid first landed in the cup, s (the loop delay
+    included)."""
+    lines = [
+        "| model | liquid | first height at true mm | s after the liquid lands |",
+        "|---|---|---|---|",
+    ]
+    for model, liquid in sorted({(r["model"], r["liquid"]) for r in rows}, key=lambda k: k):
+        sel = [r for r in rows if (r["model"], r["liquid"]) == (model, liquid)]
+        landed = next((r for r in sel if float(r["true_mm"]) > 0), None)
+        seen = next((r for r in sel if r["measured_mm"] != ""), None)
+        if landed is None or seen is None:
+            lines.append(f"| {model} | {liquid} | - | - |")
+            continue
+        dt = float(seen["t_s"]) - float(landed["t_s"])
+        lines.append(f"| {model} | {liquid} | {float(seen['true_mm']):.1f} | {dt:.1f} |")
+    return "\n".join(lines) + "\n"
+
+
 def surface_figure(path: Path) -> None:
     """``fig_surface.png``: a particle pour of milk while the stream lands (see the module
     docstring)."""
@@ -159,7 +179,8 @@ def main(out: str, models: tuple[str, ...] = ("particles", "flow"), figure: bool
         "# Measured minus true height while pouring and settled\n\n"
         f"`{command}` (pour_gym/commands/sensor_error.py): the per-frame height after Eq. 1, "
         "before the filter; `landing`: liquid in flight and in the cup; `settled`: the first "
-        "second after the last drop landed.\n\n" + text
+        "second after the last drop landed.\n\n" + text + "\nWhen the first height reaches the "
+        "controller (its capture plus the sensing delay):\n\n" + first_seen(rows)
     )
     if figure:
         surface_figure(folder / "fig_surface.png")

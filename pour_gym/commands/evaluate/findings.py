@@ -69,10 +69,10 @@ def _ref(rows, liquid):
 
 
 def _paired(a: list[dict], b: list[dict]) -> tuple[list[dict], list[dict]]:
-    """The pours of ``a`` and ``b`` that are each other's pair (same liquid and seed)."""
-    keys = {(r["liquid"], r["seed"]) for r in a} & {(r["liquid"], r["seed"]) for r in b}
-    return ([r for r in a if (r["liquid"], r["seed"]) in keys],
-            [r for r in b if (r["liquid"], r["seed"]) in keys])  # fmt: skip
+    """The pours of ``a`` and ``b`` that are each other's pair (the same seed: within one grid
+    draw the k-th pour of every condition, and of every liquid, shares it)."""
+    keys = {r["seed"] for r in a} & {r["seed"] for r in b}
+    return [r for r in a if r["seed"] in keys], [r for r in b if r["seed"] in keys]
 
 
 def _diff(a: list[dict], b: list[dict]) -> float:
@@ -86,8 +86,8 @@ def _spread(groups: list[list[dict]]) -> float:
     groups = [g for g in groups if g]
     if len(groups) < 2:
         return float("nan")
-    keys = set.intersection(*({(r["liquid"], r["seed"]) for r in g} for g in groups))
-    means = [_mean([r for r in g if (r["liquid"], r["seed"]) in keys]) for g in groups]
+    keys = set.intersection(*({r["seed"] for r in g} for g in groups))
+    means = [_mean([r for r in g if r["seed"] in keys]) for g in groups]
     return max(means) - min(means) if keys else float("nan")
 
 
