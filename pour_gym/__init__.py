@@ -21,14 +21,16 @@ from pour_gym.world.catalog import (
 )
 from pour_gym.world.geometry import Container
 
-__version__ = "0.4.0"
+__version__ = "0.5.0"
+#: The env id this version registers (Gymnasium's rule: a change of what it learns bumps it).
+ENV_ID = "Pour-v1"
 
 # Before any kernel (pour_gym.liquid, pour_gym.sensing) loads or saves its cache: processes
 # compiling at once must not corrupt it.
 _lock_numba_cache()
 
 gym.register(
-    id="Pour-v1",
+    id=ENV_ID,
     entry_point="pour_gym.env:PourEnv",
     max_episode_steps=600,
 )

@@ -122,7 +122,7 @@ class PourEnv(gym.Env):
       truncates (``time_limit_steps``, default the registration's 600 steps), falling by one
       control period each step.
 
-    With K covering the loop delays (the actuation's and the sensing's: 0.1 + 0.4 s = 5 steps
+    With K covering the loop delays (the actuation's and the sensing's: 0.1 + 0.3 s = 4 steps
     at 10 Hz by default) and the time left, the observation holds what the delays and the
     time limit hide from the current frame (the filter's state aside).
     ``pour_gym.env.obs_spec(obs_mode, obs_action_history, obs_time_left)`` lists the entries.
@@ -177,9 +177,9 @@ class PourEnv(gym.Env):
       rounded to whole control steps (camera, point cloud processing, filter); counted in
       ``measurement_age``. ``actuation_latency_s``: time from an action to the wrist acting on
       it, s, rounded to whole control steps (the arm's command path). 0 turns either off.
-      Defaults 0.4 s and 0.1 s: the paper's robot, calibrated to its ~2 mm opaque over-pour
+      Defaults 0.3 s and 0.1 s: the paper's robot, calibrated to its ~2 mm opaque over-pour
       (``pour_gym/data/latency.yml``; with no delay the liquid still falling when the wrist
-      turns back over-pours by ~1.1 mm, unseen: the thinning stream is lost to the camera).
+      turns back over-pours by ~1.2 mm, unseen: the thinning stream is lost to the camera).
     * ``observe_depth``: add the depth crop to the observation (default False).
     * ``particle_spacing``: liquid resolution, m (default 0.005).
     * ``liquid_model``: ``"particles"`` (default: Position Based Fluids, ~10 env steps/s on
@@ -229,7 +229,7 @@ class PourEnv(gym.Env):
       window, a disturbed surface matched over that window (no longer on/off); liquid is
       present when the height exceeds five of its standard errors (was 1.5 mm of raw height);
       the filter's rate starts from its first two readings; the filter and the loop delay
-      refitted (``sensing_latency_s`` 0.4 s). New, off by default: ``obs_mode``,
+      refitted (``sensing_latency_s`` 0.3 s). New, off by default: ``obs_mode``,
       ``obs_action_history``, ``obs_time_left`` and the ``wrist_angle_rad`` reset option.
       ``Pour-v0`` is no longer registered (``gym.make`` says to use ``Pour-v1``).
     """

@@ -10,7 +10,7 @@ import pytest
 import yaml
 
 from pour_gym.commands.evaluate import PourSpec, run_pour
-from pour_gym.commands.evaluate.runner import read_pours_csv, write_rows
+from pour_gym.commands.evaluate.runner import CUP_DEPTHS, read_pours_csv, write_rows
 
 REPO = Path(__file__).resolve().parent.parent
 RESULTS = REPO / "docs" / "results"
@@ -41,11 +41,13 @@ def _rerun(run: Path, tmp_path: Path) -> None:
     committed = _sample(read_pours_csv(run / "pours.csv"), SAMPLE[liquid_model])
     # A randomised run's physics: drawn from each pour's seed over the ranges it recorded.
     ranges = yaml.safe_load((run / "config.yml").read_text()).get("randomize")
-    env_kwargs = {"randomize": {k: tuple(v) for k, v in ranges.items()}} if ranges else None
+    env_kwargs = {"randomize": {k: tuple(v) for k, v in ranges.items()}} if ranges else {}
+    if args.get("cup_depths"):  # a sensitivity run's cups, made that deep (--cup-depth)
+        env_kwargs[CUP_DEPTHS] = dict(args["cup_depths"])
     fresh = []
     for row in committed:
         spec = PourSpec(*(row[c] for c in SPEC_COLUMNS))
-        fresh.append(run_pour(spec, args["agent"], liquid_model, env_kwargs))
+        fresh.append(run_pour(spec, args["agent"], liquid_model, env_kwargs or None))
     # Through the CSV as the run wrote it: the same rounding on both sides.
     write_rows(tmp_path / "pours.csv", fresh)
     assert read_pours_csv(tmp_path / "pours.csv") == committed

@@ -339,7 +339,10 @@ def test_sensor_error_command_writes_its_table(tmp_path):
         assert {(cls, "landing"), (cls, "settled")} <= phases
     assert len(rows) > 300 and all(r["model"] == "flow" for r in rows)
     summary = (tmp_path / "summary.md").read_text()
-    assert summary.count("| flow |") == 4
+    # Both classes in the blue cup, water in the text and patterned cups too; the first
+    # height of each pour.
+    assert summary.count("| flow |") == 8 + 6
+    assert {r["cup"] for r in rows if r["liquid"] == "water"} == {"blue", "text", "patterned"}
     landing = [float(r["error_mm"]) for r in rows if r["phase"] == "landing" and r["error_mm"]]
     assert len(landing) > 50 and np.std(landing) > 0.1  # the stream disturbs the reading
     bad = subprocess.run(

@@ -18,6 +18,10 @@ Probes:
   microseconds per particle-substep and control steps/s. ``POUR_GYM_THREADS`` passes through.
 * ``env``: ``Pour-v1`` on the flow liquid with the paper's controller, env steps/s over a few
   seeded episodes.
+* ``sensing``: ``Pour-v1`` on the particle liquid (400 ml water, small bottle, blue cup), the
+  whole step (physics, the camera on the particles' surface and stream, the pipeline): tilted
+  untimed at full wrist speed until liquid has landed in the cup, then held for the measured
+  window; env steps/s.
 """
 
 from __future__ import annotations
@@ -84,11 +88,31 @@ for seed in range({episodes}):
 wall = time.perf_counter() - t0
 print(json.dumps({{"env_steps_per_s": steps / wall, "steps": steps}}))
 """,
+    "sensing": """
+import json, time
+import gymnasium as gym
+import numpy as np
+import pour_gym
+env_id = "Pour-v1" if "Pour-v1" in gym.registry else "Pour-v0"
+env = gym.make(env_id, liquid_model="particles", liquid="water", bottle="small_opening",
+               cup="blue", initial_volume_ml=400, target_height_mm=60)
+env.reset(seed=0)
+# Untimed: the kernels loaded, the bottle tilted until liquid is in the cup.
+info = {{"true_height_mm": 0.0}}
+while info["true_height_mm"] <= 0.0:
+    _, _, term, trunc, info = env.step(np.array([1.0], np.float32))
+t0 = time.perf_counter()
+for _ in range({steps}):
+    env.step(np.array([0.0], np.float32))
+wall = time.perf_counter() - t0
+print(json.dumps({{"env_steps_per_s": {steps} / wall, "height_mm": info["true_height_mm"]}}))
+""",
 }
 #: The figures compared, by probe, and whether higher is faster.
 FIGURES = {
     "physics": {"us_per_particle_substep": False, "control_steps_per_s": True},
     "env": {"env_steps_per_s": True},
+    "sensing": {"env_steps_per_s": True},
 }
 
 

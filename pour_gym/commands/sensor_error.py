@@ -25,20 +25,23 @@ from pour_gym.sensing.camera import CameraConfig
 from pour_gym.sensing.height import HeightSensing
 from pour_gym.sim.world import PourWorld, WorldConfig
 
-#: (liquid, optical class, initial volume ml, hold angle deg, hold s, seed): off the grid.
+#: (liquid, optical class, cup, initial volume ml, hold angle deg, hold s, seed): off the
+#: grid; water in each of the three cups, where the cup decides how much floor is seen.
 POURS = [
-    ("water", "transparent", 330.0, 97.0, 2.0, 21),
-    ("olive_oil", "transparent", 380.0, 96.0, 2.5, 22),
-    ("milk", "opaque", 330.0, 97.0, 2.0, 23),
-    ("orange_juice", "opaque", 380.0, 96.0, 2.5, 24),
+    ("water", "transparent", "blue", 330.0, 97.0, 2.0, 21),
+    ("water", "transparent", "text", 330.0, 97.0, 2.0, 25),
+    ("water", "transparent", "patterned", 330.0, 97.0, 2.0, 26),
+    ("olive_oil", "transparent", "blue", 380.0, 96.0, 2.5, 22),
+    ("milk", "opaque", "blue", 330.0, 97.0, 2.0, 23),
+    ("orange_juice", "opaque", "blue", 380.0, 96.0, 2.5, 24),
 ]
-FIELDS = ("model", "liquid", "class", "t_s", "phase", "measured_mm", "true_mm", "error_mm")
+FIELDS = ("model", "liquid", "class", "cup", "t_s", "phase", "measured_mm", "true_mm", "error_mm")
 
 
-def sense_pour(liquid: str, cls: str, volume: float, angle: float, hold: float, seed: int,
-               liquid_model: str) -> list[dict]:  # fmt: skip
+def sense_pour(liquid: str, cls: str, cup: str, volume: float, angle: float, hold: float,
+               seed: int, liquid_model: str) -> list[dict]:  # fmt: skip
     """Every control step of one scripted pour, sensed (see the module docstring)."""
-    world = PourWorld(liquid, "small_opening", "blue", WorldConfig(liquid_model=liquid_model))
+    world = PourWorld(liquid, "small_opening", cup, WorldConfig(liquid_model=liquid_model))
     world.reset(volume)
     rng = np.random.default_rng(seed)
     sensing = HeightSensing(world)
@@ -59,8 +62,8 @@ def sense_pour(liquid: str, cls: str, volume: float, angle: float, hold: float, 
             phase = ""
         true = world.true_height_mm()
         rows.append({
-            "model": liquid_model, "liquid": liquid, "class": cls, "t_s": round(rec.t, 4),
-            "phase": phase, "measured_mm": "" if m is None else round(m, 4),
+            "model": liquid_model, "liquid": liquid, "class": cls, "cup": cup,
+            "t_s": round(rec.t, 4), "phase": phase, "measured_mm": "" if m is None else round(m, 4),
             "true_mm": round(true, 4), "error_mm": "" if m is None else round(m - true, 4),
         })  # fmt: skip
 
@@ -70,17 +73,20 @@ def sense_pour(liquid: str, cls: str, volume: float, angle: float, hold: float, 
 
 
 def summary(rows: list[dict]) -> str:
-    """The markdown table of measured minus true height per model, class and phase."""
+    """The markdown table of measured minus true height per model, class, cup and phase."""
     lines = [
-        "| model | class | phase | frames | valid | mean, mm | std, mm |",
-        "|---|---|---|---|---|---|---|",
+        "| model | class | cup | phase | frames | valid | mean, mm | std, mm |",
+        "|---|---|---|---|---|---|---|---|",
     ]
-    keys = sorted({(r["model"], r["class"], r["phase"]) for r in rows if r["phase"]})
-    for model, cls, phase in keys:
-        sel = [r for r in rows if (r["model"], r["class"], r["phase"]) == (model, cls, phase)]
+
+    def key(r: dict) -> tuple:
+        return r["model"], r["class"], r["cup"], r["phase"]
+
+    for k in sorted({key(r) for r in rows if r["phase"]}):
+        sel = [r for r in rows if key(r) == k]
         e = np.array([float(r["error_mm"]) for r in sel if r["error_mm"] != ""])
         stats = f"{e.mean():+.2f} | {e.std():.2f}" if len(e) else "- | -"
-        lines.append(f"| {model} | {cls} | {phase} | {len(sel)} | {len(e)} | {stats} |")
+        lines.append(f"| {' | '.join(k)} | {len(sel)} | {len(e)} | {stats} |")
     return "\n".join(lines) + "\n"
 
 
@@ -89,18 +95,18 @@ def first_seen(rows: list[dict]) -> str:
     height then, mm, and the time since the liquid first landed in the cup, s (the loop delay
     included)."""
     lines = [
-        "| model | liquid | first height at true mm | s after the liquid lands |",
-        "|---|---|---|---|",
+        "| model | liquid | cup | first height at true mm | s after the liquid lands |",
+        "|---|---|---|---|---|",
     ]
-    for model, liquid in sorted({(r["model"], r["liquid"]) for r in rows}, key=lambda k: k):
-        sel = [r for r in rows if (r["model"], r["liquid"]) == (model, liquid)]
+    for k in sorted({(r["model"], r["liquid"], r["cup"]) for r in rows}):
+        sel = [r for r in rows if (r["model"], r["liquid"], r["cup"]) == k]
         landed = next((r for r in sel if float(r["true_mm"]) > 0), None)
         seen = next((r for r in sel if r["measured_mm"] != ""), None)
         if landed is None or seen is None:
-            lines.append(f"| {model} | {liquid} | - | - |")
+            lines.append(f"| {' | '.join(k)} | - | - |")
             continue
         dt = float(seen["t_s"]) - float(landed["t_s"])
-        lines.append(f"| {model} | {liquid} | {float(seen['true_mm']):.1f} | {dt:.1f} |")
+        lines.append(f"| {' | '.join(k)} | {float(seen['true_mm']):.1f} | {dt:.1f} |")
     return "\n".join(lines) + "\n"
 
 

@@ -27,7 +27,8 @@ def add_parser(sub) -> None:
     b.add_argument(
         "--against",
         metavar="REV",
-        help="compare with commit REV: the physics (particles) and env (flow) parts run in a "
+        help="compare with commit REV: the physics (particles), env (flow) and sensing "
+        "(the particle env's whole step while pouring) parts run in a "
         "worktree of REV and in this tree, alternating, each with its own numba cache; prints "
         "each figure's speed ratio and its spread over the rounds",
     )

@@ -11,6 +11,7 @@ import sys
 import time
 from pathlib import Path
 
+import pour_gym
 from pour_gym.commands.evaluate.grid import PourSpec, expand, load_grid, validate_grid
 from pour_gym.commands.evaluate.report import (
     compare,
@@ -124,6 +125,8 @@ def main(
     wall = time.perf_counter() - t0
     command = " ".join(["pour-gym", *sys.argv[1:]]) if sys.argv[1:] else "pour-gym evaluate"
     config = {
+        "env_id": pour_gym.ENV_ID,
+        "pour_gym_version": pour_gym.__version__,
         "grid": grid,
         "args": {
             "agent": agent,

@@ -103,9 +103,18 @@ def _evaluations(folders: list[Path]) -> list[str]:
         for d in by_grid[name]:
             s = run_summary(read_pours_csv(d / "pours.csv"))
             lines.append(headline_row(d.name, _args(d), s))
-            commands.append(f"- `{d.name}`: `{_command(d)}`")
+            commands.append(f"- `{d.name}` ({_made_on(d)}): `{_command(d)}`")
         lines += ["", "The commands that made them:", "", *commands, ""]
     return lines[:-1]
+
+
+def _made_on(folder: Path) -> str:
+    """The env id and package version a run recorded in its ``config.yml``."""
+    path = folder / "config.yml"
+    cfg = (yaml.safe_load(path.read_text()) if path.exists() else {}) or {}
+    if "env_id" not in cfg:
+        return "env id and version not recorded"
+    return f"`{cfg['env_id']}`, pour_gym {cfg['pour_gym_version']}"
 
 
 def _args(folder: Path) -> dict:
