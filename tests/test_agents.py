@@ -183,7 +183,7 @@ SHIPPED_TASKS = [
 ]
 #: The residual policy's mean abs error on the paper's 290-pour grid (flow liquid), mm, as the
 #: README's and docs/results.md's tables report it (``docs/results/flow_ppo-residual/pours.csv``).
-SHIPPED_GRID_MM = 2.01
+SHIPPED_GRID_MM = 0.52
 
 
 @pytest.mark.skipif(

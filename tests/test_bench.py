@@ -64,18 +64,23 @@ def test_lockstep_ceiling_is_two_for_equal_steps_and_falls_with_their_spread():
 
 @pytest.mark.heavy
 def test_bench_against_a_commit_runs_both_trees_and_prints_a_ratio_per_figure(capsys):
-    """``bench --against HEAD --part env`` on a tiny budget: both trees ran (a worktree of the
-    commit and this tree, each its own numba cache), one ratio line per figure; the worktree
-    is gone afterwards."""
+    """``bench --against HEAD`` (env and sensing) on a tiny budget: both trees ran (a
+    worktree of the commit and this tree, each its own numba cache), one ratio line per
+    figure; the worktree is gone afterwards."""
     import subprocess
     from pathlib import Path
 
     from pour_gym.commands import bench_against
 
     repo = Path(__file__).resolve().parents[1]
-    res = bench_against.compare("HEAD", ["env"], rounds=1, episodes=1, repo=repo)
+    res = bench_against.compare(
+        "HEAD", ["env", "sensing"], rounds=1, steps=2, episodes=1, repo=repo
+    )
     row = res["rounds"][0]
-    assert set(row) == {"rev:env", "tree:env"} and all(v["steps"] > 0 for v in row.values())
+    assert set(row) == {"rev:env", "tree:env", "rev:sensing", "tree:sensing"}
+    assert row["rev:env"]["steps"] > 0 and row["tree:env"]["steps"] > 0
+    # The sensing probe is timed with liquid in the cup.
+    assert row["rev:sensing"]["height_mm"] > 0 and row["tree:sensing"]["env_steps_per_s"] > 0
     f = res["figures"]["env: env_steps_per_s"]
     assert f["ratio"] > 0 and f["ratio_low"] <= f["ratio"] <= f["ratio_high"]
     text = bench_against.table(res, "HEAD")

@@ -1,3 +1,5 @@
+env_id: Pour-v1
+pour_gym_version: 0.5.0
 grid:
   seed: 2024
   pours_per_condition: 10
@@ -54,6 +56,7 @@ grid:
       fixed:
         initial_volume_ml: 400
     bottle_opening:
+      paired_with: liquids
       liquids:
       - water
       - milk
@@ -61,6 +64,7 @@ grid:
       conditions:
       - wide_opening
     cups:
+      paired_with: liquids
       liquids:
       - water
       - milk
@@ -69,6 +73,7 @@ grid:
       - text
       - patterned
     prefilled:
+      paired_with: liquids
       liquids:
       - water
       - milk
@@ -83,12 +88,16 @@ args:
   experiment: all
   pours: null
   workers: 2
-  out: runs/flow_p-controller_heldout
+  out: runs/re/flow_p-controller_heldout
   liquid_model: flow
   resume: false
   backend: local
   randomize: heldout
-agent_sha1: 6b0ca73299250b6ae81257cc7ab11f46841e7a75
+  state_rung: false
+  grid_seeds: 1
+  cup_depths: {}
+observation_rung: camera
+agent_sha1: 23b1478e2062a569f2bdbbefb9b4f1025647a61f
 randomize:
   discharge_scale:
   - 0.85
@@ -144,4 +153,4 @@ randomize:
   cup_flare_scale:
   - 0.25
   - 1.75
-wall_s: 98.9
+wall_s: 57.7

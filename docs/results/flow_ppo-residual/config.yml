@@ -1,3 +1,5 @@
+env_id: Pour-v1
+pour_gym_version: 0.5.0
 grid:
   seed: 2024
   pours_per_condition: 10
@@ -54,6 +56,7 @@ grid:
       fixed:
         initial_volume_ml: 400
     bottle_opening:
+      paired_with: liquids
       liquids:
       - water
       - milk
@@ -61,6 +64,7 @@ grid:
       conditions:
       - wide_opening
     cups:
+      paired_with: liquids
       liquids:
       - water
       - milk
@@ -69,6 +73,7 @@ grid:
       - text
       - patterned
     prefilled:
+      paired_with: liquids
       liquids:
       - water
       - milk
@@ -83,9 +88,14 @@ args:
   experiment: all
   pours: null
   workers: 2
-  out: runs/h_flow_ppo
+  out: runs/re/flow_ppo-residual
   liquid_model: flow
   resume: false
   backend: local
-agent_sha1: 6f510e677c075ffdfdab0d584a1710dc635024b8
-wall_s: 104.9
+  randomize: null
+  state_rung: false
+  grid_seeds: 1
+  cup_depths: {}
+observation_rung: camera
+agent_sha1: 7d210b332b763fb3e21615239b0867b1e5461e99
+wall_s: 88.7

@@ -1,3 +1,5 @@
+env_id: Pour-v1
+pour_gym_version: 0.5.0
 grid:
   seed: 2024
   pours_per_condition: 10
@@ -54,6 +56,7 @@ grid:
       fixed:
         initial_volume_ml: 400
     bottle_opening:
+      paired_with: liquids
       liquids:
       - water
       - milk
@@ -61,6 +64,7 @@ grid:
       conditions:
       - wide_opening
     cups:
+      paired_with: liquids
       liquids:
       - water
       - milk
@@ -69,6 +73,7 @@ grid:
       - text
       - patterned
     prefilled:
+      paired_with: liquids
       liquids:
       - water
       - milk
@@ -83,12 +88,16 @@ args:
   experiment: all
   pours: null
   workers: 2
-  out: runs/flow_ppo_randomized
+  out: runs/re/flow_ppo-residual_randomized
   liquid_model: flow
   resume: false
   backend: local
   randomize: default
-agent_sha1: 6f510e677c075ffdfdab0d584a1710dc635024b8
+  state_rung: false
+  grid_seeds: 1
+  cup_depths: {}
+observation_rung: camera
+agent_sha1: 7d210b332b763fb3e21615239b0867b1e5461e99
 randomize:
   discharge_scale:
   - 0.9
@@ -144,4 +153,4 @@ randomize:
   cup_flare_scale:
   - 0.5
   - 1.5
-wall_s: 110.8
+wall_s: 106.8

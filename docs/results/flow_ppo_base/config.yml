@@ -1,3 +1,5 @@
+env_id: Pour-v1
+pour_gym_version: 0.5.0
 grid:
   seed: 2024
   pours_per_condition: 10
@@ -54,6 +56,7 @@ grid:
       fixed:
         initial_volume_ml: 400
     bottle_opening:
+      paired_with: liquids
       liquids:
       - water
       - milk
@@ -61,6 +64,7 @@ grid:
       conditions:
       - wide_opening
     cups:
+      paired_with: liquids
       liquids:
       - water
       - milk
@@ -69,6 +73,7 @@ grid:
       - text
       - patterned
     prefilled:
+      paired_with: liquids
       liquids:
       - water
       - milk
@@ -83,9 +88,14 @@ args:
   experiment: all
   pours: null
   workers: 2
-  out: runs/h_flow_ppo_base
+  out: runs/re/flow_ppo_base
   liquid_model: flow
   resume: false
   backend: local
-agent_sha1: 6b0ca73299250b6ae81257cc7ab11f46841e7a75
-wall_s: 102.1
+  randomize: null
+  state_rung: false
+  grid_seeds: 1
+  cup_depths: {}
+observation_rung: camera
+agent_sha1: 23b1478e2062a569f2bdbbefb9b4f1025647a61f
+wall_s: 73.5

@@ -1,3 +1,5 @@
+env_id: Pour-v1
+pour_gym_version: 0.5.0
 grid:
   seed: 2024
   pours_per_condition: 10
@@ -54,6 +56,7 @@ grid:
       fixed:
         initial_volume_ml: 400
     bottle_opening:
+      paired_with: liquids
       liquids:
       - water
       - milk
@@ -61,6 +64,7 @@ grid:
       conditions:
       - wide_opening
     cups:
+      paired_with: liquids
       liquids:
       - water
       - milk
@@ -69,6 +73,7 @@ grid:
       - text
       - patterned
     prefilled:
+      paired_with: liquids
       liquids:
       - water
       - milk
@@ -82,13 +87,17 @@ args:
   agent: ppo
   experiment: all
   pours: null
-  workers: 1
-  out: runs/flow_ppo_randomized
+  workers: 2
+  out: runs/re/flow_ppo_randomized
   liquid_model: flow
   resume: false
   backend: local
   randomize: default
-agent_sha1: d7975e5f1ee18ca0ebc67131645bed5942996ab3
+  state_rung: false
+  grid_seeds: 1
+  cup_depths: {}
+observation_rung: camera
+agent_sha1: 6697ac164ff0f199aa56d4331d86bd5a0200a600
 randomize:
   discharge_scale:
   - 0.9
@@ -144,4 +153,4 @@ randomize:
   cup_flare_scale:
   - 0.5
   - 1.5
-wall_s: 221.9
+wall_s: 81.8

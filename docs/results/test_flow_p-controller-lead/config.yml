@@ -1,3 +1,5 @@
+env_id: Pour-v1
+pour_gym_version: 0.5.0
 grid:
   seed: 90210
   pours_per_condition: 4
@@ -52,6 +54,7 @@ grid:
       fixed:
         initial_volume_ml: 425
     bottle_opening:
+      paired_with: liquids
       liquids:
       - water
       - milk
@@ -59,6 +62,7 @@ grid:
       conditions:
       - wide_opening
     cups:
+      paired_with: liquids
       liquids:
       - water
       - milk
@@ -67,6 +71,7 @@ grid:
       - text
       - patterned
     prefilled:
+      paired_with: liquids
       liquids:
       - water
       - milk
@@ -81,10 +86,14 @@ args:
   experiment: all
   pours: null
   workers: 2
-  out: runs/test_flow_p-controller-lead
+  out: runs/re/test_flow_p-controller-lead
   liquid_model: flow
   resume: false
   backend: local
   randomize: null
-agent_sha1: 6b0ca73299250b6ae81257cc7ab11f46841e7a75
-wall_s: 18.4
+  state_rung: false
+  grid_seeds: 1
+  cup_depths: {}
+observation_rung: camera
+agent_sha1: 23b1478e2062a569f2bdbbefb9b4f1025647a61f
+wall_s: 22.4

@@ -1,3 +1,5 @@
+env_id: Pour-v1
+pour_gym_version: 0.5.0
 grid:
   seed: 90210
   pours_per_condition: 4
@@ -52,6 +54,7 @@ grid:
       fixed:
         initial_volume_ml: 425
     bottle_opening:
+      paired_with: liquids
       liquids:
       - water
       - milk
@@ -59,6 +62,7 @@ grid:
       conditions:
       - wide_opening
     cups:
+      paired_with: liquids
       liquids:
       - water
       - milk
@@ -67,6 +71,7 @@ grid:
       - text
       - patterned
     prefilled:
+      paired_with: liquids
       liquids:
       - water
       - milk
@@ -81,10 +86,14 @@ args:
   experiment: all
   pours: null
   workers: 2
-  out: runs/test_flow_ppo-residual
+  out: runs/re/test_flow_ppo-residual
   liquid_model: flow
   resume: false
   backend: local
   randomize: null
-agent_sha1: 6f510e677c075ffdfdab0d584a1710dc635024b8
-wall_s: 39.3
+  state_rung: false
+  grid_seeds: 1
+  cup_depths: {}
+observation_rung: camera
+agent_sha1: 7d210b332b763fb3e21615239b0867b1e5461e99
+wall_s: 48.1

@@ -1,3 +1,5 @@
+env_id: Pour-v1
+pour_gym_version: 0.5.0
 grid:
   seed: 90210
   pours_per_condition: 4
@@ -52,6 +54,7 @@ grid:
       fixed:
         initial_volume_ml: 425
     bottle_opening:
+      paired_with: liquids
       liquids:
       - water
       - milk
@@ -59,6 +62,7 @@ grid:
       conditions:
       - wide_opening
     cups:
+      paired_with: liquids
       liquids:
       - water
       - milk
@@ -67,6 +71,7 @@ grid:
       - text
       - patterned
     prefilled:
+      paired_with: liquids
       liquids:
       - water
       - milk
@@ -81,10 +86,14 @@ args:
   experiment: all
   pours: null
   workers: 2
-  out: runs/test_flow_ppo
+  out: runs/re/test_flow_ppo
   liquid_model: flow
   resume: false
   backend: local
   randomize: null
-agent_sha1: d7975e5f1ee18ca0ebc67131645bed5942996ab3
-wall_s: 32.5
+  state_rung: false
+  grid_seeds: 1
+  cup_depths: {}
+observation_rung: camera
+agent_sha1: 6697ac164ff0f199aa56d4331d86bd5a0200a600
+wall_s: 31.4

@@ -1,0 +1,102 @@
+env_id: Pour-v1
+pour_gym_version: 0.5.0
+grid:
+  seed: 2024
+  pours_per_condition: 10
+  defaults:
+    bottle: small_opening
+    cup: blue
+    initial_volume_ml:
+    - 200
+    - 250
+    - 300
+    - 350
+    - 400
+    - 450
+    - 500
+    target_height_mm:
+    - 20
+    - 30
+    - 40
+    - 50
+    - 60
+    - 70
+    initial_cup_height_mm: 0
+  experiments:
+    liquids:
+      vary: liquid
+      conditions:
+      - water
+      - carbonated_water
+      - olive_oil
+      - milk
+      - orange_juice
+    initial_volume:
+      liquids:
+      - water
+      - milk
+      vary: initial_volume_ml
+      conditions:
+      - 350
+      - 400
+      - 450
+      - 500
+      fixed:
+        target_height_mm: 40
+    target_height:
+      liquids:
+      - water
+      - milk
+      vary: target_height_mm
+      conditions:
+      - 30
+      - 40
+      - 50
+      - 60
+      fixed:
+        initial_volume_ml: 400
+    bottle_opening:
+      paired_with: liquids
+      liquids:
+      - water
+      - milk
+      vary: bottle
+      conditions:
+      - wide_opening
+    cups:
+      paired_with: liquids
+      liquids:
+      - water
+      - milk
+      vary: cup
+      conditions:
+      - text
+      - patterned
+    prefilled:
+      paired_with: liquids
+      liquids:
+      - water
+      - milk
+      vary: initial_cup_height_mm
+      conditions:
+      - uniform:
+        - 10
+        - 30
+      label: 10-30 mm
+args:
+  agent: p-controller
+  experiment: liquids,cups
+  pours: null
+  workers: 2
+  out: runs/re/text_cup_80
+  liquid_model: flow
+  resume: false
+  backend: local
+  randomize: null
+  state_rung: false
+  grid_seeds: 3
+  cup_depths:
+    text: 80.0
+observation_rung: camera
+agent_sha1: 23b1478e2062a569f2bdbbefb9b4f1025647a61f
+wall_s: 56.8
