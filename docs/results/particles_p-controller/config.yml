@@ -1,3 +1,5 @@
+env_id: Pour-v1
+pour_gym_version: 0.5.0
 grid:
   seed: 2024
   pours_per_condition: 10
@@ -54,6 +56,7 @@ grid:
       fixed:
         initial_volume_ml: 400
     bottle_opening:
+      paired_with: liquids
       liquids:
       - water
       - milk
@@ -61,6 +64,7 @@ grid:
       conditions:
       - wide_opening
     cups:
+      paired_with: liquids
       liquids:
       - water
       - milk
@@ -69,6 +73,7 @@ grid:
       - text
       - patterned
     prefilled:
+      paired_with: liquids
       liquids:
       - water
       - milk
@@ -83,9 +88,14 @@ args:
   experiment: all
   pours: null
   workers: 2
-  out: runs/g_particles_p-controller
+  out: runs/re/particles_p-controller
   liquid_model: particles
   resume: false
   backend: local
-agent_sha1: 6b0ca73299250b6ae81257cc7ab11f46841e7a75
-wall_s: 3466.6
+  randomize: null
+  state_rung: false
+  grid_seeds: 1
+  cup_depths: {}
+observation_rung: camera
+agent_sha1: 23b1478e2062a569f2bdbbefb9b4f1025647a61f
+wall_s: 1846.9
