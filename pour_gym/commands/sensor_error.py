@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from pour_gym.commands.pours import tilt_hold_back
+from pour_gym.env import SENSING_LATENCY_S
 from pour_gym.sensing.camera import CameraConfig
 from pour_gym.sensing.height import HeightSensing
 from pour_gym.sim.world import PourWorld, WorldConfig
@@ -91,9 +92,9 @@ def summary(rows: list[dict]) -> str:
 
 
 def first_seen(rows: list[dict]) -> str:
-    """The markdown table of when each pour's first height reaches the controller: the true
-    height then, mm, and the time since the liquid first landed in the cup, s (the loop delay
-    included)."""
+    """The markdown table of when each pour's first height is captured (the frame in which the
+    pipeline first finds liquid; the loop delay comes on top in the env): the true height
+    then, mm, and the time since the liquid first landed in the cup, s."""
     lines = [
         "| model | liquid | cup | first height at true mm | s after the liquid lands |",
         "|---|---|---|---|---|",
@@ -185,8 +186,9 @@ def main(out: str, models: tuple[str, ...] = ("particles", "flow"), figure: bool
         "# Measured minus true height while pouring and settled\n\n"
         f"`{command}` (pour_gym/commands/sensor_error.py): the per-frame height after Eq. 1, "
         "before the filter; `landing`: liquid in flight and in the cup; `settled`: the first "
-        "second after the last drop landed.\n\n" + text + "\nWhen the first height reaches the "
-        "controller (its capture plus the sensing delay):\n\n" + first_seen(rows)
+        "second after the last drop landed.\n\n" + text + "\nWhen the first height is "
+        f"captured (the env's loop delay, {SENSING_LATENCY_S:g} s by default, comes on top):\n\n"
+        + first_seen(rows)
     )
     if figure:
         surface_figure(folder / "fig_surface.png")
