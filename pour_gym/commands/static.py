@@ -16,6 +16,22 @@ PAPER_TABLE1 = {
 }
 
 
+def _scene_at_rest(liquid: str, cup: str, height_mm: float, seed: int):
+    """A cup filled to ``height_mm`` (settled; empty when 0), its sensor and the pipeline with
+    the cup found: ``(world, rng, sensor, estimator, liquid view)``."""
+    world = PourWorld(liquid, "small_opening", cup)
+    world.reset(0.0, height_mm)
+    if height_mm > 0:
+        world.liquid.advance([world.bottle_pose()] * 240, world.config.pbf.substep)
+    rng = np.random.default_rng(seed)
+    sensor = RGBDSensor(world.scene, world.liquid_props)
+    props = world.liquid_props
+    est = LiquidHeightEstimator(props.refractive_index, props.transparent, world.cup.floor_z)
+    view = world.liquid.view()
+    est.find_cup(sensor.capture(view, rng, full=True), rng)
+    return world, rng, sensor, est, view
+
+
 def static_error(
     liquid: str, height_mm: float = 60.0, cup: str = "blue", frames: int = 200, seed: int = 0
 ) -> dict:
@@ -24,15 +40,8 @@ def static_error(
     Returns:
         Dict with true height, raw and corrected mean/std (mm), the Eq. 1 factor and alpha.
     """
-    world = PourWorld(liquid, "small_opening", cup)
-    world.reset(0.0, height_mm)
-    world.liquid.advance([world.bottle_pose()] * 240, world.config.pbf.substep)
-    rng = np.random.default_rng(seed)
-    sensor = RGBDSensor(world.scene, world.liquid_props)
+    world, rng, sensor, est, view = _scene_at_rest(liquid, cup, height_mm, seed)
     props = world.liquid_props
-    est = LiquidHeightEstimator(props.refractive_index, props.transparent, world.cup.floor_z)
-    view = world.liquid.view()
-    est.find_cup(sensor.capture(view, rng, full=True), rng)
     raw, corr, alpha = [], [], []
     for _ in range(frames):
         m = est.measure(sensor.capture(view, rng))
@@ -62,14 +71,7 @@ def empty_cup_readings(liquid: str, cup: str = "blue", frames: int = 500, seed: 
     """What the pipeline reads of an empty cup at rest, frame by frame, with no "liquid
     present" test: the :class:`~pour_gym.sensing.perception.Measurement` of each frame (the
     device's noise alone)."""
-    world = PourWorld(liquid, "small_opening", cup)
-    world.reset(0.0, 0.0)
-    rng = np.random.default_rng(seed)
-    sensor = RGBDSensor(world.scene, world.liquid_props)
-    props = world.liquid_props
-    est = LiquidHeightEstimator(props.refractive_index, props.transparent, world.cup.floor_z)
-    view = world.liquid.view()
-    est.find_cup(sensor.capture(view, rng, full=True), rng)
+    world, rng, sensor, est, view = _scene_at_rest(liquid, cup, 0.0, seed)
     out = [est.measure(sensor.capture(view, rng), bare=True) for _ in range(frames)]
     world.close()
     return out
@@ -89,9 +91,7 @@ def empty_table(liquids, cups, frames: int, seed: int) -> list[dict]:
             ms = [m for m in empty_cup_readings(liq, cup, frames, seed) if m.raw_mm is not None]
             raw = np.array([m.raw_mm for m in ms])
             naive = np.array([m.spread_mm / np.sqrt(m.n_points) for m in ms])
-            z = raw / (
-                cfg.noise_correlation * cfg.static_spread * 1e3 / np.sqrt([m.n_points for m in ms])
-            )
+            z = raw / (1e3 * cfg.empty_se(np.array([m.n_points for m in ms])))
             rows.append({
                 "liquid": liq, "cup": cup, "frames": frames, "points": float(np.mean(
                     [m.n_points for m in ms])), "raw_mean": float(raw.mean()),

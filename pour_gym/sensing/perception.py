@@ -71,6 +71,11 @@ class PerceptionConfig:
     static_spread: float = 0.0015
     noise_correlation: float = 2.9
 
+    def empty_se(self, n_points) -> float:
+        """The standard error of an empty cup's region mean over ``n_points`` points, m (the
+        unit the "liquid present" test counts in)."""
+        return self.noise_correlation * self.static_spread / np.sqrt(n_points)
+
 
 @dataclass(frozen=True)
 class CupModel:
@@ -312,7 +317,6 @@ class LiquidHeightEstimator:
         alpha = float(np.arccos(abs(ray @ cup.normal) / np.linalg.norm(ray)))
         raw = h_r * 1e3
         height = raw * eq1_factor(self.n, alpha) if self.transparent else raw
-        se = cfg.noise_correlation * cfg.static_spread / np.sqrt(k)
-        if h_r < cfg.detect_sigmas * se and not bare:
+        if h_r < cfg.detect_sigmas * cfg.empty_se(k) and not bare:
             return Measurement(None, None, alpha, k, spread * 1e3)
         return Measurement(raw, height, alpha, k, spread * 1e3)

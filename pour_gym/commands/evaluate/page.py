@@ -70,8 +70,7 @@ def grid_name(folder: Path) -> str:
     ``config.yml`` recorded), or ``custom``."""
     from pour_gym.commands.evaluate.grid import GRIDS, load_grid
 
-    path = folder / "config.yml"
-    grid = ((yaml.safe_load(path.read_text()) if path.exists() else {}) or {}).get("grid")
+    grid = _config(folder).get("grid")
     return next((name for name in GRIDS if grid == load_grid(name)), "custom")
 
 
@@ -110,17 +109,20 @@ def _evaluations(folders: list[Path]) -> list[str]:
 
 def _made_on(folder: Path) -> str:
     """The env id and package version a run recorded in its ``config.yml``."""
-    path = folder / "config.yml"
-    cfg = (yaml.safe_load(path.read_text()) if path.exists() else {}) or {}
+    cfg = _config(folder)
     if "env_id" not in cfg:
         return "env id and version not recorded"
     return f"`{cfg['env_id']}`, pour_gym {cfg['pour_gym_version']}"
 
 
-def _args(folder: Path) -> dict:
+def _config(folder: Path) -> dict:
+    """A run's ``config.yml`` ({} when it has none)."""
     path = folder / "config.yml"
-    cfg = yaml.safe_load(path.read_text()) if path.exists() else {}
-    return (cfg or {}).get("args", {})
+    return (yaml.safe_load(path.read_text()) if path.exists() else {}) or {}
+
+
+def _args(folder: Path) -> dict:
+    return _config(folder).get("args", {})
 
 
 def _randomized(folders: list[Path]) -> list[str]:
