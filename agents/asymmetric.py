@@ -111,6 +111,7 @@ def export_actor(model, vecnorm=None):
         mine[key] = value.clone()
     ppo.policy.load_state_dict(mine)
     ppo.num_timesteps = model.num_timesteps  # the checkpoint's: which point of the run it is
+    ppo._n_updates = model._n_updates  # what trained it: the PPO updates the actor had
     out_norm = None
     if vecnorm is not None:
         # Fresh statistics on the actor's entries (an unpickled VecNormalize has no env, and

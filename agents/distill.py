@@ -1,6 +1,7 @@
 """Distillation of the privileged teacher into an end-to-end policy with memory (DAgger).
 
-``pour-gym distill --out runs/distill`` trains the policy that ships as ``--agent ppo``: a
+``pour-gym distill --out runs/distill`` trains the policy that ships as ``--agent dagger`` (and
+that PPO's updates start ``--agent ppo`` from, ``configs/ppo_dagger_ft.yml``): a
 stable-baselines3 PPO ``MlpPolicy`` on the last ``frames`` observations (:mod:`agents.memory`),
 acting on the wrist velocity, with no controller inside it. Its teacher,
 :class:`agents.teacher.PrivilegedTeacher`, sees the simulation's true state; the student sees

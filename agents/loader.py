@@ -10,7 +10,10 @@ Specs:
   (:class:`~agents.p_controller.LeadController`);
 * ``ppo``: the shipped end-to-end policy (``agents/ppo/Pour-v1.zip`` with its normalisation
   statistics): a PPO ``MlpPolicy`` on the last 2 s of observations, acting on the wrist, no
-  controller inside (:mod:`agents.distill`);
+  controller inside, ``dagger``'s student updated by PPO under randomised physics
+  (``configs/ppo_dagger_ft.yml``);
+* ``dagger``: the distilled student it started from (``agents/dagger/``, :mod:`agents.distill`:
+  imitation of a privileged teacher, no PPO update);
 * ``ppo-residual``: the shipped residual policy (``agents/ppo_residual/``): its one action is an
   offset of the rate cascade's target;
 * ``ppo:PATH``: any stable-baselines3 PPO zip, or a run folder: its chosen checkpoint
@@ -36,16 +39,19 @@ from agents.training.config import ALGOS as POLICY_ALGOS  # the algorithms of AL
 from pour_gym.env import OBS_SPEC, obs_spec
 
 _HERE = Path(__file__).resolve().parent
-#: The shipped end-to-end policy (:mod:`agents.distill`).
 #: The env ids whose rl-zoo3 runs the loader reads (the current first; a v0 run's files are named
 #: after it).
 ENV_IDS = ("Pour-v1", "Pour-v0")
+#: The shipped end-to-end policy (PPO's updates on :data:`SHIPPED_DAGGER`).
 SHIPPED_PPO = _HERE / "ppo" / "Pour-v1.zip"
+#: The distilled end-to-end policy (:mod:`agents.distill`, no PPO update).
+SHIPPED_DAGGER = _HERE / "dagger" / "Pour-v1.zip"
 #: The shipped residual policy (its one action: an offset of the rate cascade's target).
 SHIPPED_RESIDUAL = _HERE / "ppo_residual" / "Pour-v1.zip"
 #: The shipped policies by name.
 SHIPPED = {
     "ppo": SHIPPED_PPO,
+    "dagger": SHIPPED_DAGGER,
     "ppo-residual": SHIPPED_RESIDUAL,
 }
 AGENTS = (

@@ -11,6 +11,7 @@ the agent's ``state``.
 
 from __future__ import annotations
 
+import gymnasium as gym
 import numpy as np
 
 from pour_gym.env import OBS_SPEC
@@ -82,3 +83,33 @@ class HistoryAgent:
         action, _ = self.agent.predict(x, deterministic=deterministic)
         action = np.asarray(action, np.float32).reshape(len(obs), -1)
         return (action[0] if single else action), hist
+
+
+class FrameHistory(gym.ObservationWrapper):
+    """The env's observation as the last ``frames`` of them, flattened (the input
+    :class:`HistoryAgent` gives its policy, the same values in the same order): for training
+    a policy on memory in ``pour-gym train`` (a config's ``env_wrapper``); its evaluations use
+    it too, since it is the policy's input.
+
+    Args:
+        env: A ``Pour-v1`` env (the default observation of 9 entries).
+        frames: Observations kept, >= 1 (one control period each).
+    """
+
+    def __init__(self, env: gym.Env, frames: int = 20) -> None:
+        super().__init__(env)
+        box = env.observation_space
+        if box.shape != (N_OBS,):
+            raise ValueError(f"FrameHistory takes the env's {N_OBS} entries, got {box.shape}")
+        self._hist = ObsHistory(frames)
+        self.frames = self._hist.frames
+        self.observation_space = gym.spaces.Box(
+            np.tile(box.low, self.frames), np.tile(box.high, self.frames), dtype=np.float32
+        )
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        return self._hist.reset(obs), info
+
+    def observation(self, observation):
+        return self._hist.push(observation)

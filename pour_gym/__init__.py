@@ -21,7 +21,7 @@ from pour_gym.world.catalog import (
 )
 from pour_gym.world.geometry import Container
 
-__version__ = "0.5.0"
+__version__ = "0.6.0"
 #: The env id this version registers (Gymnasium's rule: a change of what it learns bumps it).
 ENV_ID = "Pour-v1"
 

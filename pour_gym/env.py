@@ -232,6 +232,7 @@ class PourEnv(gym.Env):
       refitted (``sensing_latency_s`` 0.3 s). New, off by default: ``obs_mode``,
       ``obs_action_history``, ``obs_time_left`` and the ``wrist_angle_rad`` reset option.
       ``Pour-v0`` is no longer registered (``gym.make`` says to use ``Pour-v1``).
+    * v1 (pour_gym 0.6.0): unchanged, episode for episode (the release renames a shipped agent).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}

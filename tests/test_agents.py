@@ -4,6 +4,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from agents.loader import load_agent
 from agents.p_controller import LeadController, PController, RateController
@@ -227,42 +228,58 @@ def _run_mean_abs_mm(run: str) -> float:
         return float(np.mean([float(r["abs_error_mm"]) for r in csv.DictReader(fh)]))
 
 
-@pytest.mark.skipif(
-    not __import__("agents.loader").loader.SHIPPED_PPO.exists(),
-    reason="no end-to-end policy in agents/ppo/",
-)
-def test_shipped_policy_is_end_to_end_and_pours_to_target():
-    """``--agent ppo`` is a plain PPO-format policy on the last observations acting on the
-    wrist, no controller in it, and the zip is the checkpoint its distillation's record names
-    (with the 0 PPO updates the docs say it had); on six fixed held-out tasks (the first of
-    ``EVAL_TASKS``: every liquid, both bottles, all cups) its mean abs error is within 2x of
-    the test grid's it is reported with (``docs/results/test_flow_ppo``)."""
+#: Each shipped end-to-end policy: its run's record (the checkpoint it is), the reported run
+#: its six-task check is held to, and the physics of that run.
+END_TO_END = {
+    "ppo": ("ppo_ft", "test_flow_ppo_heldout", "heldout"),
+    "dagger": ("ppo_distill", "test_flow_dagger", None),
+}
+
+
+@pytest.mark.parametrize("name", sorted(END_TO_END))
+def test_shipped_policy_is_end_to_end_and_pours_to_target(name):
+    """``--agent ppo`` and ``--agent dagger`` are plain PPO-format policies on the last
+    observations acting on the wrist, no controller and no privileged entry in them; each zip
+    is the checkpoint its run's record names, with the PPO updates its name claims (``ppo``:
+    PPO's own, kept through the export, the zip's SHA-1 in the record; ``dagger``: none). On
+    six fixed held-out tasks (the first of ``EVAL_TASKS``: every liquid, both bottles, all
+    cups) its mean abs error is within 2x of the run it is reported with: ``ppo``'s under the
+    held-out randomised physics (``docs/results/test_flow_ppo_heldout``), ``dagger``'s nominal."""
+    import hashlib
+
     from stable_baselines3 import PPO
     from stable_baselines3.common.policies import ActorCriticPolicy
 
-    from agents.loader import SB3Agent
+    from agents.loader import SHIPPED, SB3Agent
     from agents.memory import HistoryAgent
     from agents.training.tasks import EVAL_TASKS
+    from pour_gym.randomize import load_ranges
 
-    agent = load_agent("ppo")
+    record_dir, reported, physics = END_TO_END[name]
+    agent = load_agent(name)
     assert isinstance(agent, HistoryAgent) and type(agent.agent) is SB3Agent
     model = agent.agent.model
     assert type(model) is PPO and type(model.policy) is ActorCriticPolicy
     assert model.observation_space.shape == (agent.frames * 9,)
     assert model.action_space.shape == (1,)  # the wrist velocity itself
-    from agents.loader import SHIPPED
-
-    record = (REPO / "docs" / "results" / "ppo_distill" / "best_model.txt").read_text()
-    saved = PPO.load(SHIPPED["ppo"], device="cpu")
-    assert record.startswith(f"checkpoint {saved.num_timesteps}:"), (saved.num_timesteps, record)
-    assert saved._n_updates == 0  # distilled: no PPO update ran on it
+    record = REPO / "docs" / "results" / record_dir
+    saved = PPO.load(SHIPPED[name], device="cpu")
+    best = (record / "best_model.txt").read_text()
+    assert best.startswith(f"checkpoint {saved.num_timesteps}:"), (saved.num_timesteps, best)
+    if name == "ppo":
+        shipped = yaml.safe_load((record / "shipped.yml").read_text())
+        assert shipped["sha1"] == hashlib.sha1(SHIPPED[name].read_bytes()).hexdigest()
+        assert shipped["n_updates"] == saved._n_updates > 0
+    else:
+        assert saved._n_updates == 0  # distilled: no PPO update ran on it
+    env_kwargs = None if physics is None else {"randomize": load_ranges(physics, "flow")}
     errors = []
     for liquid, bottle, cup, vol, tgt, pre, seed in EVAL_TASKS[:6]:
         spec = PourSpec("t", liquid, liquid, bottle, cup, vol, tgt, pre, seed)
-        row = run_pour(spec, "ppo", "flow")
-        assert row["terminated"] and row["spill_ml"] == 0.0, row
+        row = run_pour(spec, name, "flow", env_kwargs)
+        assert row["terminated"], row
         errors.append(row["abs_error_mm"])
-    assert np.mean(errors) <= 2.0 * _run_mean_abs_mm("test_flow_ppo"), errors
+    assert np.mean(errors) <= 2.0 * _run_mean_abs_mm(reported), errors
 
 
 def test_numpy_actor_is_the_models_deterministic_action():

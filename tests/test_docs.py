@@ -120,8 +120,11 @@ POLICY_FACTS = ("algorithm", "training tasks", "camera", "recipe and checkpoint 
 
 def test_every_shipped_policy_says_what_trained_it_and_what_chose_it():
     """For each shipped policy: a README row naming its algorithm, training tasks, camera and
-    selection set, and the same four rows (with the test set) in its own README; the PPO
-    updates it had are said (none for a DAgger clone)."""
+    selection set, and the same four rows (with the test set) in its own README; a policy
+    named after PPO had PPO's updates (its zip's count, said in both READMEs), one that had
+    none is named after its method and says so."""
+    from stable_baselines3 import PPO
+
     from agents.loader import SHIPPED
 
     readme = (REPO / "README.md").read_text().splitlines()
@@ -135,12 +138,13 @@ def test_every_shipped_policy_says_what_trained_it_and_what_chose_it():
         own = (zip_path.parent / "README.md").read_text()
         for fact in (*POLICY_FACTS, "test set"):
             assert re.search(rf"^\| {fact} \| \S", own, re.M), (name, fact)
-        updates = re.search(r"^\| algorithm \| (.*)$", own, re.M).group(1)
-        assert "PPO" in updates, (name, updates)
-    from stable_baselines3 import PPO
-
-    if PPO.load(SHIPPED["ppo"], device="cpu")._n_updates == 0:
-        assert "0 PPO updates" in next(r for r in readme if r.startswith("| `ppo` |"))
+        algorithm = re.search(r"^\| algorithm \| (.*)$", own, re.M).group(1)
+        assert "PPO" in algorithm, (name, algorithm)
+        if name in ("ppo", "dagger"):  # their zips count the updates (kept through export)
+            n_updates = PPO.load(zip_path, device="cpu")._n_updates
+            assert (n_updates > 0) == (name == "ppo"), (name, n_updates)
+            said = f"{n_updates:,} PPO updates" if n_updates else "0 PPO updates"
+            assert said in algorithm and said in cells[1], (name, said, algorithm, cells[1])
 
 
 def _minutes(seconds: float) -> str:

@@ -75,3 +75,20 @@ def test_the_results_page_is_the_reports_page_of_the_committed_runs():
     assert page.read_text() == results_page(RESULTS, page), (
         "regenerate: pour-gym report docs/results --page docs/results.md"
     )
+
+
+def test_each_randomised_run_is_set_beside_the_nominal_plants_run():
+    """The page's randomised-physics table pairs a run with its agent's run on the nominal plant
+    and the catalog's cups: never with a sensitivity run whose cup was made deeper."""
+    import re
+
+    page = (REPO / "docs" / "results.md").read_text()
+    table = page.split("## Nominal and randomised physics", 1)[1].split("\n## ", 1)[0]
+    rows = [r for r in table.splitlines() if r.startswith("| `")]
+    assert rows
+    for row in rows:
+        nominal, randomised = re.findall(r"\]\(results/([^/]+)/summary\.md\)", row)[:2]
+        args = yaml.safe_load((RESULTS / nominal / "config.yml").read_text())["args"]
+        assert not args.get("randomize") and not args.get("cup_depths"), (row, nominal)
+        rand_args = yaml.safe_load((RESULTS / randomised / "config.yml").read_text())["args"]
+        assert rand_args.get("randomize") and rand_args["agent"] == args["agent"], row

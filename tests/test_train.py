@@ -275,6 +275,13 @@ def test_best_checkpoint_is_lowest_error_within_one_pour_of_the_best_success(tmp
     assert best_checkpoint(tmp_path) == 100
     (tmp_path / "config.yml").write_text(yaml.safe_dump({"eval_tasks": [[0]] * 20}))
     assert best_checkpoint(tmp_path) == 300  # 0.9 is two pours below
+    # A critic warm-up to 100 steps: its checkpoints (the start's policy) are not chosen.
+    warm = {"eval_tasks": [[0]] * 10, "args": {"critic_warmup": 100}}
+    (tmp_path / "config.yml").write_text(yaml.safe_dump(warm))
+    assert best_checkpoint(tmp_path) == 300
+    warm["args"]["critic_warmup"] = 400
+    (tmp_path / "config.yml").write_text(yaml.safe_dump(warm))
+    assert best_checkpoint(tmp_path) is None  # nothing past the warm-up yet
 
 
 def test_labelling_teacher_reads_its_stop_from_the_observation():

@@ -22,6 +22,7 @@ def progress_callback(
     eval_tasks,
     residual: dict | None = None,
     progress: bool = True,
+    devices: list | None = None,
 ):
     from stable_baselines3.common.callbacks import BaseCallback
     from tqdm import tqdm
@@ -62,7 +63,13 @@ def progress_callback(
         def evaluate(self) -> None:
             vecnorm = self.model.get_vec_normalize_env()
             res = evaluate_policy_on_tasks(
-                self.model, vecnorm, liquid_model, env_kwargs, eval_tasks, residual
+                self.model,
+                vecnorm,
+                liquid_model,
+                env_kwargs,
+                eval_tasks,
+                residual,
+                devices=devices,
             )
             row = {
                 "timesteps": self.num_timesteps,

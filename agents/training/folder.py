@@ -42,7 +42,8 @@ def write_progress(out: Path, row: dict) -> None:
 def best_checkpoint(out: Path) -> int | None:
     """Timesteps of the run's best evaluated checkpoint: the lowest held-out mean abs error
     among the checkpoints whose held-out success rate is within one pour of the highest
-    (None before the first evaluation).
+    (None before the first evaluation), those of a critic warm-up (``--critic-warmup``: the
+    policy still the start's) left out.
 
     One pour of slack: with many held-out tasks a single failed pour moves the success rate
     less than the error separates the checkpoints, and ranking by success first then picks a
@@ -52,15 +53,18 @@ def best_checkpoint(out: Path) -> int | None:
     path = Path(out) / "progress.csv"
     if not path.exists():
         return None
-    with open(path, newline="") as fh:
-        rows = [r for r in csv.DictReader(fh) if int(r["timesteps"]) > 0]
-    if not rows:
-        return None
-    slack = 0.0
+    slack, warmup = 0.0, 0
     used = Path(out) / "config.yml"
     if used.is_file():
-        n_tasks = len(yaml.safe_load(used.read_text()).get("eval_tasks") or [])
+        saved = yaml.safe_load(used.read_text()) or {}
+        n_tasks = len(saved.get("eval_tasks") or [])
         slack = 1.0 / n_tasks if n_tasks else 0.0
+        warmup = int((saved.get("args") or {}).get("critic_warmup") or 0)
+    with open(path, newline="") as fh:
+        # A checkpoint of the critic's warm-up acts as the run's start did: never the choice.
+        rows = [r for r in csv.DictReader(fh) if int(r["timesteps"]) > max(warmup, 0)]
+    if not rows:
+        return None
     top = max(float(r["eval_success_rate"]) for r in rows)
     near = [r for r in rows if float(r["eval_success_rate"]) >= top - slack - 1e-9]
     best = min(

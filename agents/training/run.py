@@ -185,6 +185,7 @@ def train(
         spec.eval_tasks,
         spec.residual,
         progress,
+        spec.devices,
     )
     callbacks = [cb] if spec.critic_warmup <= 0 else [warmup_callback(spec.critic_warmup), cb]
     remaining = spec.total - model.num_timesteps

@@ -178,12 +178,28 @@ def discounted_sum(rewards, gamma: float) -> float:
     return float(np.sum(r * gamma ** np.arange(len(r))))
 
 
-#: The training devices a config's ``env_wrapper`` may name, by class path.
+def _frame_history(env: gym.Env, **kwargs) -> gym.Env:
+    from agents.memory import FrameHistory
+
+    return FrameHistory(env, **kwargs)
+
+
+#: The training devices a config's ``env_wrapper`` may name, by class path
+#: (``agents.memory.FrameHistory``: the last observations as the policy's input).
 DEVICES = {
     "agents.training.shaping.SearchShaping": SearchShaping,
     "agents.training.shaping.TiltedStarts": TiltedStarts,
     "agents.training.shaping.PrivilegedEntries": PrivilegedEntries,
+    "agents.memory.FrameHistory": _frame_history,
 }
+#: The devices that shape the observation the model takes, not the task: a run's held-out
+#: evaluations apply them too (the reward's and the start's never).
+OBS_DEVICES = ("agents.memory.FrameHistory", "agents.training.shaping.PrivilegedEntries")
+
+
+def observation_devices(devices: list[tuple[str, dict]] | None) -> list[tuple[str, dict]]:
+    """Those of ``devices`` (:func:`devices_of`) in :data:`OBS_DEVICES`, in order."""
+    return [(name, kw) for name, kw in devices or [] if name in OBS_DEVICES]
 
 
 def devices_of(cfg: dict) -> list[tuple[str, dict]]:

@@ -93,11 +93,14 @@ def _start(init, pretrain, resume) -> tuple[object | None, tuple | None, object 
     start = start_actions = None
     if init is not None:
         from agents.loader import load_sb3
+        from agents.memory import HistoryAgent
         from agents.residual import ResidualAgent, action_names
 
         # A bad path fails before anything is written; a policy trained with the asymmetric
         # critic starts the run whole (its critic and privileged inputs included).
         start = load_sb3(init, whole=True)
+        if isinstance(start, HistoryAgent):  # its frames come from the config's FrameHistory
+            start = start.agent
         if isinstance(start, ResidualAgent):
             start_actions = action_names(start.scale, start.target_offset_mm)
             start = start.policy

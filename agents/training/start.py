@@ -62,6 +62,7 @@ def write_row_zero(model, spec: RunSpec, wall_s: float = 0.0) -> dict:
         spec.env_kwargs,
         spec.eval_tasks,
         spec.residual,
+        devices=spec.devices,
     )
     write_progress(spec.out, {"timesteps": 0, "wall_s": wall_s, **res})
     return res

@@ -147,11 +147,15 @@ def evaluate_policy_on_tasks(
     tasks=EVAL_TASKS,
     residual: dict | None = None,
     per_task: bool = False,
+    devices: list | None = None,
 ) -> dict:
     """Deterministic episodes on fixed tasks: mean abs height error (mm), spill (ml), success
     (fraction), pour time (s, the episode's length).
 
     ``residual``: the kwargs of :class:`agents.residual.ResidualAction` the model acts in.
+    ``devices``: the run's training devices; those that shape the model's observation
+    (:func:`agents.training.shaping.observation_devices`: its frame history, the privileged
+    entries of an asymmetric critic) wrap the env, the others not.
     ``per_task``: also return each task's ``abs_error_mm``, ``spill_ml``, ``success`` and
     ``pour_time_s`` under ``"tasks"`` (a list in the tasks' order).
     """
@@ -161,7 +165,9 @@ def evaluate_policy_on_tasks(
 
     errs, spills, succ, times = [], [], [], []
     kwargs = {**(env_kwargs or {}), "liquid_model": liquid_model}
-    env = gym.make(ENV_ID, **kwargs)
+    from agents.training.shaping import observation_devices, wrap_devices
+
+    env = wrap_devices(gym.make(ENV_ID, **kwargs), observation_devices(devices))
     if residual is not None:
         env = residual_wrapper(env, **residual)
     for liquid, bottle, cup, vol, tgt, pre, seed in tasks:

@@ -1,5 +1,5 @@
 env_id: Pour-v1
-pour_gym_version: 0.5.0
+pour_gym_version: 0.6.0
 grid:
   seed: 2024
   pours_per_condition: 10
@@ -88,7 +88,7 @@ args:
   experiment: all
   pours: null
   workers: 2
-  out: runs/re/flow_ppo
+  out: runs/v1/ev/flow_ppo
   liquid_model: flow
   resume: false
   backend: local
@@ -97,5 +97,5 @@ args:
   grid_seeds: 1
   cup_depths: {}
 observation_rung: camera
-agent_sha1: 6697ac164ff0f199aa56d4331d86bd5a0200a600
-wall_s: 90.7
+agent_sha1: 1d89ddcbf116c970c94da55158223fa9c4b00c29
+wall_s: 168.0

@@ -1,5 +1,5 @@
 env_id: Pour-v1
-pour_gym_version: 0.5.0
+pour_gym_version: 0.6.0
 grid:
   seed: 2024
   pours_per_condition: 10
@@ -88,7 +88,7 @@ args:
   experiment: all
   pours: null
   workers: 2
-  out: runs/re/flow_ppo_heldout
+  out: runs/v1/ev/flow_ppo_heldout
   liquid_model: flow
   resume: false
   backend: local
@@ -97,7 +97,7 @@ args:
   grid_seeds: 1
   cup_depths: {}
 observation_rung: camera
-agent_sha1: 6697ac164ff0f199aa56d4331d86bd5a0200a600
+agent_sha1: 1d89ddcbf116c970c94da55158223fa9c4b00c29
 randomize:
   discharge_scale:
   - 0.85
@@ -153,4 +153,4 @@ randomize:
   cup_flare_scale:
   - 0.25
   - 1.75
-wall_s: 81.2
+wall_s: 85.8

@@ -129,8 +129,12 @@ def _randomized(folders: list[Path]) -> list[str]:
     """Each randomised run beside the nominal run of its agent and liquid model: the errors,
     and the parameter whose thirds differ most (:func:`~.stats.physics_effects`)."""
     runs = [(d, _args(d), grid_name(d)) for d in folders]
+    # The nominal plant: no randomised physics, and the catalog's cups (not a sensitivity run
+    # with a cup made deeper).
     nominal = {
-        (a.get("agent"), a.get("liquid_model"), g): d for d, a, g in runs if not a.get("randomize")
+        (a.get("agent"), a.get("liquid_model"), g): d
+        for d, a, g in runs
+        if not a.get("randomize") and not a.get("cup_depths")
     }
     lines = []
     for d, a, g in runs:
