@@ -44,6 +44,7 @@ def _ft_config(tmp_path) -> Path:
     return path
 
 
+@pytest.mark.heavy  # a training run
 def test_ppo_on_the_distilled_student_ships_its_actor_with_its_updates(tmp_path):
     """A run from ``agents/dagger`` with the config that makes ``ppo`` starts as the student
     acts (row 0 is the student's own score), its critic alone sees the privileged entries,
