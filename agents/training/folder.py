@@ -62,7 +62,7 @@ def best_checkpoint(out: Path) -> int | None:
         warmup = int((saved.get("args") or {}).get("critic_warmup") or 0)
     with open(path, newline="") as fh:
         # A checkpoint of the critic's warm-up acts as the run's start did: never the choice.
-        rows = [r for r in csv.DictReader(fh) if int(r["timesteps"]) > max(warmup, 0)]
+        rows = [r for r in csv.DictReader(fh) if int(r["timesteps"]) > warmup]
     if not rows:
         return None
     top = max(float(r["eval_success_rate"]) for r in rows)

@@ -23,6 +23,8 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 
+from agents.memory import FrameHistory
+
 #: The potential's full value at and past ``onset_rad``.
 DEFAULT_SCALE = 1.0
 #: Below every bottle's stream onset (1.3-1.6 rad): the potential is full before any pours.
@@ -178,19 +180,13 @@ def discounted_sum(rewards, gamma: float) -> float:
     return float(np.sum(r * gamma ** np.arange(len(r))))
 
 
-def _frame_history(env: gym.Env, **kwargs) -> gym.Env:
-    from agents.memory import FrameHistory
-
-    return FrameHistory(env, **kwargs)
-
-
 #: The training devices a config's ``env_wrapper`` may name, by class path
 #: (``agents.memory.FrameHistory``: the last observations as the policy's input).
 DEVICES = {
     "agents.training.shaping.SearchShaping": SearchShaping,
     "agents.training.shaping.TiltedStarts": TiltedStarts,
     "agents.training.shaping.PrivilegedEntries": PrivilegedEntries,
-    "agents.memory.FrameHistory": _frame_history,
+    "agents.memory.FrameHistory": FrameHistory,
 }
 #: The devices that shape the observation the model takes, not the task: a run's held-out
 #: evaluations apply them too (the reward's and the start's never).
