@@ -12,8 +12,8 @@ Specs:
   statistics): a PPO ``MlpPolicy`` on the last 2 s of observations, acting on the wrist, no
   controller inside, ``dagger``'s student updated by PPO under randomised physics
   (``configs/ppo_dagger_ft.yml``);
-* ``dagger``: the distilled student it started from (``agents/dagger/``, :mod:`agents.distill`:
-  imitation of a privileged teacher, no PPO update);
+* ``dagger``: the distilled student it started from (``agents/dagger/``,
+  :mod:`agents.training.distill`: imitation of a privileged teacher, no PPO update);
 * ``ppo-residual``: the shipped residual policy (``agents/ppo_residual/``): its one action is an
   offset of the rate cascade's target;
 * ``ppo:PATH``: any stable-baselines3 PPO zip, or a run folder: its chosen checkpoint
@@ -44,7 +44,7 @@ _HERE = Path(__file__).resolve().parent
 ENV_IDS = ("Pour-v1", "Pour-v0")
 #: The shipped end-to-end policy (PPO's updates on :data:`SHIPPED_DAGGER`).
 SHIPPED_PPO = _HERE / "ppo" / "Pour-v1.zip"
-#: The distilled end-to-end policy (:mod:`agents.distill`, no PPO update).
+#: The distilled end-to-end policy (:mod:`agents.training.distill`, no PPO update).
 SHIPPED_DAGGER = _HERE / "dagger" / "Pour-v1.zip"
 #: The shipped residual policy (its one action: an offset of the rate cascade's target).
 SHIPPED_RESIDUAL = _HERE / "ppo_residual" / "Pour-v1.zip"
@@ -195,8 +195,8 @@ def load_sb3(path: str | Path, whole: bool = False, algo: str = "ppo") -> SB3Age
     """Load a stable-baselines3 zip of ``algo`` (or a run folder holding one) with its
     statistics.
 
-    A policy trained with the asymmetric critic (:mod:`agents.asymmetric`) loads as its actor
-    alone, on the policy's own observation; with ``whole`` as the trained model (its critic
+    A policy trained with the asymmetric critic (:mod:`agents.training.asymmetric`) loads as its
+    actor alone, on the policy's own observation; with ``whole`` as the trained model (its critic
     and the privileged inputs kept: a start for training, not an agent to act with).
 
     Raises:
@@ -206,7 +206,7 @@ def load_sb3(path: str | Path, whole: bool = False, algo: str = "ppo") -> SB3Age
     model, vecnorm, model_path = load_model(path, algo)
     n_in = getattr(model.policy, "actor_inputs", None)
     if n_in is not None and not whole:
-        from agents.asymmetric import export_actor
+        from agents.training.asymmetric import export_actor
 
         model, vecnorm = export_actor(model, vecnorm)
     n_obs = len(OBS_SPEC)

@@ -109,9 +109,10 @@ class ResidualAction(gym.Wrapper):
         time_weight: Weight of the env's ``reward_time`` term in the reward the policy is
             trained on (1: the env's reward; the other terms always count fully).
         target_offset_mm: Largest offset of the baseline's target, mm (0: no offset action).
-        privileged: Append the simulation's state (:func:`agents.privileged.privileged_features`)
-            after the 10 entries, for an asymmetric critic (:mod:`agents.asymmetric`) whose
-            policy never takes them as input.
+        privileged: Append the simulation's state
+            (:func:`agents.training.privileged.privileged_features`) after the 10 entries, for an
+            asymmetric critic (:mod:`agents.training.asymmetric`) whose policy never takes them
+            as input.
     """
 
     def __init__(
@@ -143,7 +144,7 @@ class ResidualAction(gym.Wrapper):
         self.privileged = bool(privileged)
         n_priv = 0
         if self.privileged:
-            from agents.privileged import n_privileged
+            from agents.training.privileged import n_privileged
 
             n_priv = n_privileged()
         self.observation_space = spaces.Box(
@@ -173,7 +174,7 @@ class ResidualAction(gym.Wrapper):
         )
         out = _augment(obs, np.asarray(self._preview[0], np.float32).reshape(1))
         if self.privileged:
-            from agents.privileged import privileged_features
+            from agents.training.privileged import privileged_features
 
             period = self.env.unwrapped.world.control_dt
             out = np.concatenate([out, privileged_features(info, self._height, period)])

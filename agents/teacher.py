@@ -1,4 +1,4 @@
-"""A privileged teacher for distillation (:mod:`agents.distill`): a rate cascade on the
+"""A privileged teacher for distillation (:mod:`agents.training.distill`): a rate cascade on the
 simulation's true state, which no deployed agent can see.
 
 It reads the env's ``info`` (the cup's and the stream's true volumes) and the cup's geometry,

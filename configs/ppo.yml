@@ -12,19 +12,19 @@
 # it that much earlier. time_weight 0: the time term of the reward is left out (the offset
 # only moves the stop; with the term, PPO is paid to stop early).
 #
-# The critic is asymmetric (agents/asymmetric.py): the residual wrapper appends the
+# The critic is asymmetric (agents/training/asymmetric.py): the residual wrapper appends the
 # simulation's state (the true remaining height and its rate, the liquid in flight, the
 # bottle's volume, which liquid, bottle and cup) after the policy's 10 entries, and
 # AsymmetricPolicy zeroes those entries before its actor's layers, so only the critic sees
 # them. The policy that ships is the actor alone on the 10 entries
-# (`python -m agents.export RUN/best_model.zip agents/ppo_residual/Pour-v1`).
+# (`python -m agents.training.export RUN/best_model.zip agents/ppo_residual/Pour-v1`).
 # use_sde: gSDE, a perturbation of the action held for sde_sample_freq steps (~one pour).
 # gamma 1 and gae_lambda 0.99: the outcome (the final error) is at the pour's end, 150-350 steps
 # after the choices that make it. lr 5e-5, one worker with rollouts of 8192 steps.
 # The previous release's policy (on the paper's controller, a correction and an offset, four
 # stages): configs/ppo_velocity.yml, configs/ppo_offset.yml and `git show ada038a:configs/ppo.yml`.
 Pour-v1:
-  policy: "agents.asymmetric.AsymmetricPolicy"
+  policy: "agents.training.asymmetric.AsymmetricPolicy"
   n_envs: 1
   n_timesteps: !!float 3e5
   normalize: "dict(norm_obs=True, norm_reward=False)"

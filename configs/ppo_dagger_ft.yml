@@ -7,9 +7,9 @@
 # id; the student's observation statistics are kept (--keep-obs-stats):
 #   pour-gym train --algo ppo --config configs/ppo_dagger_ft.yml --init agents/dagger \
 #       --keep-obs-stats --critic-warmup 200000 --workers 1 --seed 0 --out runs/ppo_ft
-#   python -m agents.export runs/ppo_ft/best_model.zip agents/ppo/Pour-v1
+#   python -m agents.training.export runs/ppo_ft/best_model.zip agents/ppo/Pour-v1
 Pour-v1:
-  policy: "agents.asymmetric.AsymmetricPolicy"
+  policy: "agents.training.asymmetric.AsymmetricPolicy"
   n_envs: 8
   n_timesteps: !!float 1.2e6
   normalize: "dict(norm_obs=True, norm_reward=True, gamma=0.995)"

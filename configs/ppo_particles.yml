@@ -13,7 +13,7 @@
 # cut to the policy's 10 entries; --critic-warmup refits it (with the privileged entries, which
 # start at zero weight) before the policy moves.
 Pour-v1:
-  policy: "agents.asymmetric.AsymmetricPolicy"
+  policy: "agents.training.asymmetric.AsymmetricPolicy"
   n_envs: 2
   n_timesteps: !!float 3e4
   normalize: "dict(norm_obs=True, norm_reward=False)"

@@ -443,14 +443,14 @@ BREAKS = [
     ),
     (
         "the actor never sees the privileged entries",
-        "agents/asymmetric.py",
+        "agents/training/asymmetric.py",
         "        mask[:actor_inputs] = 1.0",
         "        mask[:] = 1.0",
         "tests/test_asymmetric.py::test_asymmetric_training_ships_an_actor_that_never_sees_the_state",
     ),
     (
         "the privileged remaining height is the true one",
-        "agents/privileged.py",
+        "agents/training/privileged.py",
         '        "true_remaining_mm": float(info["target_height_mm"]) - h,',
         '        "true_remaining_mm": float(info["target_height_mm"])'
         ' - float(info["estimated_height_mm"]),',
@@ -622,21 +622,21 @@ BREAKS = [
     ),
     (
         "in a DAgger round the student acts",
-        "agents/distill.py",
+        "agents/training/distill.py",
         "            a = label if student is None else float(student(x))",
         "            a = label",
         "tests/test_distill.py -k labels_are",
     ),
     (
         "a DAgger label is the teacher's action",
-        "agents/distill.py",
+        "agents/training/distill.py",
         "            labels.append(label)",
         "            labels.append(label if student is None else float(student(x)))",
         "tests/test_distill.py -k labels_are",
     ),
     (
         "a resumed distillation keeps its settings",
-        "agents/distill.py",
+        "agents/training/distill.py",
         "        changed = [k for k, v in asdict(saved).items()"
         ' if k != "rounds" and asdict(cfg)[k] != v]',
         "        changed = []",
@@ -692,11 +692,18 @@ BREAKS = [
         "tests/test_train.py -k failing_to_build",
     ),
     (
-        "an unpickled scene takes up the joint's state",
+        "the shared client takes up the joint's state of the scene that uses it",
         "pour_gym/world/scene.py",
-        "        self._set_joint(self._angle, self._velocity)\n        self.set_payload",
-        "        self._set_joint(0.0, 0.0)\n        self.set_payload",
-        "tests/test_gym_generic.py -k pickled_stepped",
+        "p.resetJointState(w, 0, self._angle, self._velocity, physicsClientId=c)",
+        "p.resetJointState(w, 0, 0.0, 0.0, physicsClientId=c)",
+        "tests/test_world.py -k velocity_motor",
+    ),
+    (
+        "a scene renders its own bodies, not the last scene's",
+        "pour_gym/world/scene.py",
+        "if self._owner is None or self._owner() is not scene:",
+        "if self._owner is None:",
+        "tests/test_world.py -k own_bodies",
     ),
     (
         "a missing fitted-constants file is an error",

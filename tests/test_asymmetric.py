@@ -10,9 +10,9 @@ import torch as th
 import yaml
 
 import pour_gym  # noqa: F401
-from agents.privileged import PRIVILEGED, n_privileged
 from agents.residual import ResidualAction
 from agents.training import EVAL_TASKS, evaluate_policy_on_tasks, train
+from agents.training.privileged import PRIVILEGED, n_privileged
 
 REPO = Path(__file__).resolve().parent.parent
 ONE_TASK = EVAL_TASKS[:1]
@@ -26,7 +26,7 @@ def _asym_config(tmp_path) -> Path:
             "n_steps": 256,
             "batch_size": 64,
             "n_epochs": 2,
-            "policy": "agents.asymmetric.AsymmetricPolicy",
+            "policy": "agents.training.asymmetric.AsymmetricPolicy",
         }
     )
     entry["env_wrapper"][0]["agents.residual.ResidualAction"]["privileged"] = True
@@ -95,7 +95,7 @@ def test_asymmetric_training_ships_an_actor_that_never_sees_the_state(tmp_path):
     a_p, _ = plain.predict(x[:, :10], deterministic=True)
     np.testing.assert_array_equal(a_p, a_x)
     # Written as a plain policy (what ships): PPO.load, no class of ours, the same actions.
-    from agents.export import main as export_main
+    from agents.training.export import main as export_main
 
     assert export_main([str(out / "model.zip"), str(tmp_path / "ship" / "Pour-v1")]) == 0
     shipped = PPO.load(tmp_path / "ship" / "Pour-v1.zip", device="cpu")

@@ -147,7 +147,7 @@ def test_the_learners_bench_times_each_learner_with_its_config(capsys):
     labels = [x["label"] for x in r["learners"]]
     assert labels == [x[0] for x in bench.LEARNERS]
     assert all(x["steps_per_s"] > 0 for x in r["learners"])
-    assert r["ppo_steps_per_s"] == max(x["steps_per_s"] for x in r["learners"][:2])
+    assert r["ppo_steps_per_s"] == max(x["steps_per_s"] for x in r["learners"][:3])
     bench.print_learners(r)
     bench.print_targets({"learners": r})
     out = capsys.readouterr().out

@@ -10,10 +10,10 @@ import pytest
 from gymnasium.wrappers import FlattenObservation, FrameStackObservation
 
 import pour_gym  # noqa: F401
-from agents.distill import DistillConfig, distill
 from agents.loader import load_agent
 from agents.memory import HistoryAgent, ObsHistory, frames_of
 from agents.teacher import PrivilegedTeacher
+from agents.training.distill import DistillConfig, distill
 from agents.training.tasks import EVAL_TASKS
 from pour_gym.commands.cli import main
 
@@ -160,7 +160,7 @@ def test_distill_resume_keeps_the_runs_settings_on_the_command_line(tmp_path, ca
 def test_dagger_labels_are_the_teachers_while_the_student_acts():
     """A DAgger episode: the env follows the student's actions (its trajectory is the one the
     student's actions replay), and every label is the teacher's action in that state."""
-    from agents.distill import _Episodes
+    from agents.training.distill import _Episodes
 
     cfg = DistillConfig(frames=3, teacher={})
 

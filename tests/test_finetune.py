@@ -52,11 +52,11 @@ def test_ppo_on_the_distilled_student_ships_its_actor_with_its_updates(tmp_path)
     update count and acts as the trained actor does."""
     from stable_baselines3 import PPO
 
-    from agents.asymmetric import AsymmetricPolicy
-    from agents.export import save_actor
     from agents.loader import load_agent
     from agents.memory import HistoryAgent
     from agents.training import EVAL_TASKS, evaluate_policy_on_tasks, train
+    from agents.training.asymmetric import AsymmetricPolicy
+    from agents.training.export import save_actor
 
     out = tmp_path / "run"
     model = train(

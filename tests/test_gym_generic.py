@@ -78,12 +78,11 @@ def _stepped(liquid_model: str, steps: int):
 @pytest.mark.parametrize("liquid_model,steps", [("flow", 20), ("particles", 16)])
 def test_a_pickled_stepped_env_steps_on_identically(liquid_model, steps):
     """Pickled mid-pour (liquid in flight), the copy steps on as the env does, to the bit, and
-    ``copy.deepcopy`` too; the copy has a physics client of its own (closing it leaves the
-    env's)."""
+    ``copy.deepcopy`` too; closing the copy leaves the env's scene rendering."""
     env = _stepped(liquid_model, steps)
     clone = pickle.loads(pickle.dumps(env))
     deep = copy.deepcopy(env)
-    assert clone.unwrapped.world.scene._cid != env.unwrapped.world.scene._cid
+    assert clone.unwrapped.world.scene is not env.unwrapped.world.scene
     for a in [0.3, 0.3, -1.0, -1.0, -1.0, 0.0]:
         act = np.array([a], np.float32)
         out = env.step(act)
@@ -93,7 +92,15 @@ def test_a_pickled_stepped_env_steps_on_identically(liquid_model, steps):
     assert env.unwrapped.world.liquid.volumes().flight_ml >= 0.0
     clone.close()
     deep.close()
-    env.step(np.array([0.0], np.float32))  # the env's own client still there
+    env.step(np.array([0.0], np.float32))
+    scene = env.unwrapped.world.scene
+    rgb, _, seg = scene.render(
+        32,
+        24,
+        scene.view_matrix((-0.25, 0, 0.75), (0, 0, 0), (1, 0, 0)),
+        scene.projection_matrix(-0.1, 0.1, -0.1, 0.1, 0.3, 2.0),
+    )
+    assert {0, 1} <= set(np.unique(seg))  # the table and the cup, seen from the camera
     env.close()
 
 

@@ -96,7 +96,7 @@ env_wrapper:
 
 
 def test_privileged_entries_follow_the_observation_for_the_critic_alone():
-    from agents.privileged import n_privileged
+    from agents.training.privileged import n_privileged
     from agents.training.shaping import PrivilegedEntries
 
     env = PrivilegedEntries(gym.make("Pour-v1", **TASK, obs_action_history=2))

@@ -40,12 +40,12 @@ def test_config_is_zoo_format_and_parses():
     kw = algo_kwargs(cfg)
     assert "n_envs" not in kw and "normalize" not in kw
     assert kw["policy_kwargs"]["net_arch"] == [128, 128]
-    from agents.asymmetric import AsymmetricPolicy
     from agents.training import policy_of
+    from agents.training.asymmetric import AsymmetricPolicy
 
     assert policy_of(cfg) is AsymmetricPolicy and policy_of(load_config(OFFSET)) == "MlpPolicy"
     with pytest.raises(ValueError, match="no such class"):
-        policy_of({"policy": "agents.asymmetric.NoSuchPolicy"})
+        policy_of({"policy": "agents.training.asymmetric.NoSuchPolicy"})
 
 
 def test_eval_tasks_are_valid_and_off_the_grid():
@@ -286,7 +286,7 @@ def test_best_checkpoint_is_lowest_error_within_one_pour_of_the_best_success(tmp
 
 def test_labelling_teacher_reads_its_stop_from_the_observation():
     from agents.p_controller import PController
-    from agents.pretrain import LATCH_SPEED, ObservedLatch
+    from agents.training.pretrain import LATCH_SPEED, ObservedLatch
     from pour_gym.env import OBS_INDEX
 
     o = np.zeros((2, len(OBS_INDEX)))
@@ -306,8 +306,8 @@ def test_labelling_teacher_reads_its_stop_from_the_observation():
 
 @pytest.mark.heavy
 def test_pretraining_clones_the_teacher(tmp_path):
-    from agents import pretrain as bc
     from agents.loader import load_agent
+    from agents.training import pretrain as bc
 
     cfg = _small_config(tmp_path, plain=True)
     out = tmp_path / "run"
@@ -534,8 +534,8 @@ def test_a_ray_actor_failing_to_build_its_env_shuts_the_local_ray_down():
 
 def test_env_layout_runs_many_envs_in_one_process_or_one_per_process():
     """The config's n_envs: one process each when the cores allow, else all in this process;
-    --workers 1 puts them all here, --workers above n_envs makes that many, and anything else
-    is one clear error."""
+    --workers 1 puts them all here, --workers above n_envs makes that many, fewer groups the
+    envs in that many processes, and fewer than 1 is one clear error."""
     import os
 
     from agents.training.spec import env_layout
@@ -546,8 +546,7 @@ def test_env_layout_runs_many_envs_in_one_process_or_one_per_process():
     assert env_layout(8, 1) == (8, 1)
     assert env_layout(1, 2) == (2, 2)  # the former --workers: that many envs, one each
     assert env_layout(4, 4) == (4, 4)
-    with pytest.raises(ValueError, match="one env per worker .*--workers 8.* or all in this"):
-        env_layout(8, 2)
+    assert env_layout(8, 2) == (8, 2)  # 4 envs in each of 2 processes
     with pytest.raises(ValueError, match="must be >= 1"):
         env_layout(8, 0)
 
@@ -625,3 +624,42 @@ def test_a_state_rung_policy_is_evaluated_only_when_the_rung_is_asked_for(tmp_pa
     assert main([*argv, "--state-rung", "--out", str(tmp_path / "state")]) == 0
     saved = yaml.safe_load((tmp_path / "state" / "config.yml").read_text())
     assert saved["observation_rung"] == "state" and saved["args"]["state_rung"] is True
+
+
+def test_grouped_envs_in_two_processes_step_as_one_process_does():
+    """8 envs in 2 processes (4 each) return what the same envs in this process return, to the
+    bit: observations, rewards, ends (the auto-reset included) and infos; the attribute and
+    method calls reach the env they name."""
+    from agents.training.grouped_vec_env import GroupedSubprocVecEnv
+    from agents.training.tasks import make_env
+
+    kw = {"max_episode_steps": 25}  # every episode ends inside the 40 steps
+    one = make_env("flow", 4, seed=5, env_kwargs=kw, workers=1)
+    two = make_env("flow", 4, seed=5, env_kwargs=kw, workers=2)
+    try:
+        assert isinstance(two, GroupedSubprocVecEnv) and two.groups == [[0, 1], [2, 3]]
+        np.testing.assert_array_equal(one.reset(), two.reset())
+        rng = np.random.default_rng(0)
+        ended = 0
+        for _ in range(40):
+            act = rng.uniform(-1.0, 1.0, (4, 1)).astype(np.float32)
+            a, b = one.step(act), two.step(act)
+            for x, y in zip(a[:3], b[:3], strict=True):
+                np.testing.assert_array_equal(x, y)
+            for x, y in zip(a[3], b[3], strict=True):
+                assert x.keys() == y.keys()
+                assert x["true_height_mm"] == y["true_height_mm"]
+                if "terminal_observation" in x:
+                    np.testing.assert_array_equal(
+                        x["terminal_observation"], y["terminal_observation"]
+                    )
+            ended += int(a[2].sum())
+        assert ended == 4
+        assert one.get_attr("time_limit_steps") == two.get_attr("time_limit_steps") == [600] * 4
+        two.set_attr("time_limit_steps", 300, indices=[2])
+        assert two.get_attr("time_limit_steps", indices=[1, 2]) == [600, 300]
+        tasks = two.env_method("get_wrapper_attr", "task", indices=[3])
+        assert tasks == one.env_method("get_wrapper_attr", "task", indices=[3])
+    finally:
+        one.close()
+        two.close()

@@ -38,6 +38,29 @@ def test_wrist_integration_is_pybullets_velocity_motor(payload_kg):
     b.close()
 
 
+def test_scenes_sharing_the_client_each_render_their_own_bodies():
+    """Every scene of a process shares one PyBullet client, which holds the bodies of the scene
+    that used it last: each renders its own cup, bottle and wrist angle, the same to the bit
+    whichever scene rendered between."""
+    a = Scene(get_bottle("small_opening"), get_cup("blue"))
+    b = Scene(get_bottle("wide_opening"), get_cup("text"))
+    view = Scene.view_matrix((-0.25, 0.0, 0.75), (0.0, 0.0, 0.05), (1.0, 0.0, 0.0))
+    proj = Scene.projection_matrix(-0.08, 0.08, -0.06, 0.06, 0.3, 2.0)
+    a.reset(0.0)
+    b.reset(0.0)
+    first = [x.copy() for x in a.render(80, 60, view, proj)]
+    other = b.render(80, 60, view, proj)
+    again = a.render(80, 60, view, proj)
+    for x, y in zip(first, again, strict=True):
+        np.testing.assert_array_equal(x, y)
+    assert np.mean(first[1] != other[1]) > 0.05  # another cup and bottle
+    a.reset(1.2)
+    assert np.mean(a.render(80, 60, view, proj)[1] != first[1]) > 0.01  # the joint's state
+    assert a._client() == b._client()
+    a.close()
+    b.close()
+
+
 def test_substep_poses_follow_the_ramp():
     s = Scene(get_bottle("small_opening"), get_cup("blue"))
     s.reset(0.0)

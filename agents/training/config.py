@@ -158,7 +158,7 @@ def algo_kwargs(cfg: dict, n_actions: int = 1) -> dict:
 
 def policy_of(cfg: dict):
     """The config's ``policy``: an SB3 alias (``MlpPolicy``) or, as rl-zoo3 reads it, a
-    dotted class path (``agents.asymmetric.AsymmetricPolicy``: the critic alone sees the
+    dotted class path (``agents.training.asymmetric.AsymmetricPolicy``: the critic alone sees the
     privileged entries of a residual env with ``privileged: true``).
 
     Raises:

@@ -117,7 +117,8 @@ def train(
         out: Run folder.
         timesteps: Total timesteps (default: the config's ``n_timesteps``).
         workers: Processes of the envs (see :func:`agents.training.spec.env_layout`: the
-            config's ``n_envs`` envs one per process, or all in this one).
+            config's ``n_envs`` envs one per process, in groups of a few processes, or all
+            in this one).
         seed: Seed of the environments and the policy.
         liquid_model: ``flow`` or ``particles`` (default: the config's ``env_kwargs``).
         resume: Continue the run in ``out`` from its latest checkpoint.
@@ -128,8 +129,9 @@ def train(
         eval_tasks: The held-out tasks (:func:`~agents.training.tasks.heldout_tasks`); a
             resumed run keeps its own.
         pretrain: Agent spec of a teacher to clone before PPO starts (see
-            :mod:`agents.pretrain`), or None.
-        pretrain_episodes: Teacher episodes to clone (default :data:`agents.pretrain.EPISODES`).
+            :mod:`agents.training.pretrain`), or None.
+        pretrain_episodes: Teacher episodes to clone (default
+            :data:`agents.training.pretrain.EPISODES`).
         init: Start from this stable-baselines3 PPO zip (or run folder; its weights and
             observation statistics, e.g. a shipped policy) instead of a new policy; the
             config's hyperparameters apply from there.

@@ -9,10 +9,10 @@ makes ``Pour-v1`` itself).
   nothing after). Its discounted episode sum is ``gamma^T Phi(s_T) - Phi(s_0)`` whatever the
   agent does, so the optimal policy of the task's reward is the optimal policy of the shaped
   one; ``info["reward_shaping"]`` reports it apart from the task's terms.
-* :class:`PrivilegedEntries` appends the simulation's state (:mod:`agents.privileged`) to a
-  plain policy's observation, for an asymmetric critic (``policy:
-  agents.asymmetric.AsymmetricPolicy`` with ``actor_inputs`` the env's own entries): the actor
-  never takes them, and the exported policy acts on the env's observation alone.
+* :class:`PrivilegedEntries` appends the simulation's state (:mod:`agents.training.privileged`)
+  to a plain policy's observation, for an asymmetric critic (``policy:
+  agents.training.asymmetric.AsymmetricPolicy`` with ``actor_inputs`` the env's own entries):
+  the actor never takes them, and the exported policy acts on the env's observation alone.
 * :class:`TiltedStarts` starts each episode tilted (``reset(options={"wrist_angle_rad": a})``),
   ``a`` drawn uniformly below a bound that decays linearly to 0 (upright, the task's own start)
   over the wrapper's first ``decay_steps`` steps.
@@ -99,7 +99,7 @@ class PrivilegedEntries(gym.ObservationWrapper):
     the critic of an asymmetric policy only (its ``actor_inputs``: the env's entries)."""
 
     def __init__(self, env: gym.Env) -> None:
-        from agents.privileged import n_privileged
+        from agents.training.privileged import n_privileged
 
         super().__init__(env)
         box = env.observation_space
@@ -123,7 +123,7 @@ class PrivilegedEntries(gym.ObservationWrapper):
         return self.observation(obs), reward, terminated, truncated, info
 
     def observation(self, observation):
-        from agents.privileged import privileged_features
+        from agents.training.privileged import privileged_features
 
         period = self.env.unwrapped.world.control_dt
         extra = privileged_features(self._info, self._height, period)

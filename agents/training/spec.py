@@ -141,27 +141,20 @@ def env_layout(n_envs: int, workers: int | None = None) -> tuple[int, int]:
 
     The config's ``n_envs`` envs run one per process when the cores allow it, else all in
     this process (SB3's ``DummyVecEnv``: the policy batched over them, the way one core trains
-    fastest). ``--workers N`` asks for N processes: N envs if the config has fewer, 1 for
-    every env in this process.
+    fastest). ``--workers N`` asks for N processes: with fewer than the envs, the envs in N
+    equal groups, one a process (:class:`~agents.training.grouped_vec_env.GroupedSubprocVecEnv`:
+    every core stepping envs, the policy batched over all of them here); N envs if the config
+    has fewer; 1 for every env in this process.
 
     Raises:
-        ValueError: on fewer than 1, or a number of processes that is neither 1 nor the envs'.
+        ValueError: on fewer than 1.
     """
     if n_envs < 1 or (workers is not None and int(workers) < 1):
         raise ValueError(f"n_envs and --workers must be >= 1, got {n_envs} and {workers}")
     if workers is None:
         return n_envs, (n_envs if n_envs <= (os.cpu_count() or 1) else 1)
     workers = int(workers)
-    if workers == 1:
-        return n_envs, 1
-    if workers > n_envs:
-        return workers, workers
-    if workers != n_envs:
-        raise ValueError(
-            f"--workers {workers} for the config's {n_envs} envs: one env per worker "
-            f"(--workers {n_envs}) or all in this process (--workers 1)"
-        )
-    return n_envs, workers
+    return max(n_envs, workers), workers
 
 
 def run_spec(

@@ -106,10 +106,10 @@ def from_policy(model, venv, spec: RunSpec, used: dict) -> None:
 
 
 def from_clone(model, raw_venv, venv, spec: RunSpec, used: dict) -> float:
-    """Clone the ``--pretrain`` teacher into ``model`` (:mod:`agents.pretrain`); write its
+    """Clone the ``--pretrain`` teacher into ``model`` (:mod:`agents.training.pretrain`); write its
     held-out score as row 0. Returns the wall time it took, s (the run's clock starts there).
     """
-    from agents import pretrain as bc
+    import agents.training.pretrain as bc
 
     t0 = time.perf_counter()
     fit = bc.pretrain(

@@ -97,8 +97,10 @@ def make_env(
     workers: int | None = None,
     devices: list | None = None,
 ):
-    """The vector env of ``n_envs`` envs: one subprocess each for several ``workers``, all
-    in this process for one (deterministic; default when ``n_envs`` is 1),
+    """The vector env of ``n_envs`` envs: one subprocess each for as many ``workers``, in
+    ``workers`` equal groups of subprocesses for fewer
+    (:class:`~agents.training.grouped_vec_env.GroupedSubprocVecEnv`), all in this process for
+    one (default when ``n_envs`` is 1; each layout's envs return the same to the bit),
     or with ``backend="ray"`` one Ray actor per worker (:class:`~.ray_vec_env.RayVecEnv`, on a
     local Ray or the cluster at ``address``); each env wrapped in
     :class:`agents.residual.ResidualAction` when ``residual`` (its kwargs) is given, inside
@@ -109,6 +111,10 @@ def make_env(
     kwargs = {**(env_kwargs or {}), "liquid_model": liquid_model}
     workers = n_envs if workers is None else workers
     cls, cls_kwargs = (SubprocVecEnv if workers > 1 else DummyVecEnv), None
+    if 1 < workers < n_envs:
+        from agents.training.grouped_vec_env import GroupedSubprocVecEnv
+
+        cls, cls_kwargs = GroupedSubprocVecEnv, {"workers": workers}
     if backend == "ray":
         from agents.training.ray_vec_env import RayVecEnv
 

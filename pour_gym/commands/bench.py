@@ -360,6 +360,7 @@ def bench_train(liquid_model: str = "particles", steps_per_env: int = 64, seed: 
 #: The learners ``--part train --liquid-model flow`` times: (label, algo, config, workers).
 LEARNERS = (
     ("PPO, 8 envs in 1 process", "ppo", "configs/trials/ppo_markov.yml", 1),
+    ("PPO, 8 envs in 2 processes", "ppo", "configs/trials/ppo_markov.yml", 2),
     ("PPO, 2 envs in 2 processes", "ppo", "configs/benchmark/ppo.yml", 2),
     ("SAC, 1 env", "sac", "configs/benchmark/sac.yml", 1),
 )

@@ -1,7 +1,11 @@
 """The rigid scene in PyBullet: table, cup, and a bottle held by a gripper on a wrist joint.
 
 This is the only module of pour_gym that imports pybullet. It runs in ``p.DIRECT`` mode (no
-display) with its own physics client, so several scenes can live in one process.
+display). The joint's state lives here (:meth:`Scene.step` integrates it); PyBullet is needed
+only to render the rigid scene and to step its motor as the tests' reference, so every scene
+of a process shares one physics client (:class:`_Host`), which holds the bodies of the scene
+that used it last and builds another's on demand. A client costs ~60 MB once it has rendered
+a full frame: one per scene made an env of 30 worlds (one per liquid, bottle and cup) ~1.2 GB.
 
 World frame: table top at z = 0, origin at the centre of the cup's outer bottom, x pointing away
 from the camera, z up. The wrist axis is parallel to x, on the cup's +y side; a positive wrist
@@ -11,6 +15,8 @@ cup bottom horizontally and 75 cm above it (:attr:`Scene.camera_position`).
 
 from __future__ import annotations
 
+import os
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -57,6 +63,39 @@ TABLE_RGBA = (0.55, 0.42, 0.3, 1.0)
 LIGHT_DIRECTION = (0.3, -0.5, 1.0)
 
 
+class _Host:
+    """The process's PyBullet client, shared by every :class:`Scene`: it holds one scene's
+    bodies at a time, those of the scene that asked for it last (:meth:`client_for`). A forked
+    process connects a client of its own (a client is valid in the process that made it)."""
+
+    def __init__(self) -> None:
+        self._pid: int | None = None
+        self._cid = -1
+        self._owner = None  # a weak reference to the scene whose bodies the client holds
+
+    def client_for(self, scene: Scene) -> int:
+        """The client, holding ``scene``'s bodies (built afresh when it held another's: the
+        same ids, built in the same order) with its joint's state, payload and motor."""
+        if self._pid != os.getpid() or not p.isConnected(self._cid):
+            self._cid, self._pid, self._owner = p.connect(p.DIRECT), os.getpid(), None
+        c = self._cid
+        if self._owner is None or self._owner() is not scene:
+            p.resetSimulation(physicsClientId=c)
+            p.setGravity(0, 0, -9.81, physicsClientId=c)
+            p.setTimeStep(scene.substep, physicsClientId=c)
+            scene._build(c)
+            self._owner = weakref.ref(scene)
+        return c
+
+    def release(self, scene: Scene) -> None:
+        """Forget ``scene`` (closed): its bodies are rebuilt for whoever asks next."""
+        if self._owner is not None and self._owner() is scene:
+            self._owner = None
+
+
+_HOST = _Host()
+
+
 class Scene:
     """PyBullet world with a static cup and a wrist-held bottle.
 
@@ -68,6 +107,8 @@ class Scene:
     """
 
     camera_position = CAMERA_POSITION
+    #: The bodies' ids in the client holding them (built in this order after its reset).
+    table_id, cup_id, wrist_id = 0, 1, 2
 
     def __init__(
         self,
@@ -81,52 +122,50 @@ class Scene:
         self.wrist = wrist or WristConfig()
         self.substep = float(substep)
         self.cup_pose = Pose.identity()
-        self._connect()
+        self._closed = False
         self._v_cmd = 0.0  # the ramped speed command, rad/s
-        self._angle, self._velocity = 0.0, 0.0  # the joint's state (PyBullet holds a copy)
+        self._angle, self._velocity = 0.0, 0.0  # the joint's state (pushed to PyBullet on use)
         self.payload_kg = 0.0
 
-    def _connect(self) -> None:
-        """A physics client of its own, with the bodies built in it."""
-        self._cid = p.connect(p.DIRECT)
-        self._closed = False
-        c = self._cid
-        p.resetSimulation(physicsClientId=c)
-        p.setGravity(0, 0, -9.81, physicsClientId=c)
-        p.setTimeStep(self.substep, physicsClientId=c)
-        self._build()
+    def _client(self) -> int:
+        """The shared physics client with this scene's bodies, its joint's state, payload and
+        resting motor (what ``_step_motor`` drives from).
 
-    # A pickled scene carries what it was built from and the joint's state, never its physics
-    # client (a number valid in one process alone): unpickling builds the bodies anew in a
-    # client of its own (the same ids, built in the same order) and sets the joint's state.
-    _CLIENT_STATE = ("_cid", "table_id", "cup_id", "wrist_id")
-
-    def __getstate__(self) -> dict:
-        return {k: v for k, v in self.__dict__.items() if k not in self._CLIENT_STATE}
-
-    def __setstate__(self, state: dict) -> None:
-        self.__dict__.update(state)
+        Raises:
+            RuntimeError: the scene is closed.
+        """
         if self._closed:
-            self._cid = None
-            return
-        self._connect()
-        self._set_joint(self._angle, self._velocity)
-        self.set_payload(self.payload_kg)
-        self._hold_motor()
+            raise RuntimeError("this Scene is closed: make a new one")
+        c = _HOST.client_for(self)
+        w = self.wrist_id
+        p.resetJointState(w, 0, self._angle, self._velocity, physicsClientId=c)
+        p.changeDynamics(w, 0, mass=self.bottle.empty_mass + self.payload_kg, physicsClientId=c)
+        p.setJointMotorControl2(
+            w,
+            0,
+            p.VELOCITY_CONTROL,
+            targetVelocity=0.0,
+            force=self.wrist.max_torque,
+            physicsClientId=c,
+        )
+        return c
+
+    # A pickled scene carries what it was built from and the joint's state; its bodies are
+    # built on use in the unpickling process's client (a number valid in one process alone).
 
     # ------------------------------------------------------------------ construction
-    def _mesh_visual(self, cont: Container) -> int:
+    def _mesh_visual(self, cont: Container, c: int) -> int:
         verts, idx = cont.mesh()
         return p.createVisualShape(
             p.GEOM_MESH,
             vertices=verts.tolist(),
             indices=idx.tolist(),
             rgbaColor=list(cont.color),
-            physicsClientId=self._cid,
+            physicsClientId=c,
         )
 
-    def _build(self) -> None:
-        c = self._cid
+    def _build(self, c: int) -> None:
+        """Build the bodies in client ``c`` (just reset): table, cup, wrist (ids 0, 1, 2)."""
         half = TABLE_HALF_EXTENTS
         table_vis = p.createVisualShape(
             p.GEOM_BOX, halfExtents=half, rgbaColor=list(TABLE_RGBA), physicsClientId=c
@@ -136,7 +175,7 @@ class Scene:
             0, table_col, table_vis, basePosition=[*TABLE_TOP_CENTER, -half[2]], physicsClientId=c
         )
         self.cup_id = p.createMultiBody(
-            0, -1, self._mesh_visual(self.cup), basePosition=[0, 0, 0], physicsClientId=c
+            0, -1, self._mesh_visual(self.cup, c), basePosition=[0, 0, 0], physicsClientId=c
         )
         w = self.wrist
         b = self.bottle
@@ -212,30 +251,11 @@ class Scene:
         self._set_joint(angle, 0.0)
         self._v_cmd = 0.0
         self.set_payload(0.0)
-        self._hold_motor()
         return self.bottle_pose()
-
-    def _hold_motor(self) -> None:
-        """PyBullet's velocity motor at rest with the wrist's torque (what ``_step_motor``
-        drives from)."""
-        p.setJointMotorControl2(
-            self.wrist_id,
-            0,
-            p.VELOCITY_CONTROL,
-            targetVelocity=0.0,
-            force=self.wrist.max_torque,
-            physicsClientId=self._cid,
-        )
 
     def set_payload(self, mass_kg: float) -> None:
         """Set the liquid mass carried by the bottle, kg (the link mass follows its contents)."""
         self.payload_kg = max(0.0, float(mass_kg))
-        p.changeDynamics(
-            self.wrist_id,
-            0,
-            mass=self.bottle.empty_mass + self.payload_kg,
-            physicsClientId=self._cid,
-        )
 
     def wrist_angle(self) -> float:
         """Wrist angle, rad (0 upright, positive toward pouring)."""
@@ -291,12 +311,13 @@ class Scene:
     def _step_motor(self, target_velocity: float, n_substeps: int) -> None:
         """:meth:`step` by PyBullet's velocity motor and its time stepping (the reference the
         tests hold :meth:`step` to)."""
+        c = self._client()
         w = self.wrist
         target = min(max(float(target_velocity), -w.max_speed), w.max_speed)
         dv = w.max_accel * self.substep
         for _ in range(n_substeps):
             self._v_cmd += min(max(target - self._v_cmd, -dv), dv)
-            angle = float(p.getJointState(self.wrist_id, 0, physicsClientId=self._cid)[0])
+            angle = float(p.getJointState(self.wrist_id, 0, physicsClientId=c)[0])
             cmd = self._v_cmd
             if (angle >= w.upper_limit and cmd > 0) or (angle <= w.lower_limit and cmd < 0):
                 cmd = 0.0
@@ -307,16 +328,15 @@ class Scene:
                 p.VELOCITY_CONTROL,
                 targetVelocity=cmd,
                 force=w.max_torque,
-                physicsClientId=self._cid,
+                physicsClientId=c,
             )
-            p.stepSimulation(physicsClientId=self._cid)
+            p.stepSimulation(physicsClientId=c)
         self._angle, self._velocity = (
-            float(x) for x in p.getJointState(self.wrist_id, 0, physicsClientId=self._cid)[:2]
+            float(x) for x in p.getJointState(self.wrist_id, 0, physicsClientId=c)[:2]
         )
 
     def _set_joint(self, angle: float, velocity: float) -> None:
         self._angle, self._velocity = float(angle), float(velocity)
-        p.resetJointState(self.wrist_id, 0, self._angle, self._velocity, physicsClientId=self._cid)
 
     def bottle_poses_at(self, angles: np.ndarray) -> Poses:
         """:meth:`bottle_pose_at` for several wrist angles (rad), at once."""
@@ -346,6 +366,7 @@ class Scene:
             rgb: (H, W, 3) uint8. depth: (H, W) float32 non-linear depth buffer in [0, 1].
             seg: (H, W) int32 body unique ids (-1 background).
         """
+        c = self._client()
         _, _, rgba, depth, seg = p.getCameraImage(
             width,
             height,
@@ -354,7 +375,7 @@ class Scene:
             renderer=p.ER_TINY_RENDERER,
             lightDirection=list(light_direction),
             shadow=0,
-            physicsClientId=self._cid,
+            physicsClientId=c,
         )
         rgb = np.asarray(rgba, np.uint8).reshape(height, width, 4)[:, :, :3]
         depth = np.asarray(depth, np.float32).reshape(height, width)
@@ -370,16 +391,7 @@ class Scene:
         return list(p.computeProjectionMatrix(left, right, bottom, top, near, far))
 
     def close(self) -> None:
-        """Disconnect the physics client; safe to call twice."""
+        """Release the shared client's hold on this scene; safe to call twice."""
         if not getattr(self, "_closed", True):
             self._closed = True
-            try:
-                p.disconnect(physicsClientId=self._cid)
-            except p.error:
-                pass
-
-    def __del__(self) -> None:
-        try:
-            self.close()
-        except Exception:
-            pass
+            _HOST.release(self)

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import argparse
 
-#: The options that set a field of ``agents.distill.DistillConfig`` (unset: its default; the
-#: module is imported only when the command runs, so that ``pour-gym --help`` stays light).
+#: The options that set a field of ``agents.training.distill.DistillConfig`` (unset: its
+#: default; the module is imported only when the command runs, so that ``pour-gym --help``
+#: stays light).
 _FIELDS = ("frames", "rounds", "episodes", "dagger_episodes", "epochs", "eval_tasks", "seed")
 
 
@@ -15,11 +16,12 @@ def add_parser(sub) -> None:
         help="train an end-to-end policy with memory from the privileged teacher (DAgger)",
         description="Distil agents.teacher.PrivilegedTeacher (a rate cascade on the "
         "simulation's true state) into a PPO MlpPolicy on the last FRAMES observations, "
-        "acting on the wrist with no controller inside (agents/distill.py): the teacher's "
+        "acting on the wrist with no controller inside (agents/training/distill.py): the teacher's "
         "episodes, then DAgger rounds in which the student acts and the teacher labels. "
         "Writes OUT/best_model.zip (the round chosen on the held-out tasks), progress.csv, "
         "learning_curve.png, config.yml, command.txt; --resume continues an interrupted run. "
-        "Unset options take agents.distill.DistillConfig's defaults (20 frames, 8 rounds).",
+        "Unset options take agents.training.distill.DistillConfig's defaults (20 frames, "
+        "8 rounds).",
     )
     d.add_argument("--frames", type=int, help="observations the policy takes")
     d.add_argument("--rounds", type=int, help="DAgger rounds after the teacher's episodes")
@@ -62,7 +64,7 @@ def add_parser(sub) -> None:
 def run(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
-    from agents.distill import DistillConfig, distill, saved_config
+    from agents.training.distill import DistillConfig, distill, saved_config
 
     given = {k: getattr(args, k) for k in _FIELDS if getattr(args, k) is not None}
     for key in ("anneal", "liquid_model"):

@@ -14,8 +14,8 @@ def add_parser(sub) -> None:
         "the wrist from scratch; configs/ppo.yml: the residual policy); with the config's "
         "env_wrapper a "
         "residual policy on a controller (optionally with a target offset and, with "
-        "privileged: true and policy: agents.asymmetric.AsymmetricPolicy, a critic that sees "
-        "the simulation's state); optionally from a clone of an agent or from a policy. "
+        "privileged: true and policy: agents.training.asymmetric.AsymmetricPolicy, a critic "
+        "that sees the simulation's state); optionally from a clone of an agent or from a policy. "
         "Writes model.zip, vecnormalize.pkl, config.yml, command.txt, progress.csv, "
         "learning_curve.png and best_model.zip into OUT.",
     )
@@ -35,9 +35,10 @@ def add_parser(sub) -> None:
         "--workers",
         type=int,
         default=None,
-        help="env processes: one per env of the config's n_envs, or 1 (every env in this "
-        "process, the policy batched over them); default one per env when the cores allow, "
-        "else 1; more than n_envs: that many envs",
+        help="env processes: one per env of the config's n_envs, fewer (the envs in that many "
+        "equal groups, the policy batched over all of them; 2 on 2 cores trains fastest), or 1 "
+        "(every env in this process); default one per env when the cores allow, else 1; more "
+        "than n_envs: that many envs",
     )
     tr.add_argument("--seed", type=int, default=0, help="seed of the run")
     tr.add_argument(

@@ -1,5 +1,6 @@
-"""``python -m agents.export SRC DST``: the actor of a policy trained with the asymmetric critic
-(:mod:`agents.asymmetric`) written as a plain stable-baselines3 policy, as the shipped one is."""
+"""``python -m agents.training.export SRC DST``: the actor of a policy trained with the
+asymmetric critic (:mod:`agents.training.asymmetric`) written as a plain stable-baselines3
+policy, as the shipped one is."""
 
 from __future__ import annotations
 
@@ -24,8 +25,8 @@ def save_actor(src, dst, record=None) -> None:
     import json
     from pathlib import Path
 
-    from agents.asymmetric import export_actor, is_asymmetric
     from agents.loader import _residual_file, _residual_kwargs, load_model
+    from agents.training.asymmetric import export_actor, is_asymmetric
 
     model, vecnorm, model_path = load_model(src)
     if not is_asymmetric(model):
@@ -58,21 +59,23 @@ def _write_record(path, source, zip_path, model) -> None:
         "sha1": hashlib.sha1(zip_path.read_bytes()).hexdigest(),
         "n_updates": int(model._n_updates),
         "num_timesteps": int(model.num_timesteps),
-        "command": " ".join(["python -m agents.export", *args]),
+        "command": " ".join(["python -m agents.training.export", *args]),
     }
     path.write_text(yaml.safe_dump(row, sort_keys=False))
 
 
 def main(argv=None) -> int:
-    """``python -m agents.export SRC DST``: :func:`save_actor`."""
+    """``python -m agents.training.export SRC DST``: :func:`save_actor`."""
     import argparse
 
     ap = argparse.ArgumentParser(
-        prog="python -m agents.export",
+        prog="python -m agents.training.export",
         description="write the actor of a policy trained with the asymmetric critic as a "
         "plain SB3 policy (DST.zip, DST.vecnormalize.pkl, DST.residual.json)",
     )
-    ap.add_argument("src", help="model zip of a run with policy agents.asymmetric.AsymmetricPolicy")
+    ap.add_argument(
+        "src", help="model zip of a run with policy agents.training.asymmetric.AsymmetricPolicy"
+    )
     ap.add_argument("dst", help="output path without suffix, e.g. agents/ppo_residual/Pour-v1")
     ap.add_argument(
         "--record", help="YAML file for the run's record: source, SHA-1, PPO updates, command"

@@ -1,4 +1,4 @@
-"""The privileged state an asymmetric critic sees (:mod:`agents.asymmetric`): entries built
+"""The privileged state an asymmetric critic sees (:mod:`agents.training.asymmetric`): entries built
 from the env's ``info``, which the policy never takes as input.
 """
 

@@ -7,12 +7,12 @@ acting on the wrist velocity, with no controller inside it. Its teacher,
 :class:`agents.teacher.PrivilegedTeacher`, sees the simulation's true state; the student sees
 only what the robot sees. Round 0 fits the student (mean squared error of its mean action, its
 value to the episodes' returns, the observation statistics from the data:
-:func:`agents.pretrain.clone`) to the teacher's own episodes, acted with a little noise so that
-they cover the states near its path; each further round lets the student act (with less noise),
-has the teacher label every state it visits, and refits on everything gathered (DAgger, Ross
-et al. 2011). The student learns what the teacher would do from what it can see: where the
-camera is late or blind (a shallow transparent liquid, the stream in flight) it learns the
-teacher's choice on average over the states that look alike.
+:func:`agents.training.pretrain.clone`) to the teacher's own episodes, acted with a little noise
+so that they cover the states near its path; each further round lets the student act (with
+less noise), has the teacher label every state it visits, and refits on everything gathered
+(DAgger, Ross et al. 2011). The student learns what the teacher would do from what it can
+see: where the camera is late or blind (a shallow transparent liquid, the stream in flight) it
+learns the teacher's choice on average over the states that look alike.
 
 After every round the deterministic student is scored on the held-out tasks
 (:func:`agents.training.tasks.heldout_tasks`); the folder gets ``progress.csv`` (one row per
@@ -237,13 +237,13 @@ def distill(cfg: DistillConfig, out: str | Path, resume: bool = False) -> dict:
     import yaml
 
     from agents.loader import load_model
-    from agents.pretrain import clone
     from agents.training.folder import (
         append_command,
         best_checkpoint,
         plot_learning_curve,
         write_progress,
     )
+    from agents.training.pretrain import clone
     from agents.training.tasks import heldout_tasks
 
     cfg.validate()

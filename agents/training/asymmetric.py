@@ -8,14 +8,14 @@ policy gradient follows that noise. Training with a critic that sees the true st
 policy still acts on what the robot knows.
 
 :class:`agents.residual.ResidualAction` with ``privileged=True`` appends
-:data:`agents.privileged.PRIVILEGED` and a one-hot of the liquid, bottle and cup to the
+:data:`agents.training.privileged.PRIVILEGED` and a one-hot of the liquid, bottle and cup to the
 observation (after the policy's own entries); :class:`AsymmetricPolicy` multiplies those
 entries by zero before its actor's layers, so the policy's action cannot depend on them (their
 weights get no gradient). :func:`export_actor` turns a trained model into a plain ``MlpPolicy``
 PPO zip on the policy's own observation (the first-layer weights of the privileged entries
 dropped, the normalisation statistics cut to match): the policy that ships and that ``pour-gym
-evaluate --agent ppo:PATH`` replays never takes the true state as input (:mod:`agents.export`
-writes it to files).
+evaluate --agent ppo:PATH`` replays never takes the true state as input
+(:mod:`agents.training.export` writes it to files).
 """
 
 from __future__ import annotations
