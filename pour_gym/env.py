@@ -42,6 +42,8 @@ OBS_HIGH = np.array([s[3] for s in OBS_SPEC], np.float32)
 #: The observation rungs (``obs_mode``): what the camera and filter give, or the simulator's
 #: true state (for learners that isolate control from perception; never a default).
 OBS_MODES = ("camera", "state")
+#: The sensing result of a step when the camera is off (``camera=False``): nothing measured.
+NO_READING = HeightReading(None, None, float("nan"), float("nan"), False, float("nan"))
 #: The state rung's extra entry after the 9 above (its entries 0 and 1 are then the true
 #: height and rate, 6 and 7 always 1 and 0).
 STATE_EXTRA = (("in_flight_ml", "ml", 0.0, 1000.0),)
@@ -205,6 +207,12 @@ class PourEnv(gym.Env):
       ``time_limit_steps``: the time limit ``time_left`` counts down to (default 600, the
       registration's; the env does not truncate itself: give ``gym.make`` the same
       ``max_episode_steps``).
+    * ``camera``: bool (default True). False, with ``obs_mode="state"`` only, runs no camera,
+      pipeline or filter: the state rung's observations, rewards and ends are the same (to
+      the bit, for a fixed task), a step several times faster (``pour-gym bench --part env
+      --liquid-model flow``), ``info``'s camera heights NaN or None,
+      and the env's ``np_random`` no longer draws the device's noise (so drawn tasks follow
+      another sequence).
 
     ``reset(seed=..., options={...})`` accepts the task keys (liquid, bottle, cup,
     initial_volume_ml, target_height_mm, initial_cup_height_mm) for one episode, and
@@ -233,6 +241,8 @@ class PourEnv(gym.Env):
       ``obs_action_history``, ``obs_time_left`` and the ``wrist_angle_rad`` reset option.
       ``Pour-v0`` is no longer registered (``gym.make`` says to use ``Pour-v1``).
     * v1 (pour_gym 0.6.0): unchanged, episode for episode (the release renames a shipped agent).
+    * v1 (unreleased): unchanged, episode for episode; new, on by default: ``camera`` (False
+      skips the camera on the state rung).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
@@ -263,6 +273,7 @@ class PourEnv(gym.Env):
         obs_time_left: bool = False,
         obs_mode: str = "camera",
         time_limit_steps: int = DEFAULT_MAX_EPISODE_STEPS,
+        camera: bool = True,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
@@ -272,6 +283,11 @@ class PourEnv(gym.Env):
             )
         if obs_mode not in OBS_MODES:
             raise ValueError(f"obs_mode must be one of {', '.join(OBS_MODES)}, got {obs_mode!r}")
+        if not camera and (obs_mode != "state" or observe_depth or render_view == "camera"):
+            raise ValueError(
+                "camera=False needs obs_mode='state' (the camera rung observes the camera), "
+                "observe_depth=False and render_view='side'"
+            )
         if not (
             isinstance(obs_action_history, int | np.integer) and 0 <= obs_action_history <= 100
         ):
@@ -319,6 +335,8 @@ class PourEnv(gym.Env):
         self.sensing_latency_s = float(sensing_latency_s)
         self.actuation_latency_s = float(actuation_latency_s)
         self.observe_depth = bool(observe_depth)
+        #: Whether the camera, the pipeline and the filter run (False: the state rung alone).
+        self.camera = bool(camera)
         self._world_config = WorldConfig(
             control_hz=self.control_hz,
             pbf=PBFConfig(spacing=particle_spacing),
@@ -394,10 +412,12 @@ class PourEnv(gym.Env):
             # nothing from one episode to the next (tests/test_env.py runs a seed after others).
             if key not in self._worlds:
                 world = PourWorld(t.liquid, t.bottle, t.cup, self._world_config)
-                sensing = HeightSensing(
-                    world, dropout=self.sensor_dropout, latency_steps=self._sense_lag
-                )
-                sensing.whole_crop = self.observe_depth  # the observation shows the crop
+                sensing = None
+                if self.camera:
+                    sensing = HeightSensing(
+                        world, dropout=self.sensor_dropout, latency_steps=self._sense_lag
+                    )
+                    sensing.whole_crop = self.observe_depth  # the observation shows the crop
                 self._worlds[key] = (world, sensing)
             self.world, self.sensing = self._worlds[key]
             self._world_key = key
@@ -408,6 +428,8 @@ class PourEnv(gym.Env):
         self._history = deque([0.0] * self.obs_action_history, maxlen=self.obs_action_history)
         self._last_true_mm = self.world.true_height_mm()
         self._true_rate = 0.0
+        if self.sensing is None:
+            return NO_READING
         reading = self.sensing.reset(self.np_random)
         if not self.sensing.cup_found:
             warnings.warn(
@@ -442,6 +464,11 @@ class PourEnv(gym.Env):
             ),
             cfg,
         )
+        self._act_lag = int(round(ph.get("actuation_latency_s", self.actuation_latency_s) / dt))
+        self._world_key = None  # the catalog's worlds are not this one
+        if not self.camera:
+            self.world, self.sensing = world, None
+            return
         camera = rnd.vary_camera(
             CameraConfig(),
             ph.get("camera_pitch_deg", 0.0),
@@ -463,9 +490,7 @@ class PourEnv(gym.Env):
         )
         sensing.whole_crop = self.observe_depth
         sensing.sensor.cast_full_frames = True
-        self._act_lag = int(round(ph.get("actuation_latency_s", self.actuation_latency_s) / dt))
         self.world, self.sensing = world, sensing
-        self._world_key = None  # the catalog's worlds are not this one
 
     def _close_randomized(self) -> None:
         if self.world is not None and all(self.world is not w for w, _ in self._worlds.values()):
@@ -503,7 +528,7 @@ class PourEnv(gym.Env):
             true_mm = world.true_height_mm()
             self._true_rate = (true_mm - self._last_true_mm) / world.control_dt
             self._last_true_mm = true_mm
-            reading = self.sensing.step(self.np_random)
+            reading = NO_READING if self.sensing is None else self.sensing.step(self.np_random)
             self._reading = reading
             out = self._score.step(
                 world.true_height_mm(), world.volumes(), world.wrist_angle, world.control_dt

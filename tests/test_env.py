@@ -525,3 +525,34 @@ def test_a_draw_that_lands_on_a_grid_pair_is_redrawn():
     task = sample_task(np.random.default_rng(seed), fixed)
     assert task.initial_volume_ml == 400.0 and task.target_height_mm != 40.0
     assert not is_grid_pair(task.initial_volume_ml, task.target_height_mm)
+
+
+@pytest.mark.parametrize("randomize", [False, True])
+def test_the_state_rung_without_the_camera_steps_as_with_it(randomize):
+    """``camera=False`` on the state rung: the same observations, rewards, ends and reward
+    terms to the bit (a fixed task; randomised physics drawn alike at reset), no sensing run,
+    the camera's heights NaN; anywhere else it is refused."""
+    kw = dict(liquid_model="flow", obs_mode="state", obs_action_history=4, obs_time_left=True,
+              liquid="water", bottle="small_opening", cup="text", initial_volume_ml=400.0,
+              target_height_mm=45.0, randomize=randomize)  # fmt: skip
+    on, off = gym.make("Pour-v1", **kw), gym.make("Pour-v1", camera=False, **kw)
+    a, b = on.reset(seed=4), off.reset(seed=4)
+    np.testing.assert_array_equal(a[0], b[0])
+    assert off.unwrapped.sensing is None and np.isnan(b[1]["estimated_height_mm"])
+    assert a[1]["physics"] == b[1]["physics"]
+    script = [1.0] * 25 + [0.2] * 60 + [-1.0] * 30 + [0.0] * 40
+    for act in script:
+        a = on.step(np.array([act], np.float32))
+        b = off.step(np.array([act], np.float32))
+        np.testing.assert_array_equal(a[0], b[0])
+        assert a[1:4] == b[1:4]
+        assert all(a[4][k] == b[4][k] for k in ("cup_ml", "spilled_ml", "reward_progress"))
+        assert b[4]["raw_height_mm"] is None and np.isnan(b[4]["estimated_height_mm"])
+        if a[2]:
+            break
+    assert a[4]["cup_ml"] > 50.0  # it poured
+    on.close()
+    off.close()
+    for bad in ({}, {"obs_mode": "state", "observe_depth": True}):
+        with pytest.raises(ValueError, match="camera=False needs obs_mode='state'"):
+            gym.make("Pour-v1", liquid_model="flow", camera=False, **bad)

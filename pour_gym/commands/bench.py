@@ -216,17 +216,18 @@ def _episodes(env, episodes: int, seed: int, policy: str) -> tuple[int, float, l
         t0 = time.perf_counter()
         obs, info = env.reset(seed=seed + ep)
         resets.append(time.perf_counter() - t0)
-        sensing = u.sensing
-        step_fn = sensing.step
+        sensing = u.sensing  # None with the camera off
+        if sensing is not None:
+            step_fn = sensing.step
 
-        def timed(rng_, _f=step_fn):
-            nonlocal sense
-            t = time.perf_counter()
-            out = _f(rng_)
-            sense += time.perf_counter() - t
-            return out
+            def timed(rng_, _f=step_fn):
+                nonlocal sense
+                t = time.perf_counter()
+                out = _f(rng_)
+                sense += time.perf_counter() - t
+                return out
 
-        sensing.step = timed  # the bench's own instrument, removed below
+            sensing.step = timed  # the bench's own instrument, removed below
         state, done = None, False
         t0 = time.perf_counter()
         while not done:
@@ -238,20 +239,26 @@ def _episodes(env, episodes: int, seed: int, policy: str) -> tuple[int, float, l
             steps += 1
             done = term or trunc
         step_time += time.perf_counter() - t0
-        del sensing.step
+        if sensing is not None:
+            del sensing.step
     return steps, step_time, resets, sense
 
 
 def bench_env(
-    episodes: int = 2, seed: int = 0, liquid_model: str = "particles", policy: str = "p-controller"
+    episodes: int = 2,
+    seed: int = 0,
+    liquid_model: str = "particles",
+    policy: str = "p-controller",
+    env_kwargs: dict | None = None,
 ) -> dict:
-    """Env steps/s of Pour-v1 (random tasks) over whole episodes, with the P-controller or
-    uniform random actions; reset time apart; the share of the sensing in a step."""
+    """Env steps/s of Pour-v1 (random tasks; ``env_kwargs`` added, e.g. the state rung without
+    the camera) over whole episodes, with the P-controller or uniform random actions; reset
+    time apart; the share of the sensing in a step."""
     import gymnasium as gym
 
     import pour_gym  # noqa: F401
 
-    env = gym.make("Pour-v1", liquid_model=liquid_model)
+    env = gym.make("Pour-v1", liquid_model=liquid_model, **(env_kwargs or {}))
     env.reset(seed=seed + 10_000)  # compile and load the kernels and caches outside the timing
     for _ in range(30):
         env.step(np.array([1.0], np.float32))
@@ -261,6 +268,7 @@ def bench_env(
     env.close()
     return {
         "liquid_model": liquid_model,
+        "env_kwargs": dict(env_kwargs or {}),
         "episodes": episodes,
         "steps": steps,
         "policy": policy,
@@ -661,6 +669,7 @@ def print_env(r: dict) -> None:
     print(
         f"env: Pour-v1 liquid_model={r['liquid_model']} (random tasks), {r['policy']}, "
         f"{r['episodes']} episodes"
+        + "".join(f", {k}={v}" for k, v in r.get("env_kwargs", {}).items())
     )
     print(f"  env steps/s                 {r['steps_per_s']:.2f}  ({r['steps']} steps)")
     print(f"  realtime factor             {r['realtime_factor']:.2f}")

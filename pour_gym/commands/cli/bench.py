@@ -81,6 +81,11 @@ def run(args: argparse.Namespace) -> int:
                 r = bench.bench_env(episodes=eps, liquid_model=m, policy=policy)
                 res[f"env_{m}_{policy}"] = r
                 bench.print_env(r)
+            if m == "flow":  # the state rung without the camera: the physics alone
+                kw = {"obs_mode": "state", "camera": False}
+                r = bench.bench_env(episodes=args.episodes, liquid_model=m, env_kwargs=kw)
+                res["env_flow_state"] = r
+                bench.print_env(r)
     if "randomize" in parts:
         r = res["randomize"] = bench.bench_randomize()
         bench.print_randomize(r)
