@@ -77,6 +77,29 @@ SENSING_LATENCY_S = 0.3
 ACTUATION_LATENCY_S = 0.1
 
 
+def _check_observation(
+    obs_mode, obs_action_history, time_limit_steps, camera, observe_depth, render_view
+) -> None:
+    """Refuse observation arguments outside their values, naming the valid ones.
+
+    Raises:
+        ValueError: one line on the first bad argument.
+    """
+    if obs_mode not in OBS_MODES:
+        raise ValueError(f"obs_mode must be one of {', '.join(OBS_MODES)}, got {obs_mode!r}")
+    if not camera and (obs_mode != "state" or observe_depth or render_view == "camera"):
+        raise ValueError(
+            "camera=False needs obs_mode='state' (the camera rung observes the camera), "
+            "observe_depth=False and render_view='side'"
+        )
+    if not (isinstance(obs_action_history, int | np.integer) and 0 <= obs_action_history <= 100):
+        raise ValueError(
+            f"obs_action_history must be a whole number in [0, 100], got {obs_action_history!r}"
+        )
+    if not (isinstance(time_limit_steps, int | np.integer) and time_limit_steps >= 1):
+        raise ValueError(f"time_limit_steps must be a whole number >= 1, got {time_limit_steps!r}")
+
+
 class PourEnv(gym.Env):
     """Pour a liquid from a bottle into a cup to a target height, seen by an RGB-D camera.
 
@@ -281,23 +304,9 @@ class PourEnv(gym.Env):
             raise ValueError(
                 f"render_view must be one of {', '.join(RENDER_VIEWS)}, got {render_view!r}"
             )
-        if obs_mode not in OBS_MODES:
-            raise ValueError(f"obs_mode must be one of {', '.join(OBS_MODES)}, got {obs_mode!r}")
-        if not camera and (obs_mode != "state" or observe_depth or render_view == "camera"):
-            raise ValueError(
-                "camera=False needs obs_mode='state' (the camera rung observes the camera), "
-                "observe_depth=False and render_view='side'"
-            )
-        if not (
-            isinstance(obs_action_history, int | np.integer) and 0 <= obs_action_history <= 100
-        ):
-            raise ValueError(
-                f"obs_action_history must be a whole number in [0, 100], got {obs_action_history!r}"
-            )
-        if not (isinstance(time_limit_steps, int | np.integer) and time_limit_steps >= 1):
-            raise ValueError(
-                f"time_limit_steps must be a whole number >= 1, got {time_limit_steps!r}"
-            )
+        _check_observation(
+            obs_mode, obs_action_history, time_limit_steps, camera, observe_depth, render_view
+        )
         if not 1.0 <= control_hz <= 60.0:
             raise ValueError(f"control_hz must be in [1, 60] Hz, got {control_hz}")
         if not 0.0 <= sensor_dropout < 1.0:

@@ -167,3 +167,29 @@ def test_benchmark_on_a_tiny_budget_writes_its_table_and_curves_and_resumes(tmp_
         main(["benchmark", "--algos", "ppo,a2c", "--out", str(tmp_path / "x")])
     assert exc.value.code == 2
     assert "valid: ppo, sac, td3, tqc, recurrent_ppo, all" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("algo", ALGOS)
+def test_the_state_rung_configs_are_the_benchmarks_on_the_state_rung(algo):
+    """configs/benchmark_state/ALGO.yml: the same algorithm and its settings (PPO's the
+    state-rung trial's), on the state rung without the camera with the Markov observation; its
+    env makes and steps."""
+    import gymnasium as gym
+
+    from agents.training.config import load_config
+
+    cfg = load_config(ROOT / "configs" / "benchmark_state" / f"{algo}.yml")
+    base = load_config(
+        ROOT / "configs" / ("trials/ppo_state.yml" if algo == "ppo" else f"benchmark/{algo}.yml")
+    )
+    kw = dict(cfg["env_kwargs"])
+    assert {k: kw.pop(k) for k in ("obs_mode", "camera", "obs_action_history", "obs_time_left")}
+    assert kw == {"liquid_model": "flow", "initial_cup_height_mm": None}
+    assert {k: v for k, v in cfg.items() if k != "env_kwargs"} == {
+        k: v for k, v in base.items() if k != "env_kwargs"
+    }
+    env = gym.make("Pour-v1", **cfg["env_kwargs"])
+    obs, _ = env.reset(seed=0)
+    assert env.unwrapped.sensing is None and obs.shape == (19,)
+    env.step(np.array([0.5], np.float32))
+    env.close()

@@ -13,6 +13,7 @@ Pour-v1:
     obs_action_history: 8
     obs_time_left: true
     obs_mode: state
+    camera: false  # no camera, pipeline or filter run: the same episodes, several times faster
   n_steps: 256  # 8 envs: 2048 steps a rollout
   batch_size: 512
   n_epochs: 10
