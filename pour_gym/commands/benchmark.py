@@ -356,13 +356,19 @@ def plot_curves(out: Path, algos, seeds: int, references: list[dict]) -> Path:
 def write_table(out: Path, settings: dict, rows: list[dict], references: list[dict]) -> Path:
     """``benchmark.md``: per algorithm the mean ± standard deviation over seeds of each metric,
     then the references on the same tasks."""
+    from agents.training.config import load_config
+
     head = "| agent | seeds | " + " | ".join(h for _, h, _ in METRICS) + " |"
+    used = {a: load_config(Path(settings["configs"]) / f"{a}.yml") for a in settings["algos"]}
+    envs = ", ".join(f"{a} {int(c['n_envs'])}" for a, c in used.items())
+    rungs = sorted({(c.get("env_kwargs") or {}).get("obs_mode", "camera") for c in used.values()})
     lines = [
         "# Pour-v1 benchmark: standard algorithms from scratch",
         "",
         f"Command: `{settings.get('command', 'pour-gym benchmark')}`  ",
-        f"Budget: {settings['timesteps']} timesteps per run, {settings['seeds']} seeds, one env "
-        f"each; {settings['liquid_model']} liquid; configs in `{settings['configs']}/`.  ",
+        f"Budget: {settings['timesteps']} timesteps per run, {settings['seeds']} seeds, envs per "
+        f"run: {envs}; {settings['liquid_model']} liquid; configs in `{settings['configs']}/`; "
+        f"observation rung: {', '.join(rungs)} (the references act on the camera's).  ",
         f"Scored: each run's final policy (deterministic) on {settings['eval_tasks']} held-out "
         "tasks (off the paper's grid, none a tuning pour); mean ± std over seeds. Wall time: "
         "the run's, its periodic evaluations included.",

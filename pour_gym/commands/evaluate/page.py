@@ -219,7 +219,11 @@ def _benchmarks(folders: list[Path]) -> list[str]:
         text = (d / "benchmark.md").read_text().splitlines()
         about = [t.rstrip() for t in text if t.startswith(("Budget:", "Scored:", "Command:"))]
         lines += [f"[{d.name}](results/{d.name}/benchmark.md):", "", *about, ""]
-        lines += [t for t in text if t.startswith("|")]
+        for i, t in enumerate(text):  # its tables, a blank line between two
+            if t.startswith("|"):
+                if i and not text[i - 1].startswith("|") and lines[-1].startswith("|"):
+                    lines.append("")
+                lines.append(t)
         lines += ["", f"![{d.name} learning curves](results/{d.name}/learning_curves.png)", ""]
     return lines
 
