@@ -306,26 +306,29 @@ def _references(out: Path, eval_tasks: int, liquid_model: str) -> list[dict]:
     return rows
 
 
-def _curves(run: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """A run's evaluations: timesteps, held-out mean abs error (mm), success (fraction)."""
+def _curves(run: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """A run's evaluations: timesteps, held-out mean abs error (mm), success (fraction), the
+    run's wall time at each (s)."""
     with open(run / "progress.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
     t = np.array([int(r["timesteps"]) for r in rows])
     err = np.array([float(r["eval_mean_abs_error_mm"]) for r in rows])
     succ = np.array([float(r["eval_success_rate"]) for r in rows])
-    return t, err, succ
+    wall = np.array([float(r["wall_s"]) for r in rows])
+    return t, err, succ, wall
 
 
 def plot_curves(out: Path, algos, seeds: int, references: list[dict]) -> Path:
     """``learning_curves.png``: per algorithm the seeds' mean held-out error and success over
     timesteps, their range as a band (the seeds' evaluations fall at the same timesteps; each
-    curve is cut to the shortest seed's), the reference controllers as dashed lines."""
+    curve is cut to the shortest seed's), and each seed's held-out error over its wall time;
+    the reference controllers as dashed lines."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (ax_e, ax_s) = plt.subplots(1, 2, figsize=(10, 3.8))
+    fig, (ax_e, ax_s, ax_w) = plt.subplots(1, 3, figsize=(14, 3.8))
     for i, algo in enumerate(algos):
         curves = [_curves(out / algo / f"seed_{s}") for s in range(seeds)]
         n = min(len(c[0]) for c in curves)
@@ -334,16 +337,21 @@ def plot_curves(out: Path, algos, seeds: int, references: list[dict]) -> Path:
             y = scale * np.array([c[k][:n] for c in curves])
             ax.plot(t, y.mean(axis=0), "-", color=f"C{i}", label=algo)
             ax.fill_between(t, y.min(axis=0), y.max(axis=0), color=f"C{i}", alpha=0.2)
+        for c in curves:  # each seed's own wall time
+            ax_w.plot(c[3] / 60.0, c[1], "-", color=f"C{i}", lw=1, alpha=0.8)
     for j, ref in enumerate(references):
         style = dict(color="k", ls=("--", ":")[j % 2], lw=1)
         ax_e.axhline(float(ref["eval_mean_abs_error_mm"]), label=ref["agent"], **style)
         ax_s.axhline(100 * float(ref["eval_success_rate"]), **style)
-    ax_e.set_yscale("log")
-    ax_e.set_ylabel("held-out mean abs error [mm]")
+        ax_w.axhline(float(ref["eval_mean_abs_error_mm"]), **style)
+    for ax in (ax_e, ax_w):
+        ax.set_yscale("log")
+        ax.set_ylabel("held-out mean abs error [mm]")
     ax_s.set_ylabel("held-out success [%]")
     ax_s.set_ylim(-5, 105)
     for ax in (ax_e, ax_s):
         ax.set_xlabel("timesteps")
+    ax_w.set_xlabel("wall time [min] (each seed)")
     ax_e.legend(fontsize=8)
     fig.suptitle(f"Pour-v1 from scratch: mean of {seeds} seeds, band = their range")
     fig.tight_layout()
