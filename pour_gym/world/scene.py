@@ -171,10 +171,10 @@ class Scene:
             p.GEOM_BOX, halfExtents=half, rgbaColor=list(TABLE_RGBA), physicsClientId=c
         )
         table_col = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=c)
-        self.table_id = p.createMultiBody(
+        table = p.createMultiBody(
             0, table_col, table_vis, basePosition=[*TABLE_TOP_CENTER, -half[2]], physicsClientId=c
         )
-        self.cup_id = p.createMultiBody(
+        cup = p.createMultiBody(
             0, -1, self._mesh_visual(self.cup, c), basePosition=[0, 0, 0], physicsClientId=c
         )
         w = self.wrist
@@ -215,7 +215,7 @@ class Scene:
         com = (0.0, 0.0, -g + 0.5 * b.rim_z)
         arm = r_out + 0.1
         # Link 0: the bottle on the revolute wrist; link 1: the gripper, fixed to it.
-        self.wrist_id = p.createMultiBody(
+        wrist = p.createMultiBody(
             baseMass=0,
             baseCollisionShapeIndex=-1,
             baseVisualShapeIndex=mount_vis,
@@ -232,6 +232,8 @@ class Scene:
             linkJointAxis=[[1, 0, 0], [0, 0, 1]],
             physicsClientId=c,
         )
+        if (table, cup, wrist) != (self.table_id, self.cup_id, self.wrist_id):
+            raise RuntimeError(f"the client built bodies {table, cup, wrist}, not 0, 1, 2")
         p.changeDynamics(
             self.wrist_id,
             0,
